@@ -1,0 +1,20 @@
+"""The ``run:`` section of a tree file: limits of one execution."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from drawbot.bt.registry import quantity
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Limits of one run.
+
+    ``steps_per_tick`` bounds how many plant steps a RUNNING skill may advance
+    in one tick, so snapshots stay bound to sim time.
+    """
+
+    max_sim_time: float = quantity("time", 900.0)
+    max_ticks: int = 200_000
+    steps_per_tick: int = 24

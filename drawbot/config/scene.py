@@ -1,0 +1,155 @@
+"""Scene configuration: the world a tree runs in.
+
+Frames: the world frame has its origin at the robot base, z up, on the table
+top (z = 0 is the table surface). All lengths in m, angles in rad, masses in kg.
+Every class is a frozen dataclass built from the tree file's ``scene:`` and
+``faults:`` sections; string quantities such as "25mm" are parsed at load time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from drawbot.bt.registry import quantity
+
+RGBA = tuple[float, float, float, float]
+
+PEN_COLOURS: dict[str, RGBA] = {
+    "red": (0.85, 0.10, 0.10, 1.0),
+    "green": (0.10, 0.65, 0.15, 1.0),
+    "blue": (0.10, 0.25, 0.85, 1.0),
+    "black": (0.05, 0.05, 0.05, 1.0),
+}
+
+
+@dataclass(frozen=True)
+class PenSpec:
+    """A pen generated from parameters: conical tip down, barrel, cap step and clip on top.
+
+    The pen frame has its origin at the tip apex, +z along the axis toward the
+    cap, +x toward the clip. The cap step breaks the symmetry along the axis,
+    the clip the symmetry about it.
+    """
+
+    name: str
+    colour: tuple[float, float, float, float] = (0.05, 0.05, 0.05, 1.0)
+    length: float = quantity("length", 0.140)
+    barrel_radius: float = quantity("length", 0.006)
+    tip_length: float = quantity("length", 0.016)
+    tip_base_radius: float = quantity("length", 0.0042)
+    tip_apex_radius: float = quantity("length", 0.0006)
+    cap_length: float = quantity("length", 0.045)
+    cap_radius: float = quantity("length", 0.0068)
+    clip_length: float = quantity("length", 0.035)
+    clip_width: float = quantity("length", 0.004)
+    clip_thickness: float = quantity("length", 0.0015)
+    clip_gap: float = quantity("length", 0.0008)
+    mass: float = quantity("mass", 0.015)
+    lateral_friction: float = 0.9
+
+
+def default_pens() -> tuple[PenSpec, ...]:
+    """The four pens of the paper's multi-colour tasks: red, green, blue, black."""
+    return tuple(PenSpec(name=n, colour=c) for n, c in PEN_COLOURS.items())
+
+
+@dataclass(frozen=True)
+class RackSpec:
+    """A rack of square sleeves along +x (in the rack frame), one pen per slot, tip down."""
+
+    position: tuple[float, float] = quantity("length", (0.42, 0.30))
+    yaw: float = quantity("angle", 0.0)
+    slot_spacing: float = quantity("length", 0.045)
+    slot_inner: float = quantity("length", 0.0150)
+    wall: float = quantity("length", 0.004)
+    depth: float = quantity("length", 0.050)
+    base_thickness: float = quantity("length", 0.008)
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    """The object to draw on, standing on the table.
+
+    ``shape`` selects the geometry: a cylinder (``radius``, ``height``), a box
+    (``size``), a sphere (``radius``), the Stanford bunny from pybullet_data or
+    a mesh file (``mesh``), scaled by ``scale``. ``position`` is the (x, y) of
+    its footprint centre; it rests on the table.
+    """
+
+    shape: Literal["cylinder", "box", "sphere", "bunny", "mesh"] = "cylinder"
+    radius: float = quantity("length", 0.040)
+    height: float = quantity("length", 0.100)
+    size: tuple[float, float, float] = quantity("length", (0.10, 0.10, 0.10))
+    mesh: str = ""
+    scale: float = 1.0
+    position: tuple[float, float] = quantity("length", (0.55, -0.12))
+    yaw: float = quantity("angle", 0.0)
+    colour: tuple[float, float, float, float] = (0.92, 0.90, 0.85, 1.0)
+    lateral_friction: float = 0.5
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A depth camera looking down at the workspace (defaults near a PhoXi 3D Scanner M).
+
+    Intrinsics in pixels; ``fx``/``fy`` of 0 derive them from ``fov_y``.
+    Depth noise is Gaussian along each ray with ``depth_noise_sigma`` [m].
+    """
+
+    width: int = 1032
+    height: int = 772
+    fov_y: float = quantity("angle", 0.7854)
+    fx: float = 0.0
+    fy: float = 0.0
+    cx: float = 0.0
+    cy: float = 0.0
+    position: tuple[float, float, float] = quantity("length", (0.50, 0.05, 1.00))
+    look_at: tuple[float, float, float] = quantity("length", (0.50, 0.05, 0.0))
+    up: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    near: float = quantity("length", 0.3)
+    far: float = quantity("length", 2.0)
+    depth_noise_sigma: float = quantity("length", 0.0005)
+    renderer: Literal["auto", "egl", "tiny"] = "auto"
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """Physics settings of the plant world."""
+
+    rate_hz: float = quantity("frequency", 240.0)
+    solver_iterations: int = 150
+    gripper_force: float = quantity("force", 20.0)
+    grasp_hold_force: float = quantity("force", 50.0)
+    ft_noise_sigma: float = quantity("force", 0.05)
+    encoder_noise_sigma: float = quantity("angle", 0.0)
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """The ``scene:`` section of a tree file."""
+
+    pens: tuple[PenSpec, ...] = field(default_factory=default_pens)
+    rack: RackSpec = field(default_factory=RackSpec)
+    target: TargetSpec = field(default_factory=TargetSpec)
+    camera: CameraSpec = field(default_factory=CameraSpec)
+    plant: PlantSpec = field(default_factory=PlantSpec)
+
+
+@dataclass(frozen=True)
+class GraspFault:
+    """Seeded in-hand displacement applied when the gripper closes on a pen.
+
+    The axial shift is uniform in [-axial, axial] along the pen axis; the tilt
+    is uniform in [0, tilt] about a random axis perpendicular to the pen axis.
+    """
+
+    axial: float = quantity("length", 0.002)
+    tilt: float = quantity("angle", 0.035)
+
+
+@dataclass(frozen=True)
+class FaultsConfig:
+    """The ``faults:`` section of a tree file (later issues extend it)."""
+
+    grasp: GraspFault = field(default_factory=GraspFault)

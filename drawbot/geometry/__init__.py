@@ -1,0 +1,5 @@
+"""Small geometric value types shared by every layer."""
+
+from drawbot.geometry.pose import Pose
+
+__all__ = ["Pose"]
