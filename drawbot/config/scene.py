@@ -56,11 +56,16 @@ def default_pens() -> tuple[PenSpec, ...]:
 
 @dataclass(frozen=True)
 class RackSpec:
-    """A rack of square sleeves along +x (in the rack frame), one pen per slot, tip down."""
+    """A rack of square sleeves along +x (in the rack frame), one pen per slot, tip down.
+
+    The default yaw lays the row of slots across the ray from the robot base,
+    so every pen is approached from the robot's side with the fingers opening
+    along the row.
+    """
 
     position: tuple[float, float] = quantity("length", (0.42, 0.30))
-    yaw: float = quantity("angle", 0.0)
-    slot_spacing: float = quantity("length", 0.045)
+    yaw: float = quantity("angle", 2.1934)
+    slot_spacing: float = quantity("length", 0.060)
     slot_inner: float = quantity("length", 0.0150)
     wall: float = quantity("length", 0.004)
     depth: float = quantity("length", 0.050)

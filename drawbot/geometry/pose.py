@@ -76,16 +76,18 @@ class Pose:
 
     def inverse(self) -> Pose:
         r_inv = self.rotation.inv()
-        return Pose(-r_inv.apply(self.position), r_inv.as_quat())
+        return Pose(-r_inv.apply(np.array(self.position)), r_inv.as_quat())
 
     def __matmul__(self, other: Pose) -> Pose:
         """Composition: ``T_a_b @ T_b_c -> T_a_c``."""
         r = self.rotation
-        return Pose(self.position + r.apply(other.position), (r * other.rotation).as_quat())
+        # scipy's Rotation.apply rejects read-only arrays: pass a copy.
+        return Pose(self.position + r.apply(np.array(other.position)),
+                    (r * other.rotation).as_quat())
 
     def apply(self, points: npt.ArrayLike) -> np.ndarray:
         """Map points (3,) or (N, 3) from the child frame to the parent frame."""
-        pts = np.asarray(points, dtype=float)
+        pts = np.array(points, dtype=float)
         if pts.shape[-1] != 3:
             raise ValueError(f"points must have shape (3,) or (N, 3), got {pts.shape}")
         return self.rotation.apply(pts) + self.position

@@ -1,0 +1,214 @@
+"""Tree status snapshots: one per tick at which any node's status or feedback changed.
+
+A :class:`SnapshotRecorder` is called after every tick. When the tree changed
+it writes
+
+* ``snapshots.txt`` — a header (snapshot index, tick, sim time, wall time) and
+  ``py_trees.display.unicode_tree(root, show_status=True)``, appended;
+* an entry of the timeline written by ``close()`` to ``timeline.json``;
+* at ``close()``: ``snapshots/NNNN_tick<T>.svg`` — the graph filled by status
+  and labelled with feedback, drawn from the recorded states. Graphs are made
+  at close and converted by one ``dot`` process per 200 graphs, because a
+  ``dot`` process per snapshot costs ~20 ms while a batch costs a few ms per
+  graph, and ``record()`` stays under a millisecond for a ~50-node tree.
+  Without ``dot`` the ``.dot`` text is kept and one warning is logged.
+
+Blackboard writes (activities WRITE, INITIALISED and UNSET of py_trees'
+activity stream, which the recorder enables) are drained at every
+``record()`` call, stamped with that tick, and attached to the next snapshot
+entry. Writes made after the last snapshot are listed under
+``"unattached_blackboard"`` in ``timeline.json``. Values are shown as short
+reprs (at most ~200 characters), so large arrays do not bloat the file.
+
+``wall_time`` is seconds since the recorder was created.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import logging
+import reprlib
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import py_trees
+from py_trees.blackboard import ActivityType, Blackboard
+
+from drawbot.bt.render import StatusGraph, dot_files_to_svg, preorder
+
+log = logging.getLogger(__name__)
+
+_KEPT_ACTIVITIES = {
+    ActivityType.WRITE.value,
+    ActivityType.INITIALISED.value,
+    ActivityType.UNSET.value,
+}
+_REPR = reprlib.Repr()
+_REPR.maxstring = 160
+_REPR.maxother = 160
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 8
+VALUE_REPR_LIMIT = 200
+
+
+def short_repr(value: object, limit: int = VALUE_REPR_LIMIT) -> str:
+    """A repr of ``value`` of at most ``limit`` characters (numpy arrays summarised)."""
+    shape = getattr(value, "shape", None)
+    if (
+        shape is not None
+        and getattr(value, "dtype", None) is not None
+        and getattr(value, "size", 0) > 8
+    ):
+        text = f"array(shape={tuple(shape)}, dtype={value.dtype})"  # type: ignore[attr-defined]
+    else:
+        try:
+            text = _REPR.repr(value)
+        except Exception:  # noqa: BLE001 -- a broken __repr__ must not stop a run
+            text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def node_path(behaviour: py_trees.behaviour.Behaviour) -> str:
+    """``root/child/...`` by behaviour names."""
+    names = []
+    node: py_trees.behaviour.Behaviour | None = behaviour
+    while node is not None:
+        names.append(node.name)
+        node = node.parent
+    return "/".join(reversed(names))
+
+
+class SnapshotRecorder:
+    """Records status snapshots of ``root`` into ``out_dir``; see the module docstring.
+
+    ``sim_time()`` returns the current sim time [s]. With ``svg=False`` no
+    graphs are written (text and timeline only). ``tree_name`` (default: the
+    root's name) is stored in the timeline.
+    """
+
+    def __init__(
+        self,
+        out_dir: Path,
+        root: py_trees.behaviour.Behaviour,
+        sim_time: Callable[[], float],
+        svg: bool = True,
+        tree_name: str | None = None,
+    ) -> None:
+        self.out_dir = Path(out_dir)
+        self.root = root
+        self.sim_time = sim_time
+        self.svg = svg
+        self.tree_name = tree_name or root.name
+        self.snapshots: list[dict[str, Any]] = []
+        self.unattached_blackboard: list[dict[str, Any]] = []
+        self._previous: dict[str, tuple[str, str]] | None = None
+        self._started = time.perf_counter()
+        self._started_iso = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+        self._closed = False
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self._text_path = self.out_dir / "snapshots.txt"
+        self._text_path.write_text("", encoding="utf-8")
+        if svg:
+            (self.out_dir / "snapshots").mkdir(exist_ok=True)
+        if Blackboard.activity_stream is None:
+            Blackboard.enable_activity_stream(maximum_size=100_000)
+        else:
+            Blackboard.activity_stream.clear()
+
+    def record(self, tick: int) -> bool:
+        """Record the state after ``tick``; returns True when a snapshot was taken."""
+        self.unattached_blackboard.extend(self._drain_blackboard(tick))
+        nodes = [self._node_state(b) for b in preorder(self.root)]
+        state = {n["id"]: (n["status"], n["feedback"]) for n in nodes}
+        if state == self._previous:
+            return False
+        self._previous = state
+        index = len(self.snapshots)
+        sim_time = float(self.sim_time())
+        wall_time = time.perf_counter() - self._started
+        entry = {
+            "index": index,
+            "tick": tick,
+            "sim_time": sim_time,
+            "wall_time": round(wall_time, 6),
+            "nodes": nodes,
+            "blackboard": self.unattached_blackboard,
+        }
+        self.unattached_blackboard = []
+        self.snapshots.append(entry)
+        header = (
+            f"=== snapshot {index}  tick {tick}  sim {sim_time:.3f} s  wall {wall_time:.3f} s ==="
+        )
+        text = py_trees.display.unicode_tree(self.root, show_status=True)
+        with self._text_path.open("a", encoding="utf-8") as fh:
+            fh.write(f"{header}\n{text}\n")
+        return True
+
+    def _write_graphs(self) -> None:
+        """Write one ``.dot`` per snapshot from its recorded states, then convert them in a batch."""
+        started = time.perf_counter()
+        dot_paths = []
+        graph = StatusGraph(self.root)
+        for entry in self.snapshots:
+            states = {n["id"]: (n["status"], n["feedback"]) for n in entry["nodes"]}
+            path = self.out_dir / "snapshots" / f"{entry['index']:04d}_tick{entry['tick']}.dot"
+            path.write_text(graph.source(states), encoding="utf-8")
+            dot_paths.append(path)
+        svgs = dot_files_to_svg(dot_paths)
+        log.info(
+            "wrote %d snapshot graphs (%d SVG) in %.2f s",
+            len(dot_paths),
+            len(svgs),
+            time.perf_counter() - started,
+        )
+
+    def _node_state(self, behaviour: py_trees.behaviour.Behaviour) -> dict[str, str]:
+        return {
+            "id": str(behaviour.id),
+            "name": behaviour.name,
+            "path": node_path(behaviour),
+            "type": type(behaviour).__name__,
+            "status": behaviour.status.value,
+            "feedback": behaviour.feedback_message,
+        }
+
+    def _drain_blackboard(self, tick: int) -> list[dict[str, Any]]:
+        stream = Blackboard.activity_stream
+        if stream is None:
+            return []
+        items = [
+            {
+                "tick": tick,
+                "key": item.key,
+                "client": item.client_name,
+                "activity": item.activity_type,
+                "previous": short_repr(item.previous_value),
+                "current": short_repr(item.current_value),
+            }
+            for item in stream.data
+            if item.activity_type in _KEPT_ACTIVITIES
+        ]
+        stream.clear()
+        return items
+
+    def timeline(self) -> dict[str, Any]:
+        """The timeline as written to ``timeline.json``."""
+        return {
+            "tree": self.tree_name,
+            "started": self._started_iso,
+            "snapshots": self.snapshots,
+            "unattached_blackboard": self.unattached_blackboard,
+        }
+
+    def close(self) -> Path:
+        """Render pending SVGs and write ``timeline.json``; returns its path. Idempotent."""
+        path = self.out_dir / "timeline.json"
+        if self._closed:
+            return path
+        self._closed = True
+        if self.svg:
+            self._write_graphs()
+        path.write_text(json.dumps(self.timeline(), indent=1), encoding="utf-8")
+        return path

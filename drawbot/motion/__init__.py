@@ -1,0 +1,1 @@
+"""Joint-space motion: limits, time-parameterisation (ruckig, toppra) and path checks."""
