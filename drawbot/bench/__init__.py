@@ -1,0 +1,1 @@
+"""Benchmarks run by ``drawbot-bench``; each module prints a table against the paper."""

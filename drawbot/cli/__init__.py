@@ -1,0 +1,1 @@
+"""Command-line entry points (the composition root); nothing in drawbot imports them."""

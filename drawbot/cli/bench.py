@@ -1,0 +1,58 @@
+"""``drawbot-bench``: benchmark subcommands, each printing a table against the paper.
+
+Each subcommand is a module exposing ``add_arguments(parser)`` and
+``run(args) -> int``; it is imported only when chosen.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+
+from drawbot.errors import DrawbotError
+
+SUBCOMMANDS: dict[str, str] = {
+    "mapping": "drawbot.bench.mapping",
+}
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+    parser = argparse.ArgumentParser(prog="drawbot-bench",
+                                     description="Benchmarks compared with the paper's tables.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parsers = {}
+    for name in SUBCOMMANDS:
+        parsers[name] = sub.add_parser(name, help=f"the {name} benchmark")
+    return parser, parsers
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser, parsers = build_parser()
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in args_list if not a.startswith("-")), None)
+    if command in SUBCOMMANDS:
+        module = importlib.import_module(SUBCOMMANDS[command])
+        module.add_arguments(parsers[command])
+        parsers[command].description = (module.__doc__ or "").strip().splitlines()[0]
+    args = parser.parse_args(args_list)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(importlib.import_module(SUBCOMMANDS[args.command]).run(args))
+    except DrawbotError as exc:
+        print(f"drawbot-bench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"drawbot-bench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

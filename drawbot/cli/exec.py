@@ -1,0 +1,147 @@
+"""``drawbot-exec``: run a YAML behaviour tree on the simulated robot.
+
+Exit status: 0 when the task succeeds, 1 when it fails (or runs out of sim
+time), 2 on bad input (one line on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import logging
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from drawbot.errors import ConfigError, DrawbotError
+
+log = logging.getLogger("drawbot.exec")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="drawbot-exec", description=__doc__.splitlines()[0])
+    ap.add_argument("tree", help="a tree YAML file, e.g. trees/multi_pen.yaml")
+    ap.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
+    ap.add_argument("--gui", action="store_true", help="show the plant in PyBullet's GUI (needs a display)")
+    ap.add_argument("--max-sim-time", type=float, default=None, metavar="S",
+                    help="stop after S seconds of sim time (default: the tree's run.max_sim_time)")
+    ap.add_argument("--check", action="store_true", help="validate the tree file and exit")
+    ap.add_argument("--render", action="store_true", help="write the tree as text and SVG, no simulation")
+    ap.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="run folder (default runs/<date-time>-<tree>/)")
+    ap.add_argument("--no-svg", action="store_true", help="skip the per-snapshot SVG files")
+    ap.add_argument("--quiet", action="store_true", help="no live progress")
+    return ap
+
+
+def _import_skills() -> None:
+    """Import the skills (registering them) with pybullet's import banner kept off the terminal."""
+    import os
+
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = (os.dup(1), os.dup(2))
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 1)
+            os.dup2(devnull.fileno(), 2)
+            import skills  # noqa: F401
+            _flush_c_stdout()
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        os.close(saved[0])
+        os.close(saved[1])
+
+
+def _flush_c_stdout() -> None:
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+
+
+def _fail(message: str, status: int = 2) -> int:
+    print(f"drawbot-exec: {message}", file=sys.stderr)
+    return status
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        _import_skills()
+        from drawbot.bt.loader import load_tree_file
+
+        tree_file = load_tree_file(args.tree)
+    except ConfigError as exc:
+        return _fail(str(exc))
+    if args.check:
+        from drawbot.bt.loader import build_tree
+
+        root = build_tree(tree_file)
+        n = sum(1 for _ in root.iterate())
+        print(f"{args.tree}: OK ({n} nodes)")
+        return 0
+    stem = Path(args.tree).stem
+    if args.render:
+        from drawbot.bt.loader import build_tree
+        from drawbot.bt.render import render_tree
+
+        out = args.out or Path("runs") / f"{_stamp()}-{stem}-render"
+        out.mkdir(parents=True, exist_ok=True)
+        for path in render_tree(build_tree(tree_file), out, stem):
+            print(path)
+        return 0
+    if args.max_sim_time is not None and args.max_sim_time <= 0:
+        return _fail(f"--max-sim-time must be positive, got {args.max_sim_time}")
+    out = args.out or Path("runs") / f"{_stamp()}-{stem}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return _fail(f"cannot create run folder {out}: {exc.strerror}")
+    return run(tree_file, args, out)
+
+
+def _stamp() -> str:
+    return _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+
+
+def _setup_logging(out: Path) -> logging.Handler:
+    handler = logging.FileHandler(out / "run.log", mode="w")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger()
+    root.setLevel(logging.INFO)
+    root.addHandler(handler)
+    return handler
+
+
+def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
+    handler = _setup_logging(out)
+    try:
+        from drawbot.cli.runner import execute
+
+        result = execute(tree_file, out, seed=args.seed, gui=args.gui, max_sim_time=args.max_sim_time,
+                         svg=not args.no_svg, live=not args.quiet)
+    except DrawbotError as exc:
+        log.error("run failed: %s", exc)
+        return _fail(str(exc))
+    except Exception as exc:  # an internal error: one line here, the traceback in run.log
+        log.error("internal error:\n%s", traceback.format_exc())
+        return _fail(f"internal error: {type(exc).__name__}: {exc} (traceback in {out / 'run.log'})", 1)
+    finally:
+        logging.getLogger().removeHandler(handler)
+        handler.close()
+    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
+    from drawbot.cli.summary import print_summary
+
+    print_summary(result.metrics, out)
+    return 0 if result.metrics["success"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,162 @@
+"""Wiring one run: worlds, tree, tick loop, snapshots, evaluation, images."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import py_trees
+
+from drawbot.bt.loader import TreeFile, build_tree
+from drawbot.bt.snapshots import SnapshotRecorder
+
+log = logging.getLogger("drawbot.exec")
+
+FINAL_VIEW_EYE = (1.25, -0.55, 0.75)
+FINAL_VIEW_TARGET = (0.45, 0.05, 0.08)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    metrics: dict[str, Any]
+
+
+def _tip_name(tree: py_trees.trees.BehaviourTree) -> str:
+    tip = tree.root.tip()
+    return tip.name if tip is not None else "-"
+
+
+def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
+            max_sim_time: float | None = None, svg: bool = True, live: bool = True) -> RunResult:
+    """Run ``tree_file`` on a fresh plant and belief; write the run folder ``out``."""
+    from sim.evaluate import grip_log, pen_placement
+    from sim.render import render_image
+    from sim.session import Session
+    from skills import keys
+    from skills.context import SkillContext
+
+    limit = max_sim_time if max_sim_time is not None else tree_file.run.max_sim_time
+    wall0 = time.perf_counter()
+    log.info("tree %s, seed %d, sim-time limit %.0f s", tree_file.path, seed, limit)
+    py_trees.blackboard.Blackboard.clear()
+    with Session(tree_file.scene, tree_file.faults, seed=seed, gui=gui) as session:
+        ctx = SkillContext(robot=session.robot, camera=session.camera, belief=session.belief,
+                           scene=tree_file.scene, steps_per_tick=tree_file.run.steps_per_tick, seed=seed)
+        render_image(session.plant.client, out / "start.png", FINAL_VIEW_EYE, FINAL_VIEW_TARGET)
+        root = build_tree(tree_file)
+        tree = py_trees.trees.BehaviourTree(root)
+        tree.setup(context=ctx)
+        recorder = SnapshotRecorder(out, root, lambda: session.robot.sim_time, svg=svg)
+        bb = py_trees.blackboard.Client(name="drawbot-exec")
+        bb.register_key(keys.CURRENT_PEN, access=py_trees.common.Access.READ)
+        progress = _Progress(live)
+        stop_reason = ""
+        tick = 0
+        try:
+            while True:
+                tick += 1
+                tree.tick()
+                recorder.record(tick)
+                pen = bb.get(keys.CURRENT_PEN) if bb.exists(keys.CURRENT_PEN) else None
+                progress.update(tick, session.robot.sim_time, _tip_name(tree), pen, root.tip())
+                if root.status in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
+                    break
+                if session.robot.sim_time >= limit:
+                    stop_reason = f"sim-time limit of {limit:.0f} s reached"
+                    break
+                if tick >= tree_file.run.max_ticks:
+                    stop_reason = f"tick limit of {tree_file.run.max_ticks} reached"
+                    break
+        finally:
+            progress.close()
+            if root.status == py_trees.common.Status.RUNNING:
+                root.stop(py_trees.common.Status.INVALID)
+                recorder.record(tick + 1)
+            recorder.close()
+        status = root.status.name if not stop_reason else "TIMEOUT"
+        render_image(session.plant.client, out / "final.png", FINAL_VIEW_EYE, FINAL_VIEW_TARGET)
+        wall = time.perf_counter() - wall0
+        failure = "" if status == "SUCCESS" else (stop_reason or _failure_reason(root))
+        metrics: dict[str, Any] = {
+            "tree": tree_file.name,
+            "tree_file": str(tree_file.path),
+            "seed": seed,
+            "status": status,
+            "success": status == "SUCCESS",
+            "failure_reason": failure,
+            "sim_time_s": round(session.robot.sim_time, 3),
+            "wall_time_s": round(wall, 2),
+            "ticks": tick,
+            "snapshots": len(recorder.timeline()["snapshots"]),
+            "layers": [],
+            "pens": _pen_rows(pen_placement(session.plant), grip_log(session.plant), ctx.events),
+            "events": ctx.events,
+            "images": ["start.png", "final.png"],
+        }
+        log.info("finished: %s in %.1f s sim, %.1f s wall", status, session.robot.sim_time, wall)
+    return RunResult(metrics)
+
+
+def _failure_reason(root: py_trees.behaviour.Behaviour) -> str:
+    """The feedback of the deepest failed leaf, which says why the tree failed."""
+    reason = ""
+    for node in root.iterate():
+        if node.status == py_trees.common.Status.FAILURE and not node.children and node.feedback_message:
+            reason = f"{node.name}: {node.feedback_message}"
+    return reason
+
+
+def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],
+              events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    rows = []
+    for row in placement:
+        pen = row["pen"]
+        chosen = [e for e in events if e["kind"] == "grasp_chosen" and e["pen"] == pen]
+        rejected = [e for e in events if e["kind"] == "grasp_rejected" and e["pen"] == pen]
+        seen = [e for e in events if e["kind"] == "inspection" and e["pen"] == pen]
+        rows.append({
+            **row,
+            "picks": len(chosen),
+            "grasps": [e["grasp"] for e in chosen],
+            "grasps_rejected": len(rejected),
+            "inspection_points": seen[-1]["points"] if seen else None,
+            "grip_displacements": [{"axial_mm": g["axial_mm"], "tilt_deg": g["tilt_deg"]}
+                                   for g in grips if g["pen"] == pen],
+        })
+    return rows
+
+
+class _Progress:
+    """Live progress on a terminal (rich); silent otherwise."""
+
+    def __init__(self, enabled: bool) -> None:
+        self._live = None
+        if not enabled:
+            return
+        from rich.console import Console
+        from rich.live import Live
+
+        console = Console(stderr=True)
+        if not console.is_terminal:
+            return
+        self._live = Live(console=console, refresh_per_second=8, transient=True)
+        self._live.start()
+
+    def update(self, tick: int, sim_time: float, skill: str, pen: str | None,
+               tip: py_trees.behaviour.Behaviour | None) -> None:
+        if self._live is None:
+            return
+        from rich.text import Text
+
+        feedback = tip.feedback_message if tip is not None else ""
+        line = Text.assemble(("tick ", "dim"), f"{tick:6d}  ", ("sim ", "dim"), f"{sim_time:7.2f} s  ",
+                             ("skill ", "dim"), (skill, "bold cyan"), "  ", ("pen ", "dim"),
+                             (pen or "-", "bold"), "  ", (feedback[:70], "italic"))
+        self._live.update(line)
+
+    def close(self) -> None:
+        if self._live is not None:
+            self._live.stop()

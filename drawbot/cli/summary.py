@@ -1,0 +1,28 @@
+"""The summary table printed at the end of a run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+
+def print_summary(metrics: dict[str, Any], out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    table = Table(title=f"drawbot-exec: {metrics['tree']} (seed {metrics['seed']})")
+    for col in ("pen", "picks", "grasps", "rejected", "seen pts", "slot err mm", "tilt deg"):
+        table.add_column(col, justify="right" if col != "pen" else "left")
+    for row in metrics["pens"]:
+        table.add_row(row["pen"], str(row["picks"]), ",".join(map(str, row["grasps"])) or "-",
+                      str(row["grasps_rejected"]),
+                      "-" if row["inspection_points"] is None else str(row["inspection_points"]),
+                      f"{row['slot_pos_err_mm']:.2f}", f"{row['tilt_deg']:.2f}")
+    console.print(table)
+    style = "bold green" if metrics["success"] else "bold red"
+    console.print(f"[{style}]{metrics['status']}[/]  sim {metrics['sim_time_s']:.1f} s, "
+                  f"wall {metrics['wall_time_s']:.1f} s, {metrics['ticks']} ticks, "
+                  f"{metrics['snapshots']} snapshots  →  {out}")
+    if metrics.get("failure_reason"):
+        console.print(f"reason: {metrics['failure_reason']}")

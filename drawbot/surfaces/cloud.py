@@ -1,0 +1,222 @@
+"""Point-cloud surfaces: moving-least-squares projection, outward normals, ball pivoting."""
+
+from __future__ import annotations
+
+import logging
+import os
+from functools import cached_property
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from drawbot.errors import MappingError
+from drawbot.surfaces.base import Projection, Surface, as_points_3d, fit_planes
+from drawbot.surfaces.mesh import MeshSurface
+
+_log = logging.getLogger(__name__)
+
+MIN_POINTS = 100
+
+
+class PointCloudSurface(Surface):
+    """A scanned surface given as points, queried through local weighted planes.
+
+    points_m: (N, 3) [m], object frame, N >= 100, all finite. normals: (N, 3)
+    or None to estimate them (Open3D, k nearest). Normals are turned outward:
+    towards ``viewpoint_m`` when given (the camera), else away from the
+    centroid. Around every point a quadric height field is fitted once to its
+    ``k`` nearest neighbours (Gaussian weights); ``project`` blends the
+    patches of the nearest points (a smooth moving-least-squares surface). A
+    point farther than ``max_gap_factor`` spacings from every cloud point is
+    off the surface.
+    """
+
+    def __init__(self, points_m: npt.ArrayLike, normals: npt.ArrayLike | None = None,
+                 name: str = "cloud", viewpoint_m: npt.ArrayLike | None = None, k: int = 96,
+                 max_gap_factor: float = 3.0) -> None:
+        self.name = name
+        pts = np.asarray(points_m, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise MappingError(f"point cloud {name!r}: expected shape (N, 3), got {pts.shape}")
+        bad = ~np.isfinite(pts).all(axis=1)
+        if bad.any():
+            raise MappingError(f"point cloud {name!r}: {int(bad.sum())} of {len(pts)} points are "
+                               "NaN or infinite; drop invalid depth pixels first")
+        if len(pts) < MIN_POINTS:
+            raise MappingError(f"point cloud {name!r} has {len(pts)} points; at least "
+                               f"{MIN_POINTS} are needed to fit a surface")
+        self.points_m = pts
+        self.tree = cKDTree(pts)
+        self.k = min(k, len(pts))
+        self.max_gap_factor = max_gap_factor
+        nrm = _estimate_normals(pts) if normals is None else as_points_3d(normals, "normals")
+        if nrm.shape != pts.shape:
+            raise MappingError(f"point cloud {name!r}: normals {nrm.shape} do not match points "
+                               f"{pts.shape}")
+        nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+        ref = pts.mean(axis=0) if viewpoint_m is None else np.asarray(viewpoint_m, dtype=float)
+        sign = np.einsum("ni,ni->n", nrm, pts - ref)
+        if viewpoint_m is not None:
+            sign = -sign
+        self.normals = nrm * np.where(sign < 0, -1.0, 1.0)[:, None]
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], name: str | None = None,
+             scale_to_m: float = 1.0, viewpoint_m: npt.ArrayLike | None = None
+             ) -> PointCloudSurface:
+        """Read PLY/PCD/XYZ with Open3D; ``scale_to_m`` converts file units (1e-3 for mm)."""
+        import open3d as o3d
+
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise MappingError(f"{path}: point cloud file not found")
+        pcd = o3d.io.read_point_cloud(path, remove_nan_points=False)
+        pts = np.asarray(pcd.points) * scale_to_m
+        nrm = np.asarray(pcd.normals) if pcd.has_normals() else None
+        return cls(pts, nrm, name=name or os.path.splitext(os.path.basename(path))[0],
+                   viewpoint_m=viewpoint_m)
+
+    @property
+    def bounds_m(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.points_m.min(axis=0), self.points_m.max(axis=0)
+
+    @cached_property
+    def spacing_m(self) -> float:
+        d, _ = self.tree.query(self.points_m[:: max(1, len(self.points_m) // 5000)], k=2)
+        return float(np.median(d[:, 1]))
+
+    @cached_property
+    def patches(self) -> QuadricPatches:
+        """Quadric height fields fitted around every point (the set-up of ``project``)."""
+        return QuadricPatches.fit(self.points_m, self.normals, self.tree, self.spacing_m,
+                                  self.k)
+
+    def prepare(self) -> None:
+        _ = self.patches
+
+    def project(self, points_m: npt.ArrayLike) -> Projection:
+        q = as_points_3d(points_m)
+        if len(q) == 0:
+            empty = np.zeros((0, 3))
+            return Projection(empty, empty, np.zeros(0), np.zeros(0, dtype=bool))
+        p, n, gap = self.patches.project(q)
+        on = gap <= self.max_gap_factor * self.spacing_m
+        return Projection(p, n, np.linalg.norm(q - p, axis=1), on)
+
+    def samples(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """The cloud points plus ``n`` samples of the ball-pivoting mesh."""
+        if n <= 0:
+            return self.points_m, self.normals
+        pts, nrm = self.as_mesh().samples(n, seed)
+        return np.vstack([self.points_m, pts]), np.vstack([self.normals, nrm])
+
+    def as_mesh(self) -> MeshSurface:
+        cached = self.__dict__.get("_mesh")
+        if cached is None:
+            cached = ball_pivot(self)
+            self.__dict__["_mesh"] = cached
+        return cached
+
+
+def _estimate_normals(pts: np.ndarray, k: int = 20) -> np.ndarray:
+    import open3d as o3d
+
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(knn=k))
+    return np.asarray(pcd.normals).copy()
+
+
+def ball_pivot(cloud: PointCloudSurface, radii_factors: tuple[float, ...] = (1.5, 3.0)
+               ) -> MeshSurface:
+    """Ball-pivoting reconstruction (Open3D) with radii in multiples of the spacing.
+
+    Faces are wound to agree with the cloud's outward normals; non-manifold
+    edges are removed. Raises MappingError when nothing could be built.
+    """
+    import open3d as o3d
+
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.points_m))
+    pcd.normals = o3d.utility.Vector3dVector(cloud.normals)
+    radii = o3d.utility.DoubleVector([f * cloud.spacing_m for f in radii_factors])
+    mesh = o3d.geometry.TriangleMesh.create_from_point_cloud_ball_pivoting(pcd, radii)
+    mesh.remove_degenerate_triangles()
+    mesh.remove_duplicated_triangles()
+    mesh.remove_non_manifold_edges()
+    mesh.remove_unreferenced_vertices()
+    v = np.asarray(mesh.vertices)
+    f = np.asarray(mesh.triangles).astype(np.int64)
+    if len(f) == 0:
+        raise MappingError(f"point cloud {cloud.name!r}: ball pivoting built no triangles")
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    _, nearest = cloud.tree.query(v[f].mean(axis=1), k=1)
+    flip = np.einsum("ni,ni->n", fn, cloud.normals[nearest]) < 0
+    f[flip] = f[flip][:, ::-1]
+    _log.info("ball pivoting %s: %d points -> %d vertices, %d faces", cloud.name,
+              len(cloud.points_m), len(v), len(f))
+    return MeshSurface(v, f, name=f"{cloud.name}_bpa")
+
+
+class QuadricPatches:
+    """Per-point local frames and height fields w = c . [1, u, v, u^2, uv, v^2].
+
+    origins_m: (M, 3) [m]; frames: (M, 3, 3) rows t1, t2, n; coeffs: (M, 6) in
+    units of ``scale_m`` (u, v, w are divided by it).
+    """
+
+    BLEND = 4
+
+    def __init__(self, origins_m: np.ndarray, frames: np.ndarray, coeffs: np.ndarray,
+                 scale_m: float, tree: cKDTree) -> None:
+        self.origins_m, self.frames, self.coeffs = origins_m, frames, coeffs
+        self.scale_m, self.tree = scale_m, tree
+
+    @classmethod
+    def fit(cls, points_m: np.ndarray, normals: np.ndarray, tree: cKDTree, spacing_m: float,
+            k: int) -> QuadricPatches:
+        frames = np.empty((len(points_m), 3, 3))
+        coeffs = np.empty((len(points_m), 6))
+        for start in range(0, len(points_m), 4096):
+            chunk = slice(start, start + 4096)
+            frames[chunk], coeffs[chunk] = _fit_chunk(points_m, normals, tree, points_m[chunk],
+                                                      spacing_m, k)
+        return cls(points_m, frames, coeffs, spacing_m, tree)
+
+    def project(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(points (N, 3) [m], normals (N, 3), distance to the nearest cloud point (N,) [m])."""
+        d, idx = self.tree.query(q, k=self.BLEND + 1)
+        w = np.clip(1.0 - (d[:, :-1] / np.maximum(d[:, -1:], 1e-300)) ** 2, 0.0, None) ** 2
+        w = (w + 1e-12) / (w + 1e-12).sum(axis=1, keepdims=True)
+        idx = idx[:, :-1]
+        fr, c, o = self.frames[idx], self.coeffs[idx], self.origins_m[idx]
+        local = np.einsum("nbij,nbj->nbi", fr, q[:, None, :] - o) / self.scale_m
+        u, v = local[..., 0], local[..., 1]
+        h = c[..., 0] + c[..., 1] * u + c[..., 2] * v + c[..., 3] * u * u + c[..., 4] * u * v \
+            + c[..., 5] * v * v
+        hu = c[..., 1] + 2 * c[..., 3] * u + c[..., 4] * v
+        hv = c[..., 2] + c[..., 4] * u + 2 * c[..., 5] * v
+        pts = o + self.scale_m * (u[..., None] * fr[:, :, 0] + v[..., None] * fr[:, :, 1]
+                                  + h[..., None] * fr[:, :, 2])
+        nrm = fr[:, :, 2] - hu[..., None] * fr[:, :, 0] - hv[..., None] * fr[:, :, 1]
+        nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+        p = np.einsum("nb,nbi->ni", w, pts)
+        n = np.einsum("nb,nbi->ni", w, nrm)
+        return p, n / np.linalg.norm(n, axis=1, keepdims=True), d[:, 0]
+
+
+def _fit_chunk(points_m: np.ndarray, normals: np.ndarray, tree: cKDTree, centres_m: np.ndarray,
+               spacing_m: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+    d, idx = tree.query(centres_m, k=k)
+    w = np.exp(-((d / (3.0 * spacing_m)) ** 2))
+    _, n = fit_planes(points_m, normals, idx, w)
+    t1 = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.cross(n, t1)
+    frames = np.stack([t1, t2, n], axis=1)
+    local = np.einsum("mij,mkj->mki", frames, points_m[idx] - centres_m[:, None, :]) / spacing_m
+    u, v, h = local[..., 0], local[..., 1], local[..., 2]
+    a = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=-1)
+    aw = a * w[..., None]
+    ata = np.transpose(aw, (0, 2, 1)) @ a + 1e-9 * np.eye(6)
+    atb = np.einsum("mki,mk->mi", aw, h)
+    return frames, np.linalg.solve(ata, atb[..., None])[..., 0]

@@ -1,0 +1,248 @@
+"""The belief world: the planning scene the robot believes in.
+
+Built from estimates, never from the plant's ground truth: pens where
+perception (or the rack prior) put them, the target where it was detected, the
+held pen attached at the *assumed* grasp. IK, forward kinematics and collision
+checks run here. Planners get it as callables (``is_valid(q)``, ``ik(pose)``).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pybullet as p
+
+from drawbot.config.scene import SceneConfig
+from drawbot.errors import PlanningFailed
+from drawbot.geometry import Pose
+from sim import bodies
+from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK, Panda
+from sim.world import World
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """The held pen as the belief assumes it: T_tcp_pen."""
+
+    pen: str
+    T_tcp_pen: Pose
+
+
+class Belief:
+    """The robot's planning scene (a DIRECT client of its own)."""
+
+    def __init__(self, scene: SceneConfig, gui: bool = False) -> None:
+        self.scene = scene
+        self.world = World("belief", gui=gui)
+        c = self.world.client
+        self.table = bodies.spawn_table(c)
+        self.rack = bodies.spawn_rack(c, scene.rack, len(scene.pens), scene.pens)
+        self.pen_specs = {spec.name: spec for spec in scene.pens}
+        self.pens: dict[str, int] = {}
+        self.pen_estimates: dict[str, Pose] = {}
+        for i, spec in enumerate(scene.pens):
+            T = self.rack.slot_poses[i]
+            self.pens[spec.name] = bodies.spawn_pen(c, spec, T)
+            self.pen_estimates[spec.name] = T
+        self.target = bodies.spawn_target(c, scene.target)
+        self.panda = Panda(c, self_collision=True)
+        self.attachment: Attachment | None = None
+        self.obstacles = [self.table, self.rack.body_id, self.target.body_id]
+        self._ik_rng = np.random.default_rng(0)
+
+    # ---- scene updates -------------------------------------------------
+    def slot_pose(self, pen: str) -> Pose:
+        """The rack slot pose assigned to ``pen`` (the pen frame standing in it)."""
+        names = [s.name for s in self.scene.pens]
+        if pen not in names:
+            raise PlanningFailed(f"unknown pen '{pen}' (known: {', '.join(names)})")
+        return self.rack.slot_poses[names.index(pen)]
+
+    def set_pen_estimate(self, pen: str, T_world_pen: Pose) -> None:
+        self._require_pen(pen)
+        self.pen_estimates[pen] = T_world_pen
+        bodies.set_pen_pose(self.world.client, self.pens[pen], self.pen_specs[pen], T_world_pen)
+
+    def attach(self, pen: str, T_tcp_pen: Pose) -> None:
+        """The robot now holds ``pen`` at the assumed grasp ``T_tcp_pen``."""
+        self._require_pen(pen)
+        self.attachment = Attachment(pen, T_tcp_pen)
+        for link in GRIPPER_LINKS:
+            p.setCollisionFilterPair(self.panda.body, self.pens[pen], link, -1, 0,
+                                     physicsClientId=self.world.client)
+        self._update_attached()
+
+    def update_attachment(self, T_tcp_pen: Pose) -> None:
+        """Correct the assumed in-hand pose (after in-hand estimation)."""
+        if self.attachment is None:
+            raise PlanningFailed("no pen is attached")
+        self.attachment = Attachment(self.attachment.pen, T_tcp_pen)
+        self._update_attached()
+
+    def detach(self, T_world_pen: Pose | None = None) -> None:
+        """The robot let go of its pen; it now rests at ``T_world_pen`` (default: where it is)."""
+        if self.attachment is None:
+            return
+        pen = self.attachment.pen
+        T = T_world_pen or (self.panda.tcp_pose() @ self.attachment.T_tcp_pen)
+        self.attachment = None
+        for link in GRIPPER_LINKS:
+            p.setCollisionFilterPair(self.panda.body, self.pens[pen], link, -1, 1,
+                                     physicsClientId=self.world.client)
+        self.set_pen_estimate(pen, T)
+
+    def _require_pen(self, pen: str) -> None:
+        if pen not in self.pens:
+            raise PlanningFailed(f"unknown pen '{pen}' (known: {', '.join(self.pens)})")
+
+    def _update_attached(self) -> None:
+        if self.attachment is None:
+            return
+        a = self.attachment
+        T = self.panda.tcp_pose() @ a.T_tcp_pen
+        bodies.set_pen_pose(self.world.client, self.pens[a.pen], self.pen_specs[a.pen], T)
+
+    def set_gripper(self, per_finger_m: float) -> None:
+        """The finger opening collision checks assume (each finger, [m])."""
+        self.panda.set_fingers(per_finger_m)
+
+    # ---- kinematics ------------------------------------------------------
+    def set_q(self, q: npt.ArrayLike) -> None:
+        self.panda.set_q(q)
+        self._update_attached()
+
+    def fk(self, q: npt.ArrayLike) -> Pose:
+        """T_world_tcp at ``q`` (7,) [rad]."""
+        self.panda.set_q(q)
+        return self.panda.tcp_pose()
+
+    def ik(self, T_world_tcp: Pose, seed: npt.ArrayLike, *, tol_m: float = 2e-4,
+           tol_rad: float = 2e-3, restarts: int = 6) -> np.ndarray:
+        """Joint configuration (7,) placing the TCP at ``T_world_tcp``, near ``seed``.
+
+        PyBullet's damped-least-squares IK from the seed, refined by re-solving
+        from its own answer until FK agrees within ``tol_m`` / ``tol_rad``;
+        random restarts when the seed's branch fails or leaves the joint limits.
+        Raises PlanningFailed with the residual when no solution is found.
+        """
+        seed_q = np.asarray(seed, dtype=float)
+        best: tuple[float, np.ndarray] | None = None
+        for attempt in range(restarts + 1):
+            start = seed_q if attempt == 0 else self._random_q(seed_q, attempt)
+            q = self._solve_from(T_world_tcp, start)
+            if q is None:
+                continue
+            pose = self.fk(q)
+            err_p = pose.distance_to(T_world_tcp)
+            err_r = pose.angle_to(T_world_tcp)
+            if err_p <= tol_m and err_r <= tol_rad:
+                return q
+            score = err_p + 0.05 * err_r
+            if best is None or score < best[0]:
+                best = (score, q)
+        if best is None:
+            raise PlanningFailed(f"no IK solution within joint limits for TCP at {np.round(T_world_tcp.position, 4)}")
+        pose = self.fk(best[1])
+        raise PlanningFailed(
+            f"no IK solution for TCP at {np.round(T_world_tcp.position, 4)}: best residual "
+            f"{pose.distance_to(T_world_tcp) * 1e3:.1f} mm, {np.degrees(pose.angle_to(T_world_tcp)):.1f} deg"
+        )
+
+    def _random_q(self, seed_q: np.ndarray, attempt: int) -> np.ndarray:
+        spread = min(1.0, 0.3 * attempt)
+        lo, hi = self.panda.lower, self.panda.upper
+        return np.clip(seed_q + self._ik_rng.uniform(-spread, spread, size=7) * (hi - lo) / 2, lo, hi)
+
+    def _solve_from(self, T: Pose, start: np.ndarray) -> np.ndarray | None:
+        c = self.world.client
+        q = start.copy()
+        for _ in range(4):
+            self.panda.set_q(q)
+            sol = p.calculateInverseKinematics(
+                self.panda.body, TCP_LINK, T.position.tolist(), T.quaternion.tolist(),
+                maxNumIterations=200, residualThreshold=1e-7, physicsClientId=c)
+            q = np.array(sol[: len(ARM_JOINTS)])
+            pose = self.fk(q)
+            if pose.distance_to(T) < 5e-5 and pose.angle_to(T) < 5e-4:
+                break
+        # Revolute joints may come back outside their range by a turn.
+        for i in range(7):
+            while q[i] > self.panda.upper[i] and q[i] - 2 * np.pi >= self.panda.lower[i]:
+                q[i] -= 2 * np.pi
+            while q[i] < self.panda.lower[i] and q[i] + 2 * np.pi <= self.panda.upper[i]:
+                q[i] += 2 * np.pi
+        if not self.panda.within_limits(q, margin=0.0):
+            return None
+        return q
+
+    # ---- collisions -------------------------------------------------------
+    def collisions(self, q: npt.ArrayLike, ignore_pens: tuple[str, ...] = (),
+                   penetration_m: float = 0.0) -> list[str]:
+        """Names of colliding pairs at ``q``: self-collision, arm vs scene, held pen vs scene.
+
+        Contacts deeper than ``penetration_m`` count; pens in ``ignore_pens`` are skipped
+        (the pen about to be grasped, whose neighbourhood the open fingers enter).
+        """
+        c = self.world.client
+        self.set_q(q)
+        p.performCollisionDetection(physicsClientId=c)
+        ignored = {self.pens[n] for n in ignore_pens}
+        found: list[str] = []
+        robot = self.panda.body
+        for cp in p.getContactPoints(bodyA=robot, physicsClientId=c):
+            if cp[8] > -penetration_m:
+                continue
+            other = cp[2]
+            if other in ignored:
+                continue
+            found.append(f"{self._link_name(robot, cp[3])} vs {self._body_name(other, cp[4])}")
+        if self.attachment is not None:
+            held = self.pens[self.attachment.pen]
+            for cp in p.getContactPoints(bodyA=held, physicsClientId=c):
+                if cp[8] > -penetration_m or cp[2] in ignored:
+                    continue
+                if cp[2] == robot and cp[4] in GRIPPER_LINKS:
+                    continue
+                found.append(f"held pen '{self.attachment.pen}' vs {self._body_name(cp[2], cp[4])}")
+        return sorted(set(found))
+
+    def is_valid(self, q: npt.ArrayLike) -> bool:
+        return self.panda.within_limits(q, margin=0.0) and not self.collisions(q)
+
+    def first_collision_on_segment(self, q0: npt.ArrayLike, q1: npt.ArrayLike, step_rad: float = 0.02,
+                                   ignore_pens: tuple[str, ...] = ()) -> str | None:
+        """The first collision along the straight joint segment, as "at s=0.42: a vs b", or None."""
+        a, b = np.asarray(q0, float), np.asarray(q1, float)
+        n = max(2, int(np.ceil(np.max(np.abs(b - a)) / step_rad)) + 1)
+        for s in np.linspace(0.0, 1.0, n):
+            hits = self.collisions(a + s * (b - a), ignore_pens=ignore_pens)
+            if hits:
+                return f"at s={s:.2f}: {hits[0]}"
+        return None
+
+    def _link_name(self, body: int, link: int) -> str:
+        if link < 0:
+            return p.getBodyInfo(body, physicsClientId=self.world.client)[0].decode()
+        return p.getJointInfo(body, link, physicsClientId=self.world.client)[12].decode()
+
+    def _body_name(self, body: int, link: int) -> str:
+        if body == self.panda.body:
+            return self._link_name(body, link)
+        if body == self.table:
+            return "table"
+        if body == self.rack.body_id:
+            return "rack"
+        if body == self.target.body_id:
+            return "target"
+        for name, bid in self.pens.items():
+            if bid == body:
+                return f"pen '{name}'"
+        return f"body {body}"
+
+    def close(self) -> None:
+        self.world.close()

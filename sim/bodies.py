@@ -1,0 +1,280 @@
+"""Static and dynamic bodies of the drawing scene: table, pen rack, pens, target object.
+
+The rack lives in :mod:`sim.rack` and is re-exported here.
+
+World frame: origin at the robot base, z up, table top at z = 0. Every function
+takes an explicit pybullet client id. Lengths in m, masses in kg.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import logging
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+import trimesh
+from scipy.spatial import ConvexHull
+from scipy.spatial.transform import Rotation
+
+from drawbot.config.scene import PenSpec, TargetSpec
+from drawbot.errors import ConfigError
+from drawbot.geometry.pose import Pose
+from drawbot.pen_model import CollisionPart, TriangleMesh, pen_mesh, pen_parts
+from sim.rack import Rack, seat_depth, spawn_rack, yaw_pose
+
+__all__ = [
+    "BUNNY_HEIGHT", "Rack", "Target", "pen_inertial_frame", "pen_pose", "seat_depth",
+    "set_pen_pose", "spawn_pen", "spawn_rack", "spawn_table", "spawn_target", "wake",
+]
+
+log = logging.getLogger(__name__)
+
+#: Table top size (x, y) [m] and the x of its centre: the robot base sits 0.25 m from the -x edge.
+TABLE_SIZE = (1.5, 1.0)
+TABLE_CENTRE_X = 0.5
+_TABLE_URDF_TOP = 0.625  # top of table/table.urdf above its base frame
+
+#: Height [m] of the Stanford bunny at ``scale`` = 1.
+BUNNY_HEIGHT = 0.15
+_MESH_DIR: Path | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Target:
+    """The object to draw on: ``mesh`` in the object frame, ``T_world_object`` its pose.
+
+    The object frame has its origin at the centre of the footprint on the table
+    (z = 0 at the lowest point), z up, yawed by the spec's ``yaw``.
+    """
+
+    body_id: int
+    mesh: TriangleMesh
+    T_world_object: Pose
+
+
+def spawn_table(client: int) -> int:
+    """pybullet_data's table, top at z = 0, spanning x ∈ [-0.25, 1.25], y ∈ [-0.5, 0.5] [m]."""
+    return p.loadURDF(
+        str(Path(pybullet_data.getDataPath()) / "table" / "table.urdf"),
+        basePosition=[TABLE_CENTRE_X, 0.0, -_TABLE_URDF_TOP],
+        useFixedBase=True,
+        physicsClientId=client,
+    )
+
+
+def _cache_dir() -> Path:
+    global _MESH_DIR
+    if _MESH_DIR is None:
+        _MESH_DIR = Path(tempfile.mkdtemp(prefix="drawbot-meshes-"))
+    return _MESH_DIR
+
+
+def _write_obj(lines: list[str]) -> str:
+    """Write OBJ ``lines`` to the per-process cache (named by content); returns the path."""
+    text = "\n".join(lines) + "\n"
+    path = _cache_dir() / f"{hashlib.sha1(text.encode()).hexdigest()[:20]}.obj"
+    if not path.exists():
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return str(path)
+
+
+def _hull_file(vertices: np.ndarray) -> str:
+    """An OBJ file of the convex hull of ``vertices`` (K, 3)."""
+    hull = ConvexHull(vertices)
+    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in vertices]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in hull.simplices]
+    return _write_obj(lines)
+
+
+def _mesh_file(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> str:
+    """An OBJ file with per-vertex ``normals``: pybullet's EGL renderer only draws meshes
+    loaded from files (in-memory ``vertices=`` visuals come out empty)."""
+    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in vertices]
+    lines += [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in normals]
+    lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in np.asarray(faces) + 1]
+    return _write_obj(lines)
+
+
+def _compound(client: int, parts: list[CollisionPart]) -> int:
+    kinds = {"cylinder": p.GEOM_CYLINDER, "box": p.GEOM_BOX, "hull": p.GEOM_MESH}
+    return p.createCollisionShapeArray(
+        [kinds[part.kind] for part in parts],
+        radii=[part.radius for part in parts],
+        halfExtents=[list(part.half_extents) for part in parts],
+        lengths=[part.length for part in parts],
+        fileNames=[_hull_file(part.vertices) if part.vertices is not None else ""
+                   for part in parts],
+        meshScales=[[1.0, 1.0, 1.0]] * len(parts),
+        collisionFramePositions=[part.T_pen_part.position.tolist() for part in parts],
+        collisionFrameOrientations=[part.T_pen_part.quaternion.tolist() for part in parts],
+        physicsClientId=client,
+    )
+
+
+def _flat_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:
+    """A visual shape of ``mesh`` with one normal per face (sharp edges render sharp)."""
+    tri = mesh.vertices[mesh.faces].reshape(-1, 3)
+    normals = np.repeat(mesh.face_normals, 3, axis=0)
+    path = _mesh_file(tri, np.arange(len(tri)).reshape(-1, 3), normals)
+    return p.createVisualShape(p.GEOM_MESH, fileName=path, meshScale=[1.0, 1.0, 1.0],
+                               rgbaColor=list(colour), physicsClientId=client)
+
+
+@functools.lru_cache(maxsize=64)
+def pen_inertial_frame(spec: PenSpec) -> tuple[Pose, np.ndarray]:
+    """T_pen_com (centre of mass, principal axes) and the principal moments (3,) [kg·m²].
+
+    Uniform density over the pen mesh. Each principal axis is the one nearest
+    to the pen axis of the same index, with a non-negative component along it.
+    """
+    com, inertia = pen_mesh(spec).mass_properties(spec.mass)
+    moments, axes = np.linalg.eigh(inertia)
+    nearest = np.abs(axes).argmax(axis=0)
+    if len(set(nearest.tolist())) == 3:
+        order = np.argsort(nearest)
+        moments, axes = moments[order], axes[:, order]
+    axes = axes * np.where(np.diag(axes) < 0, -1.0, 1.0)[None, :]
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    return Pose.from_rotation(com, Rotation.from_matrix(axes)), moments
+
+
+def spawn_pen(client: int, spec: PenSpec, T_world_pen: Pose, allow_sleep: bool = True) -> int:
+    """A dynamic pen: visual = :func:`pen_mesh`, collision = compound of :func:`pen_parts`.
+
+    The body's base frame is its centre-of-mass frame; use :func:`pen_pose` and
+    :func:`set_pen_pose` to read and write T_world_pen. With ``allow_sleep`` the
+    pen may deactivate once at rest (a pen in the rack then costs no solver
+    time and cannot creep); contact with a moving body, a constraint to one,
+    :func:`set_pen_pose` or :func:`wake` wake it.
+    """
+    T_pen_com, moments = pen_inertial_frame(spec)
+    col = _compound(client, pen_parts(spec))
+    vis = _flat_visual(client, pen_mesh(spec), spec.colour)
+    body = p.createMultiBody(spec.mass, col, vis, *T_world_pen.as_tuple(),
+                             baseInertialFramePosition=T_pen_com.position.tolist(),
+                             baseInertialFrameOrientation=T_pen_com.quaternion.tolist(),
+                             physicsClientId=client)
+    p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, spinningFriction=1e-4,
+                     rollingFriction=1e-5, localInertiaDiagonal=moments.tolist(),
+                     physicsClientId=client)
+    if allow_sleep:
+        p.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
+                         physicsClientId=client)
+    set_pen_pose(client, body, spec, T_world_pen)
+    return body
+
+
+def wake(client: int, body_id: int) -> None:
+    """Wake a sleeping body so the next step simulates it."""
+    p.changeDynamics(body_id, -1, activationState=p.ACTIVATION_STATE_WAKE_UP,
+                     physicsClientId=client)
+
+
+def pen_pose(client: int, body_id: int, spec: PenSpec) -> Pose:
+    """T_world_pen (apex frame) of a pen body spawned by :func:`spawn_pen`."""
+    pos, quat = p.getBasePositionAndOrientation(body_id, physicsClientId=client)
+    T_pen_com, _ = pen_inertial_frame(spec)
+    return Pose(pos, quat) @ T_pen_com.inverse()
+
+
+def set_pen_pose(client: int, body_id: int, spec: PenSpec, T_world_pen: Pose) -> None:
+    """Teleport the pen so its apex frame is ``T_world_pen``; velocities are zeroed."""
+    T_pen_com, _ = pen_inertial_frame(spec)
+    p.resetBasePositionAndOrientation(body_id, *(T_world_pen @ T_pen_com).as_tuple(),
+                                      physicsClientId=client)
+    p.resetBaseVelocity(body_id, [0, 0, 0], [0, 0, 0], physicsClientId=client)
+    wake(client, body_id)
+
+
+def _primitive_mesh(spec: TargetSpec) -> TriangleMesh:
+    """The target's surface in the object frame (footprint centre at the origin, z up)."""
+    if spec.shape == "cylinder":
+        m = trimesh.creation.cylinder(radius=spec.radius, height=spec.height, sections=128)
+    elif spec.shape == "box":
+        m = trimesh.creation.box(extents=spec.size)
+    elif spec.shape == "sphere":
+        m = trimesh.creation.icosphere(subdivisions=5, radius=spec.radius)
+    else:
+        m = _load_mesh(spec)
+    v = np.asarray(m.vertices, dtype=float)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    v = v - np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2]])
+    return TriangleMesh(v, np.asarray(m.faces))
+
+
+def _load_mesh(spec: TargetSpec) -> trimesh.Trimesh:
+    """The bunny (stood upright, ``BUNNY_HEIGHT`` × scale tall) or a z-up mesh file × scale."""
+    if spec.shape == "bunny":
+        path = Path(pybullet_data.getDataPath()) / "bunny.obj"
+    else:
+        if not spec.mesh:
+            raise ConfigError("target.mesh: a mesh target needs a file name")
+        path = Path(spec.mesh)
+        if not path.is_file():
+            raise ConfigError(f"target.mesh: no such file {str(path)!r}")
+    try:
+        m = trimesh.load(path, force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many kinds on bad files
+        raise ConfigError(f"target.mesh: cannot read {str(path)!r}: {exc}") from exc
+    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
+        raise ConfigError(f"target.mesh: {str(path)!r} holds no triangles")
+    if spec.shape == "bunny":
+        # bunny.obj is y-up: turn +y to +z, then scale to BUNNY_HEIGHT.
+        m.apply_transform(trimesh.transformations.rotation_matrix(0.5 * np.pi, [1, 0, 0]))
+        m.apply_scale(BUNNY_HEIGHT / float(np.ptp(m.vertices[:, 2])))
+    m.apply_scale(spec.scale)
+    return m
+
+
+def spawn_target(client: int, spec: TargetSpec) -> Target:
+    """A static target resting on the table at ``spec.position`` turned by ``spec.yaw``.
+
+    Cylinder (axis vertical), box and sphere collide as exact primitives;
+    the bunny and mesh files as a static concave triangle mesh. The visual is
+    always ``Target.mesh``, so what the camera sees is the ground-truth surface.
+    """
+    if spec.scale <= 0:
+        raise ConfigError(f"target.scale must be positive, got {spec.scale}")
+    mesh = _primitive_mesh(spec)
+    T_world_object = yaw_pose(spec.position[0], spec.position[1], 0.0, spec.yaw)
+    lo, hi = mesh.bounds
+    if spec.shape == "cylinder":
+        col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.height,
+                                     collisionFramePosition=[0, 0, 0.5 * spec.height],
+                                     physicsClientId=client)
+    elif spec.shape == "box":
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.5 * s for s in spec.size],
+                                     collisionFramePosition=[0, 0, 0.5 * spec.size[2]],
+                                     physicsClientId=client)
+    elif spec.shape == "sphere":
+        col = p.createCollisionShape(p.GEOM_SPHERE, radius=spec.radius,
+                                     collisionFramePosition=[0, 0, spec.radius],
+                                     physicsClientId=client)
+    else:
+        col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
+                                     indices=mesh.faces.reshape(-1).tolist(),
+                                     flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=client)
+    vis = _smooth_visual(client, mesh, spec.colour)
+    body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
+    p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
+    log.debug("target %s: %d faces, height %.4f m", spec.shape, len(mesh.faces), hi[2] - lo[2])
+    return Target(body_id=body, mesh=mesh, T_world_object=T_world_object)
+
+
+def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:
+    """A visual shape of ``mesh``: smooth vertex normals, faces sharper than 45° kept sharp."""
+    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    sm = trimesh.graph.smooth_shade(tm, angle=np.radians(45.0))
+    path = _mesh_file(np.asarray(sm.vertices), np.asarray(sm.faces),
+                      np.asarray(sm.vertex_normals))
+    return p.createVisualShape(p.GEOM_MESH, fileName=path, meshScale=[1.0, 1.0, 1.0],
+                               rgbaColor=list(colour), physicsClientId=client)

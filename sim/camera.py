@@ -1,0 +1,221 @@
+"""A simulated depth camera: pybullet renders, numpy back-projects to a world point cloud.
+
+Renderers. pybullet's EGL plugin (Mesa llvmpipe, no display needed) is about
+3× faster than the software TinyRenderer, but has two quirks:
+
+* it only draws bodies created *after* it was loaded on that client, so call
+  :func:`load_egl_renderer` right after connecting, before spawning anything;
+* once loaded on a client it serves every ``getCameraImage`` call there, so a
+  client has one renderer: EGL or TinyRenderer, never both.
+
+The plugin is per client: loading it on the plant client leaves a second
+(belief) client in the same process untouched, and loading it again on a new
+client after an earlier one disconnected works.
+
+Frames: ``T_world_camera`` is the optical frame (x right, y down, z along the
+view). Pixel (u, v) has its centre at column u, row v (row 0 at the top).
+"""
+
+from __future__ import annotations
+
+import logging
+import pkgutil
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+from drawbot.config.scene import CameraSpec
+from drawbot.errors import ConfigError
+from drawbot.geometry.pose import Pose
+from drawbot.perception.cloud import PointCloud
+
+log = logging.getLogger(__name__)
+
+#: User-data key of the marker body that records, inside the physics server itself, that
+#: the EGL plugin is loaded there (client ids are reused after a disconnect, so a table in
+#: this process could not tell a new server from an old one).
+_EGL_MARKER_KEY = "drawbot.egl_renderer"
+
+
+def egl_available() -> bool:
+    """Whether pybullet's EGL renderer plugin is installed."""
+    return pkgutil.get_loader("eglRenderer") is not None
+
+
+def load_egl_renderer(client: int) -> bool:
+    """Load the EGL renderer plugin on ``client``; True when it is (or already was) loaded.
+
+    Must be called before any body is created on the client (the plugin does
+    not see earlier bodies); raises :class:`ConfigError` otherwise. Adds one
+    marker body (no shape, no mass) that records the plugin in the server.
+    """
+    if egl_loaded(client):
+        return True
+    loader = pkgutil.get_loader("eglRenderer")
+    if loader is None:
+        return False
+    n_bodies = p.getNumBodies(physicsClientId=client)
+    if n_bodies > 0:
+        raise ConfigError("the EGL renderer must be loaded before any body is created "
+                          f"(client {client} already has {n_bodies})")
+    plugin = p.loadPlugin(loader.get_filename(), "_eglRendererPlugin",  # type: ignore[attr-defined]
+                          physicsClientId=client)
+    if plugin < 0:
+        log.warning("loading the EGL renderer plugin failed on client %d", client)
+        return False
+    marker = p.createMultiBody(0.0, -1, -1, physicsClientId=client)
+    p.addUserData(marker, _EGL_MARKER_KEY, str(plugin), physicsClientId=client)
+    return True
+
+
+def egl_loaded(client: int) -> bool:
+    """Whether :func:`load_egl_renderer` loaded the plugin on this client's server."""
+    if not p.isConnected(physicsClientId=client) or p.getNumBodies(physicsClientId=client) == 0:
+        return False
+    marker = p.getBodyUniqueId(0, physicsClientId=client)
+    return p.getUserDataId(marker, _EGL_MARKER_KEY, physicsClientId=client) >= 0
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics [px]: focal lengths, principal point, image size."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    @staticmethod
+    def from_spec(spec: CameraSpec) -> Intrinsics:
+        """From the spec; zero ``fx``/``fy`` derive from ``fov_y``, zero ``cx``/``cy`` centre."""
+        if spec.width < 1 or spec.height < 1:
+            raise ConfigError(f"camera image size must be positive, got {spec.width}x{spec.height}")
+        fy = spec.fy or 0.5 * spec.height / np.tan(0.5 * spec.fov_y)
+        fx = spec.fx or fy
+        cx = spec.cx or 0.5 * (spec.width - 1)
+        cy = spec.cy or 0.5 * (spec.height - 1)
+        return Intrinsics(float(fx), float(fy), float(cx), float(cy), spec.width, spec.height)
+
+    def projection_matrix(self, near: float, far: float) -> np.ndarray:
+        """The OpenGL projection (4, 4) that maps pixel centres as these intrinsics do."""
+        W, H = self.width, self.height
+        P = np.zeros((4, 4))
+        P[0, 0] = 2 * self.fx / W
+        P[0, 2] = 1 - (2 * self.cx + 1) / W
+        P[1, 1] = 2 * self.fy / H
+        P[1, 2] = (2 * self.cy + 1) / H - 1
+        P[2, 2] = -(far + near) / (far - near)
+        P[2, 3] = -2 * far * near / (far - near)
+        P[3, 2] = -1.0
+        return P
+
+
+def camera_pose(spec: CameraSpec) -> Pose:
+    """T_world_camera (optical frame) looking from ``position`` at ``look_at`` with ``up``."""
+    eye = np.asarray(spec.position, dtype=float)
+    z = np.asarray(spec.look_at, dtype=float) - eye
+    if np.linalg.norm(z) < 1e-9:
+        raise ConfigError("camera position and look_at must differ")
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(spec.up, dtype=float))
+    if np.linalg.norm(x) < 1e-9:
+        raise ConfigError("camera up must not be parallel to the viewing direction")
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, y, z])
+    T[:3, 3] = eye
+    return Pose.from_matrix(T)
+
+
+class DepthCamera:
+    """A fixed depth camera on ``client`` that captures noisy world-frame point clouds.
+
+    ``renderer`` in the spec: ``"egl"`` requires the EGL plugin (loaded here if
+    the client has no bodies yet), ``"tiny"`` requires it absent, ``"auto"``
+    takes EGL when loaded or loadable, else TinyRenderer. ``renderer_name``
+    says which one is in use: ``"egl"``, ``"tiny"`` or, on a GUI client,
+    ``"gui_opengl"``. Noise: Gaussian along each ray, sigma
+    ``spec.depth_noise_sigma`` [m], drawn from ``rng``.
+    """
+
+    def __init__(self, client: int, spec: CameraSpec, rng: np.random.Generator) -> None:
+        if not spec.near > 0 or not spec.far > spec.near:
+            raise ConfigError(f"camera needs 0 < near < far, got near={spec.near} far={spec.far}")
+        self.client = client
+        self.spec = spec
+        self.rng = rng
+        self.intrinsics = Intrinsics.from_spec(spec)
+        self.T_world_camera = camera_pose(spec)
+        self.renderer_name = self._choose_renderer(spec.renderer)
+        gl_from_cv = np.diag([1.0, -1.0, -1.0, 1.0])
+        view = gl_from_cv @ self.T_world_camera.inverse().matrix()
+        self._view = view.T.reshape(-1).tolist()  # pybullet takes column-major matrices
+        proj = self.intrinsics.projection_matrix(spec.near, spec.far)
+        self._proj = proj.T.reshape(-1).tolist()
+        u, v = np.meshgrid(np.arange(spec.width), np.arange(spec.height))
+        k = self.intrinsics
+        rays_cam = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones(u.shape)], -1)
+        # Per pixel: the world-frame ray scaled to unit camera z, and 1 / its length.
+        self._rays_world = (rays_cam.reshape(-1, 3) @ self.T_world_camera.R.T)
+        self._inv_ray_len = 1.0 / np.linalg.norm(rays_cam.reshape(-1, 3), axis=1)
+        self.last_capture_s = 0.0
+
+    def _choose_renderer(self, wanted: str) -> str:
+        if wanted not in ("auto", "egl", "tiny"):
+            raise ConfigError(f"camera.renderer must be auto, egl or tiny, got {wanted!r}")
+        if p.getConnectionInfo(physicsClientId=self.client).get("connectionMethod") == p.GUI:
+            if wanted == "tiny":
+                return "tiny"
+            return "gui_opengl"  # the GUI's own OpenGL context renders camera images
+        if egl_loaded(self.client):
+            if wanted == "tiny":
+                raise ConfigError("camera.renderer 'tiny': the EGL plugin is loaded on this "
+                                  "client and serves every image")
+            return "egl"
+        if wanted == "tiny":
+            return "tiny"
+        if (egl_available() and p.getNumBodies(physicsClientId=self.client) == 0
+                and load_egl_renderer(self.client)):
+            return "egl"
+        if wanted == "egl":
+            raise ConfigError("camera.renderer 'egl': the EGL plugin is not available or was "
+                              "not loaded before the scene was built (see load_egl_renderer)")
+        log.warning("depth camera on client %d uses the slower TinyRenderer: call "
+                    "sim.camera.load_egl_renderer(client) before building the scene for EGL",
+                    self.client)
+        return "tiny"
+
+    def render(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Raw images: RGB (H, W, 3) uint8, metric depth z (H, W) [m] (inf = background), seg."""
+        W, H = self.spec.width, self.spec.height
+        tiny = self.renderer_name == "tiny"
+        renderer = p.ER_TINY_RENDERER if tiny else p.ER_BULLET_HARDWARE_OPENGL
+        _, _, rgba, depth, seg = p.getCameraImage(
+            W, H, self._view, self._proj, renderer=renderer, shadow=0,
+            physicsClientId=self.client)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(H, W, 4)[:, :, :3]
+        d = np.asarray(depth, dtype=np.float64).reshape(H, W)
+        seg_img = np.asarray(seg).reshape(H, W)
+        n, f = self.spec.near, self.spec.far
+        z = f * n / (f - (f - n) * d)
+        z[(d >= 1.0 - 1e-6) | (seg_img < 0)] = np.inf
+        return rgb, z, seg_img
+
+    def capture(self) -> PointCloud:
+        """One noisy point cloud of everything in view, world frame (background dropped)."""
+        t0 = time.perf_counter()
+        rgb, z_img, _ = self.render()
+        valid = np.flatnonzero(np.isfinite(z_img.reshape(-1)))
+        z = z_img.reshape(-1)[valid]
+        if self.spec.depth_noise_sigma > 0:
+            noise = self.rng.standard_normal(len(z)) * self.spec.depth_noise_sigma
+            z = z + noise * self._inv_ray_len[valid]
+        points = self._rays_world[valid] * z[:, None] + self.T_world_camera.position
+        colours = rgb.reshape(-1, 3)[valid] * (1.0 / 255.0)
+        self.last_capture_s = time.perf_counter() - t0
+        return PointCloud(points, colours, self.T_world_camera)

@@ -1,0 +1,297 @@
+"""The plant: the physical world, with ground truth, faults and sensors.
+
+Skills never read this module's state directly; they act through
+:class:`sim.robot.RobotInterface` and :class:`sim.camera.DepthCamera`. Only the
+evaluator (metrics, tests) reads ground truth (``true_*`` methods).
+
+Grasping. Closing the fingers on a pen is simulated with contact physics (the
+fingers centre and push the pen). Once both fingers press the same pen and have
+stopped, the grip is made rigid by a fixed constraint from the hand to the pen
+at their current relative pose (pure friction lets a pressed pen turn in the
+hand, see PROBES.md). The paper's error source (1) — the pen shifting in the
+hand — is added as a seeded displacement: once the pen is clear of the rack, it
+slides along its axis and tilts about the grasp point, blended in over 0.2 s.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pybullet as p
+from scipy.spatial.transform import Rotation, Slerp
+
+from drawbot.config.scene import FaultsConfig, SceneConfig
+from drawbot.geometry import Pose
+from sim import bodies
+from sim.camera import DepthCamera, load_egl_renderer
+from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
+                       HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
+from sim.world import World
+
+log = logging.getLogger(__name__)
+
+SETTLE_S = 0.5
+DISPLACEMENT_BLEND_S = 0.2
+CLEAR_STEPS = 6
+
+
+@dataclass(frozen=True)
+class GraspDisplacement:
+    """The sampled in-hand fault: ``axial_m`` along the pen axis, ``tilt_rad`` about ``tilt_axis`` (pen frame)."""
+
+    axial_m: float
+    tilt_rad: float
+    tilt_axis: tuple[float, float, float]
+
+
+@dataclass
+class _Hold:
+    pen: str
+    constraint: int
+    T_comhand_compen: Pose  # as closed by physics
+    displacement: GraspDisplacement
+    T_target: Pose  # after the displacement
+    blend: float = 0.0  # 0 → physics pose, 1 → displaced pose
+    clear_steps: int = 0
+    displaced: bool = False
+
+
+class Plant:
+    """The simulated physical world: Panda, table, rack with pens, target, depth camera."""
+
+    def __init__(self, scene: SceneConfig, faults: FaultsConfig, seed: int = 0,
+                 gui: bool = False) -> None:
+        self.scene = scene
+        self.faults = faults
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.world = World("plant", gui=gui)
+        c = self.client = self.world.client
+        # EGL renders only bodies created after it is loaded: load it before the scene.
+        if scene.camera.renderer != "tiny":
+            load_egl_renderer(c)
+        self.rate_hz = float(scene.plant.rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        p.setTimeStep(self.dt, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=scene.plant.solver_iterations, physicsClientId=c)
+        self.table = bodies.spawn_table(c)
+        self.rack = bodies.spawn_rack(c, scene.rack, len(scene.pens), scene.pens)
+        self.pen_specs = {spec.name: spec for spec in scene.pens}
+        self.pens: dict[str, int] = {}
+        for i, spec in enumerate(scene.pens):
+            self.pens[spec.name] = bodies.spawn_pen(c, spec, self.rack.slot_poses[i])
+        self.target = bodies.spawn_target(c, scene.target)
+        self.panda = Panda(c, self_collision=False)
+        self._setup_gripper()
+        p.enableJointForceTorqueSensor(self.panda.body, HAND_JOINT, True, physicsClientId=c)
+        self.camera = DepthCamera(c, scene.camera, np.random.default_rng([seed, 1]))
+        self.sim_time = 0.0
+        self.steps = 0
+        self._q_cmd = np.array(self.panda.q())
+        self._qd_cmd = np.zeros(7)
+        self._finger_cmd = FINGER_MAX
+        self._finger_force = scene.plant.gripper_force
+        self._closing = False
+        self._hold: _Hold | None = None
+        self._grip_candidate_steps = 0
+        self.grip_log: list[dict[str, float | str]] = []
+        self.command_arm(self._q_cmd)
+        self.step(int(SETTLE_S * self.rate_hz))
+
+    # ---- set-up -----------------------------------------------------------
+    def _setup_gripper(self) -> None:
+        c, body = self.client, self.panda.body
+        # Couple the fingers so they close symmetrically (see PROBES.md).
+        gear = p.createConstraint(body, FINGER_JOINTS[0], body, FINGER_JOINTS[1], p.JOINT_GEAR,
+                                  [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        p.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50, physicsClientId=c)
+        for link in FINGER_LINKS:
+            p.changeDynamics(body, link, lateralFriction=1.2, spinningFriction=0.01,
+                             rollingFriction=0.0, contactStiffness=1e5, contactDamping=1e3,
+                             physicsClientId=c)
+
+    # ---- commands (reached through sim.robot.RobotInterface) ---------------
+    def command_arm(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
+        self._q_cmd = np.asarray(q, dtype=float).copy()
+        self._qd_cmd = np.zeros(7) if qd is None else np.asarray(qd, dtype=float).copy()
+        p.setJointMotorControlArray(
+            self.panda.body, list(ARM_JOINTS), p.POSITION_CONTROL,
+            targetPositions=self._q_cmd.tolist(), targetVelocities=self._qd_cmd.tolist(),
+            forces=self.panda.max_force.tolist(), positionGains=[0.2] * 7, velocityGains=[1.0] * 7,
+            physicsClientId=self.client)
+
+    def command_gripper(self, per_finger_m: float, force_n: float) -> None:
+        """Drive each finger to ``per_finger_m`` with at most ``force_n`` [N]."""
+        self._finger_cmd = float(np.clip(per_finger_m, 0.0, FINGER_MAX))
+        self._finger_force = float(force_n)
+        opening = self._finger_cmd > self.panda.finger_positions().mean() + 1e-4
+        if opening and self._hold is not None:
+            self._release()
+        self._closing = not opening
+        self._grip_candidate_steps = 0
+        for j in FINGER_JOINTS:
+            p.setJointMotorControl2(self.panda.body, j, p.POSITION_CONTROL, targetPosition=self._finger_cmd,
+                                    force=self._finger_force, maxVelocity=0.1, physicsClientId=self.client)
+
+    # ---- stepping ---------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        for _ in range(int(n)):
+            p.stepSimulation(physicsClientId=self.client)
+            self.steps += 1
+            self.sim_time = self.steps * self.dt
+            if self._hold is None and self._closing:
+                self._try_grip()
+            elif self._hold is not None:
+                self._update_hold()
+
+    # ---- grasp model ------------------------------------------------------
+    def _finger_contacts(self) -> set[int]:
+        touched: list[set[int]] = []
+        for link in FINGER_LINKS:
+            pts = p.getContactPoints(bodyA=self.panda.body, linkIndexA=link, physicsClientId=self.client)
+            touched.append({cp[2] for cp in pts if cp[2] in self.pens.values() and cp[9] > 0.05})
+        return touched[0] & touched[1]
+
+    def _try_grip(self) -> None:
+        common = self._finger_contacts()
+        moving = np.max(np.abs([s[1] for s in p.getJointStates(self.panda.body, list(FINGER_JOINTS),
+                                                                physicsClientId=self.client)]))
+        if not common or moving > 2e-3:
+            self._grip_candidate_steps = 0
+            return
+        self._grip_candidate_steps += 1
+        if self._grip_candidate_steps < 4:
+            return
+        body = next(iter(common))
+        name = next(n for n, b in self.pens.items() if b == body)
+        self._grip(name)
+
+    def _grip(self, pen: str) -> None:
+        c, body = self.client, self.pens[pen]
+        T_w_comhand = self.panda.link_com_pose(HAND_LINK)
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=c)
+        T_w_compen = Pose(pos, orn)
+        T_ch_cp = T_w_comhand.inverse() @ T_w_compen
+        cid = p.createConstraint(self.panda.body, HAND_LINK, body, -1, p.JOINT_FIXED, [0, 0, 0],
+                                 T_ch_cp.position.tolist(), [0, 0, 0], T_ch_cp.quaternion.tolist(),
+                                 physicsClientId=c)
+        p.changeConstraint(cid, maxForce=self.scene.plant.grasp_hold_force, physicsClientId=c)
+        for link in GRIPPER_LINKS:
+            p.setCollisionFilterPair(self.panda.body, body, link, -1, 0, physicsClientId=c)
+        # The fingers stay where they closed on the barrel (their collisions with the pen are
+        # off now: the constraint holds it).
+        for j, pos in zip(FINGER_JOINTS, self.panda.finger_positions()):
+            p.setJointMotorControl2(self.panda.body, j, p.POSITION_CONTROL, targetPosition=float(pos),
+                                    force=self._finger_force, physicsClientId=c)
+        disp = self._sample_displacement()
+        T_target = self._displaced(pen, T_ch_cp, disp)
+        self._hold = _Hold(pen=pen, constraint=cid, T_comhand_compen=T_ch_cp, displacement=disp,
+                           T_target=T_target)
+        self.grip_log.append({"pen": pen, "sim_time": round(self.sim_time, 4),
+                              "axial_mm": round(disp.axial_m * 1e3, 3),
+                              "tilt_deg": round(float(np.degrees(disp.tilt_rad)), 3)})
+        log.debug("gripped %s; pending displacement %s", pen, disp)
+
+    def _sample_displacement(self) -> GraspDisplacement:
+        f = self.faults.grasp
+        axial = float(self.rng.uniform(-f.axial, f.axial)) if f.axial > 0 else 0.0
+        tilt = float(self.rng.uniform(0.0, f.tilt)) if f.tilt > 0 else 0.0
+        phi = float(self.rng.uniform(0.0, 2 * np.pi))
+        return GraspDisplacement(axial, tilt, (float(np.cos(phi)), float(np.sin(phi)), 0.0))
+
+    def _displaced(self, pen: str, T_ch_cp: Pose, d: GraspDisplacement) -> Pose:
+        """T_comhand_compen after sliding ``d.axial_m`` and tilting about the grasp point."""
+        body = self.pens[pen]
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        T_pen_com = self.true_pen_pose(pen).inverse() @ Pose(pos, orn)  # constant for a rigid body
+        T_ch_pen = T_ch_cp @ T_pen_com.inverse()
+        # Grasp point: the point of the pen axis nearest the TCP, in the pen frame.
+        T_hand_tcp = self.panda.link_com_pose(HAND_LINK).inverse() @ self.panda.link_pose(TCP_LINK)
+        tcp_in_pen = T_ch_pen.inverse().apply(T_hand_tcp.position)
+        pivot = np.array([0.0, 0.0, float(tcp_in_pen[2])])
+        R = Rotation.from_rotvec(np.asarray(d.tilt_axis) * d.tilt_rad)
+        # In the pen frame: rotate about the pivot, then slide along the (new) axis.
+        shift = Pose(pivot + R.apply(-pivot) + R.apply([0.0, 0.0, d.axial_m]), R.as_quat())
+        return T_ch_pen @ shift @ T_pen_com
+
+    def _update_hold(self) -> None:
+        h = self._hold
+        assert h is not None
+        c = self.client
+        if not h.displaced:
+            body = self.pens[h.pen]
+            touching = [cp for cp in p.getContactPoints(bodyA=body, physicsClientId=c)
+                        if cp[2] != self.panda.body]
+            h.clear_steps = 0 if touching else h.clear_steps + 1
+            if h.clear_steps >= CLEAR_STEPS:
+                h.displaced = True
+        if h.displaced and h.blend < 1.0:
+            h.blend = min(1.0, h.blend + 1.0 / max(1.0, DISPLACEMENT_BLEND_S * self.rate_hz))
+            a, b = h.T_comhand_compen, h.T_target
+            pos = (1 - h.blend) * a.position + h.blend * b.position
+            q = Slerp([0.0, 1.0], Rotation.from_quat([a.quaternion, b.quaternion]))([h.blend])[0].as_quat()
+            self._set_hold_pose(h, Pose(pos, q))
+
+    def _set_hold_pose(self, h: _Hold, T_ch_cp: Pose) -> None:
+        """Move the grip to ``T_ch_cp``: the constraint keeps parent frame F_p = the closing pose,
+        and enforces T_ch_cp = F_p · F_c⁻¹, so the child frame becomes F_c = T_ch_cp⁻¹ · F_p."""
+        child = T_ch_cp.inverse() @ h.T_comhand_compen
+        p.changeConstraint(h.constraint, jointChildPivot=child.position.tolist(),
+                           jointChildFrameOrientation=child.quaternion.tolist(),
+                           maxForce=self.scene.plant.grasp_hold_force, physicsClientId=self.client)
+
+    def _release(self) -> None:
+        h = self._hold
+        if h is None:
+            return
+        p.removeConstraint(h.constraint, physicsClientId=self.client)
+        body = self.pens[h.pen]
+        for link in GRIPPER_LINKS:
+            p.setCollisionFilterPair(self.panda.body, body, link, -1, 1, physicsClientId=self.client)
+        self._hold = None
+
+    # ---- sensors (reached through the robot interface) ---------------------
+    def joint_positions(self) -> np.ndarray:
+        return self.panda.q()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.panda.qd()
+
+    def finger_positions(self) -> np.ndarray:
+        return self.panda.finger_positions()
+
+    def finger_velocities(self) -> np.ndarray:
+        states = p.getJointStates(self.panda.body, list(FINGER_JOINTS), physicsClientId=self.client)
+        return np.array([s[1] for s in states])
+
+    def wrist_wrench(self) -> np.ndarray:
+        """Reaction wrench (Fx, Fy, Fz, Mx, My, Mz) at the hand joint [N, N·m], noisy."""
+        s = p.getJointState(self.panda.body, HAND_JOINT, physicsClientId=self.client)
+        w = np.array(s[2], dtype=float)
+        sigma = self.scene.plant.ft_noise_sigma
+        if sigma > 0:
+            w[:3] += self.rng.normal(0.0, sigma, 3)
+            w[3:] += self.rng.normal(0.0, sigma * 0.05, 3)
+        return w
+
+    # ---- ground truth (evaluator only) --------------------------------------
+    def true_pen_pose(self, pen: str) -> Pose:
+        return bodies.pen_pose(self.client, self.pens[pen], self.pen_specs[pen])
+
+    def true_held_pen(self) -> str | None:
+        return None if self._hold is None else self._hold.pen
+
+    def true_T_tcp_pen(self) -> Pose | None:
+        """The held pen's true pose in the TCP frame, or None."""
+        if self._hold is None:
+            return None
+        return self.panda.tcp_pose().inverse() @ self.true_pen_pose(self._hold.pen)
+
+    def true_displacement(self) -> GraspDisplacement | None:
+        return None if self._hold is None else self._hold.displacement
+
+    def close(self) -> None:
+        self.world.close()

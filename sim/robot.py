@@ -1,0 +1,78 @@
+"""The robot interface: everything a skill may do to or read from the plant.
+
+Joint commands, gripper open/close with a force limit, joint encoders, the
+wrist force/torque reading, and stepping time. No ground truth passes through
+here: the held pen's true pose, the target's true pose and the injected
+faults stay inside :class:`sim.plant.Plant`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from drawbot.motion.limits import as_joint_vector
+from sim.panda import FINGER_MAX
+from sim.plant import Plant
+
+
+class RobotInterface:
+    """The Panda as a skill sees it (a thin, honest view of the plant)."""
+
+    dof = 7
+
+    def __init__(self, plant: Plant) -> None:
+        self._plant = plant
+        self.rate_hz = plant.rate_hz
+        self.dt = plant.dt
+        self._encoder_sigma = plant.scene.plant.encoder_noise_sigma
+        self._rng = np.random.default_rng([plant.seed, 2])
+
+    # time
+    @property
+    def sim_time(self) -> float:
+        return self._plant.sim_time
+
+    def step(self, n: int = 1) -> None:
+        """Advance the plant ``n`` control steps of ``dt`` seconds."""
+        self._plant.step(n)
+
+    # arm
+    def joint_positions(self) -> np.ndarray:
+        """Encoder reading (7,) [rad]."""
+        q = self._plant.joint_positions()
+        if self._encoder_sigma > 0:
+            q = q + self._rng.normal(0.0, self._encoder_sigma, q.shape)
+        return q
+
+    def joint_velocities(self) -> np.ndarray:
+        return self._plant.joint_velocities()
+
+    def command_joints(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
+        """Set the joint position (and velocity feed-forward) set-point for the next steps."""
+        qv = as_joint_vector(q, self.dof, "q")
+        qdv = None if qd is None else as_joint_vector(qd, self.dof, "qd")
+        self._plant.command_arm(qv, qdv)
+
+    # gripper
+    def gripper_open(self, width_m: float = 2 * FINGER_MAX, force_n: float = 40.0) -> None:
+        """Open to a total finger gap of ``width_m``."""
+        self._plant.command_gripper(min(width_m, 2 * FINGER_MAX) / 2.0, force_n)
+
+    def gripper_close(self, force_n: float | None = None) -> None:
+        """Close with at most ``force_n`` per finger (default: the plant's gripper force)."""
+        force = self._plant.scene.plant.gripper_force if force_n is None else force_n
+        self._plant.command_gripper(0.0, force)
+
+    def gripper_width(self) -> float:
+        """Total gap between the fingers [m], from the finger encoders."""
+        return float(np.sum(self._plant.finger_positions()))
+
+    def gripper_speed(self) -> float:
+        """|d width / dt| [m/s]."""
+        return float(np.sum(np.abs(self._plant.finger_velocities())))
+
+    # sensing
+    def wrist_wrench(self) -> np.ndarray:
+        """Wrist force/torque (6,) [N, N·m] in the hand-joint frame."""
+        return self._plant.wrist_wrench()

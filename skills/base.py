@@ -1,0 +1,74 @@
+"""The skill base class: a thin py_trees behaviour driven by a generator.
+
+A skill's ``run()`` is a generator: it plans with drawbot functions, commands
+the robot, and ``yield``s whenever it has advanced the plant by at most one
+tick's worth of steps. ``update()`` resumes it once per tick, so a motion is
+RUNNING across many ticks and snapshots stay bound to sim time. Returning
+normally is SUCCESS; raising a :class:`drawbot.DrawbotError` is FAILURE with
+the error as ``feedback_message``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Generator
+from typing import Any
+
+import py_trees
+
+from drawbot.errors import DrawbotError
+from skills.context import SkillContext
+
+log = logging.getLogger(__name__)
+
+SkillRun = Generator[None, None, None]
+
+
+class Skill(py_trees.behaviour.Behaviour):
+    """Base of every registered skill: parameters in ``__init__``, the context in ``setup``."""
+
+    def __init__(self, name: str, params: Any = None) -> None:
+        super().__init__(name=name)
+        self.params = params
+        self._ctx: SkillContext | None = None
+        self._run: SkillRun | None = None
+
+    @property
+    def ctx(self) -> SkillContext:
+        if self._ctx is None:
+            raise DrawbotError(f"skill '{self.name}' was ticked before setup(context=...)")
+        return self._ctx
+
+    def setup(self, **kwargs: Any) -> None:
+        context = kwargs.get("context")
+        if context is not None:
+            self._ctx = context
+
+    def initialise(self) -> None:
+        self.feedback_message = ""
+        self._run = self.run()
+
+    def update(self) -> py_trees.common.Status:
+        if self._run is None:
+            self._run = self.run()
+        try:
+            next(self._run)
+        except StopIteration:
+            self._run = None
+            return py_trees.common.Status.SUCCESS
+        except DrawbotError as exc:
+            self._run = None
+            self.feedback_message = str(exc)
+            log.info("%s failed: %s", self.name, exc)
+            return py_trees.common.Status.FAILURE
+        return py_trees.common.Status.RUNNING
+
+    def terminate(self, new_status: py_trees.common.Status) -> None:
+        if self._run is not None and new_status == py_trees.common.Status.INVALID:
+            self._run.close()
+            self._run = None
+
+    def run(self) -> SkillRun:
+        """The skill's work; yield once per tick while it advances the plant."""
+        raise NotImplementedError
+        yield  # pragma: no cover

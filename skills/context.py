@@ -1,0 +1,36 @@
+"""What a skill receives in ``setup(context=...)``: the robot, the camera and the belief.
+
+The plant itself is not here: skills act only through the robot interface and
+the camera, and plan only in the belief world.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from drawbot.config.scene import SceneConfig
+from drawbot.motion.limits import JointLimits, panda_limits
+
+if TYPE_CHECKING:
+    from sim.belief import Belief
+    from sim.camera import DepthCamera
+    from sim.robot import RobotInterface
+
+
+@dataclass
+class SkillContext:
+    """Shared handles for the skills of one run."""
+
+    robot: RobotInterface
+    camera: DepthCamera
+    belief: Belief
+    scene: SceneConfig
+    steps_per_tick: int = 24
+    limits: JointLimits = field(default_factory=lambda: panda_limits(0.3))
+    seed: int = 0
+    events: list[dict[str, Any]] = field(default_factory=list)
+
+    def log_event(self, kind: str, **data: Any) -> None:
+        """Record an event (grasp chosen or rejected, inspection, ...) for metrics and the report."""
+        self.events.append({"kind": kind, "sim_time": self.robot.sim_time, **data})

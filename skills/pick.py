@@ -1,0 +1,130 @@
+"""Pick: take a pen out of the rack with a grasp from the grasp set."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import py_trees
+
+from drawbot.bt.registry import quantity, register_skill
+from drawbot.errors import ExecutionError, PlanningFailed
+from drawbot.geometry import Pose
+from drawbot.grasps import Grasp, rank_grasps_for_pick, small_grasp_set
+from drawbot.motion.planner import PlannedMotion
+from skills import keys
+from skills.base import Skill, SkillRun
+from skills.execution import follow, hold, wait_gripper
+from skills.planning import ik_checked, joint_motion, line_motion
+
+
+@dataclass(frozen=True)
+class PickParams:
+    pen: str
+    grasp: int = -1  # index into the grasp set; -1 picks the first feasible, best ranked
+    approach: float = quantity("length", 0.08)
+    lift: float = quantity("length", 0.10)
+    clearance: float = quantity("length", 0.008)  # per side, when opening before the approach
+    max_grasps: int = 12
+
+
+@dataclass(frozen=True)
+class PickPlan:
+    grasp: Grasp
+    transfer: PlannedMotion
+    approach: PlannedMotion
+    lift: PlannedMotion
+
+
+@register_skill("Pick", params=PickParams)
+class Pick(Skill):
+    """Pick ``pen`` from where the belief has it: transfer to a pre-grasp, approach along
+    the TCP axis, close with a force limit, lift.
+
+    Reads the belief's pen estimate. Writes ``/held_pen`` and ``/grasps[pen]`` (the grasp
+    index and the assumed T_tcp_pen) and attaches the pen in the belief at the assumed
+    grasp. RUNNING while moving; FAILURE when no grasp of the set is feasible (the reason
+    for each rejected grasp is logged as an event), or when the gripper closes on nothing.
+    """
+
+    def __init__(self, name: str, params: PickParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.HELD_PEN, keys.GRASPS, keys.CURRENT_PEN):
+            self.bb.register_key(key, access=py_trees.common.Access.WRITE)
+
+    def plan(self) -> PickPlan:
+        ctx, prm = self.ctx, self.params
+        belief = ctx.belief
+        if prm.pen not in belief.pens:
+            raise PlanningFailed(f"unknown pen '{prm.pen}' (known: {', '.join(belief.pens)})")
+        spec = belief.pen_specs[prm.pen]
+        T_world_pen = belief.pen_estimates[prm.pen]
+        grasps = small_grasp_set(spec)
+        if prm.grasp >= 0:
+            if prm.grasp >= len(grasps):
+                raise PlanningFailed(f"grasp {prm.grasp} does not exist (the set has {len(grasps)})")
+            candidates = [grasps[prm.grasp]]
+        else:
+            candidates = rank_grasps_for_pick(grasps, T_world_pen)[: prm.max_grasps]
+        q0 = ctx.robot.joint_positions()
+        belief.set_gripper(spec.barrel_radius + prm.clearance)
+        reasons: list[str] = []
+        for g in candidates:
+            try:
+                return self._plan_grasp(g, T_world_pen, q0)
+            except PlanningFailed as exc:
+                reasons.append(f"{g.describe()}: {exc.reason}")
+                ctx.log_event("grasp_rejected", pen=prm.pen, grasp=g.index, reason=exc.reason)
+        raise PlanningFailed(f"no feasible grasp of pen '{prm.pen}' among {len(candidates)}: "
+                             + "; ".join(reasons[:3]))
+
+    def _plan_grasp(self, g: Grasp, T_world_pen: Pose, q0) -> PickPlan:  # type: ignore[no-untyped-def]
+        ctx, prm = self.ctx, self.params
+        T_grasp = T_world_pen @ g.T_pen_tcp
+        T_pre = T_grasp @ Pose((0.0, 0.0, -prm.approach))
+        T_lift = Pose(T_grasp.position + (0.0, 0.0, prm.lift), T_grasp.quaternion)
+        q_pre = ik_checked(ctx, T_pre, q0, "pre-grasp")
+        transfer = joint_motion(ctx, q0, q_pre)
+        approach = line_motion(ctx, q_pre, T_grasp, ignore_pens=(prm.pen,))
+        lift = line_motion(ctx, approach.q_goal, T_lift, ignore_pens=(prm.pen,))
+        return PickPlan(g, transfer, approach, lift)
+
+    def run(self) -> SkillRun:
+        ctx, prm = self.ctx, self.params
+        if ctx.belief.attachment is not None:
+            raise ExecutionError(f"cannot pick '{prm.pen}': already holding '{ctx.belief.attachment.pen}'")
+        self.bb.set(keys.CURRENT_PEN, prm.pen)
+        plan = self.plan()
+        g = plan.grasp
+        ctx.log_event("grasp_chosen", pen=prm.pen, grasp=g.index, describe=g.describe())
+        spec = ctx.belief.pen_specs[prm.pen]
+        self.feedback_message = f"{g.describe()}: transfer"
+        ctx.robot.gripper_open(2 * (spec.barrel_radius + prm.clearance))
+        yield from follow(ctx, plan.transfer.trajectory, "transfer to pre-grasp")
+        yield from wait_gripper(ctx)
+        self.feedback_message = f"{g.describe()}: approach"
+        yield from follow(ctx, plan.approach.trajectory, "approach")
+        self.feedback_message = f"{g.describe()}: closing"
+        ctx.robot.gripper_close()
+        yield from wait_gripper(ctx)
+        width = ctx.robot.gripper_width()
+        if width < spec.barrel_radius:
+            raise ExecutionError(f"gripper closed on nothing (width {width * 1e3:.1f} mm) picking '{prm.pen}'")
+        T_tcp_pen = g.T_pen_tcp.inverse()
+        ctx.belief.set_gripper(width / 2)
+        ctx.belief.set_q(plan.approach.q_goal)
+        ctx.belief.attach(prm.pen, T_tcp_pen)
+        self.feedback_message = f"{g.describe()}: lift"
+        yield from follow(ctx, plan.lift.trajectory, "lift")
+        yield from hold(ctx, 0.1)
+        ctx.belief.set_q(plan.lift.q_goal)
+        width = ctx.robot.gripper_width()
+        if width < spec.barrel_radius:
+            ctx.belief.detach()
+            raise ExecutionError(f"pen '{prm.pen}' slipped out while lifting (width {width * 1e3:.1f} mm)")
+        grasps = dict(self.bb.get(keys.GRASPS) or {}) if self.bb.exists(keys.GRASPS) else {}
+        grasps[prm.pen] = {"grasp": g.index, "describe": g.describe(),
+                           "T_tcp_pen": [T_tcp_pen.position.tolist(), T_tcp_pen.quaternion.tolist()]}
+        self.bb.set(keys.GRASPS, grasps)
+        self.bb.set(keys.HELD_PEN, prm.pen)
+        self.feedback_message = f"holding '{prm.pen}' with {g.describe()}"

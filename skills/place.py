@@ -1,0 +1,80 @@
+"""PlacePen: put the held pen back into its rack slot."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import py_trees
+
+from drawbot.bt.registry import quantity, register_skill
+from drawbot.errors import ExecutionError, PlanningFailed
+from drawbot.geometry import Pose
+from skills import keys
+from skills.base import Skill, SkillRun
+from skills.execution import follow, hold, wait_gripper
+from skills.planning import ik_checked, joint_motion, line_motion
+
+
+@dataclass(frozen=True)
+class PlacePenParams:
+    pen: str
+    above: float = quantity("length", 0.10)  # height of the pre-place pose above the release pose
+    drop: float = quantity("length", 0.008)  # tip height above the slot floor at release
+    retreat: float = quantity("length", 0.08)
+    open_width: float = quantity("length", 0.04)
+
+
+@register_skill("PlacePen", params=PlacePenParams)
+class PlacePen(Skill):
+    """Return the held ``pen`` to its slot: transfer above the slot, lower the pen (as the
+    belief assumes it sits in the hand) into the sleeve, open, retreat along the TCP axis.
+
+    Reads ``/held_pen``; writes ``/held_pen`` = None and ``/placed[pen]``; detaches the
+    pen in the belief, which now has it standing in its slot. FAILURE when the robot does
+    not hold ``pen`` or no collision-free placing motion exists.
+    """
+
+    def __init__(self, name: str, params: PlacePenParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.HELD_PEN, keys.PLACED):
+            self.bb.register_key(key, access=py_trees.common.Access.WRITE)
+
+    def run(self) -> SkillRun:
+        ctx, prm = self.ctx, self.params
+        belief = ctx.belief
+        att = belief.attachment
+        if att is None or att.pen != prm.pen:
+            held = "nothing" if att is None else f"'{att.pen}'"
+            raise ExecutionError(f"cannot place '{prm.pen}': the robot holds {held}")
+        T_slot = belief.slot_pose(prm.pen)
+        T_release_pen = Pose(T_slot.position + (0.0, 0.0, prm.drop), T_slot.quaternion)
+        T_release = T_release_pen @ att.T_tcp_pen.inverse()
+        T_above = Pose(T_release.position + (0.0, 0.0, prm.above), T_release.quaternion)
+        T_retreat = T_release @ Pose((0.0, 0.0, -prm.retreat))
+        q0 = ctx.robot.joint_positions()
+        q_above = ik_checked(ctx, T_above, q0, "above the slot")
+        transfer = joint_motion(ctx, q0, q_above)
+        lower = line_motion(ctx, q_above, T_release, ignore_pens=(prm.pen,))
+        self.feedback_message = f"transfer above slot of '{prm.pen}'"
+        yield from follow(ctx, transfer.trajectory, "transfer above the slot")
+        self.feedback_message = "lowering into the slot"
+        yield from follow(ctx, lower.trajectory, "lowering into the slot")
+        ctx.robot.gripper_open(prm.open_width)
+        yield from wait_gripper(ctx)
+        belief.set_gripper(prm.open_width / 2)
+        belief.set_q(lower.q_goal)
+        belief.detach(T_slot)
+        try:
+            retreat = line_motion(ctx, lower.q_goal, T_retreat, ignore_pens=(prm.pen,))
+        except PlanningFailed as exc:
+            raise PlanningFailed(f"pen released, but no retreat: {exc.reason}") from exc
+        self.feedback_message = "retreat"
+        yield from follow(ctx, retreat.trajectory, "retreat")
+        yield from hold(ctx, 0.3)
+        belief.set_q(retreat.q_goal)
+        placed = dict(self.bb.get(keys.PLACED)) if self.bb.exists(keys.PLACED) else {}
+        placed[prm.pen] = {"sim_time": ctx.robot.sim_time}
+        self.bb.set(keys.PLACED, placed)
+        self.bb.set(keys.HELD_PEN, None)
+        self.feedback_message = f"'{prm.pen}' back in its slot"

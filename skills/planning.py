@@ -1,0 +1,52 @@
+"""Planning against the belief world: the callables drawbot's planners take."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drawbot.errors import PlanningFailed
+from drawbot.geometry import Pose
+from drawbot.motion.limits import JointLimits
+from drawbot.motion.planner import PlannedMotion, plan_cartesian_motion, plan_joint_motion
+from skills.context import SkillContext
+
+
+def ik_checked(ctx: SkillContext, T_world_tcp: Pose, seed: np.ndarray, what: str,
+               ignore_pens: tuple[str, ...] = ()) -> np.ndarray:
+    """A collision-free IK solution for ``T_world_tcp`` or PlanningFailed naming ``what``."""
+    belief = ctx.belief
+    try:
+        q = belief.ik(T_world_tcp, seed)
+    except PlanningFailed as exc:
+        raise PlanningFailed(f"{what}: {exc.reason}") from exc
+    hits = belief.collisions(q, ignore_pens=ignore_pens)
+    if hits:
+        raise PlanningFailed(f"{what}: in collision ({hits[0]})")
+    return q
+
+
+def joint_motion(ctx: SkillContext, q_start: np.ndarray, q_goal: np.ndarray,
+                 ignore_pens: tuple[str, ...] = (), limits: JointLimits | None = None) -> PlannedMotion:
+    """Straight joint move if collision-free, else RRT-Connect; timed with ruckig/toppra."""
+    belief = ctx.belief
+
+    def first_collision(a: np.ndarray, b: np.ndarray) -> str | None:
+        return belief.first_collision_on_segment(a, b, ignore_pens=ignore_pens)
+
+    def is_valid(q: np.ndarray) -> bool:
+        return not belief.collisions(q, ignore_pens=ignore_pens)
+
+    return plan_joint_motion(q_start, q_goal, limits or ctx.limits, first_collision, is_valid,
+                             belief.panda.lower, belief.panda.upper, seed=ctx.seed)
+
+
+def line_motion(ctx: SkillContext, q_start: np.ndarray, T_goal: Pose,
+                ignore_pens: tuple[str, ...] = (), limits: JointLimits | None = None) -> PlannedMotion:
+    """A straight TCP line to ``T_goal``, IK-tracked and collision-checked in the belief."""
+    belief = ctx.belief
+
+    def first_collision(a: np.ndarray, b: np.ndarray) -> str | None:
+        return belief.first_collision_on_segment(a, b, ignore_pens=ignore_pens)
+
+    return plan_cartesian_motion(q_start, T_goal, limits or ctx.limits.scaled(0.5, 0.5, 0.5),
+                                 lambda T, seed: belief.ik(T, seed), belief.fk, first_collision)
