@@ -50,7 +50,7 @@ def small_grasp_set(spec: PenSpec, n_azimuth: int = 12) -> tuple[Grasp, ...]:
     """A small grasp set for picking from the rack: two heights on the barrel below
     the cap, ``n_azimuth`` sides, both finger orientations."""
     barrel_top = spec.length - spec.cap_length
-    heights = (barrel_top - 0.018, barrel_top - 0.030)
+    heights = (barrel_top - 0.014, barrel_top - 0.026)
     grasps: list[Grasp] = []
     for h in heights:
         for k in range(n_azimuth):

@@ -153,6 +153,38 @@ class Belief:
             f"{pose.distance_to(T_world_tcp) * 1e3:.1f} mm, {np.degrees(pose.angle_to(T_world_tcp)):.1f} deg"
         )
 
+    def ik_local(self, T_world_tcp: Pose, seed: npt.ArrayLike, *, iterations: int = 60,
+                 tol_m: float = 1e-4, tol_rad: float = 1e-3, damping: float = 0.01,
+                 max_step_rad: float = 0.1) -> np.ndarray:
+        """IK that stays on the seed's branch: damped least squares on the TCP Jacobian,
+        starting at ``seed``. For tracking paths in small steps (no branch flips).
+        Raises PlanningFailed with the residual when it does not converge."""
+        c = self.world.client
+        q = np.asarray(seed, dtype=float).copy()
+        zeros = [0.0] * 9
+        for _ in range(iterations):
+            self.panda.set_q(q)
+            cur = self.panda.tcp_pose()
+            e_p = T_world_tcp.position - cur.position
+            e_r = (T_world_tcp.rotation * cur.rotation.inv()).as_rotvec()
+            if np.linalg.norm(e_p) < tol_m and np.linalg.norm(e_r) < tol_rad:
+                return q
+            fingers = self.panda.finger_positions().tolist()
+            lin, ang = p.calculateJacobian(self.panda.body, TCP_LINK, [0.0, 0.0, 0.0], q.tolist() + fingers,
+                                           zeros, zeros, physicsClientId=c)
+            J = np.vstack([np.asarray(lin)[:, :7], np.asarray(ang)[:, :7]])
+            W = np.diag([1, 1, 1, 0.3, 0.3, 0.3])
+            Jw = W @ J
+            dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + damping**2 * np.eye(6), W @ np.concatenate([e_p, e_r]))
+            step = float(np.max(np.abs(dq)))
+            if step > max_step_rad:
+                dq *= max_step_rad / step
+            q = np.clip(q + dq, self.panda.lower, self.panda.upper)
+        pose = self.fk(q)
+        raise PlanningFailed(
+            f"local IK did not converge: residual {pose.distance_to(T_world_tcp) * 1e3:.2f} mm, "
+            f"{np.degrees(pose.angle_to(T_world_tcp)):.2f} deg")
+
     def _random_q(self, seed_q: np.ndarray, attempt: int) -> np.ndarray:
         spread = min(1.0, 0.3 * attempt)
         lo, hi = self.panda.lower, self.panda.upper

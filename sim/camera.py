@@ -60,8 +60,11 @@ def load_egl_renderer(client: int) -> bool:
     if n_bodies > 0:
         raise ConfigError("the EGL renderer must be loaded before any body is created "
                           f"(client {client} already has {n_bodies})")
-    plugin = p.loadPlugin(loader.get_filename(), "_eglRendererPlugin",  # type: ignore[attr-defined]
-                          physicsClientId=client)
+    from sim.world import quiet_native_output
+
+    with quiet_native_output():
+        plugin = p.loadPlugin(loader.get_filename(), "_eglRendererPlugin",  # type: ignore[attr-defined]
+                              physicsClientId=client)
     if plugin < 0:
         log.warning("loading the EGL renderer plugin failed on client %d", client)
         return False
@@ -195,9 +198,12 @@ class DepthCamera:
         W, H = self.spec.width, self.spec.height
         tiny = self.renderer_name == "tiny"
         renderer = p.ER_TINY_RENDERER if tiny else p.ER_BULLET_HARDWARE_OPENGL
-        _, _, rgba, depth, seg = p.getCameraImage(
-            W, H, self._view, self._proj, renderer=renderer, shadow=0,
-            physicsClientId=self.client)
+        from sim.world import quiet_native_output
+
+        with quiet_native_output():
+            _, _, rgba, depth, seg = p.getCameraImage(
+                W, H, self._view, self._proj, renderer=renderer, shadow=0,
+                physicsClientId=self.client)
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(H, W, 4)[:, :, :3]
         d = np.asarray(depth, dtype=np.float64).reshape(H, W)
         seg_img = np.asarray(seg).reshape(H, W)

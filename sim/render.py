@@ -30,11 +30,14 @@ def render_rgb(client: int, eye: npt.ArrayLike, target: npt.ArrayLike, width: in
                                physicsClientId=client)
     proj = p.computeProjectionMatrixFOV(fov_y_deg, width / height, 0.02 * distance,
                                         20.0 * distance, physicsClientId=client)
-    _, _, rgba, _, _ = p.getCameraImage(
-        width, height, view, proj,
-        lightDirection=[0.4, -0.6, 1.0], lightColor=[1.0, 1.0, 1.0], lightDistance=4.0,
-        shadow=1, lightAmbientCoeff=0.45, lightDiffuseCoeff=0.6, lightSpecularCoeff=0.15,
-        renderer=p.ER_BULLET_HARDWARE_OPENGL, physicsClientId=client)
+    from sim.world import quiet_native_output
+
+    with quiet_native_output():
+        _, _, rgba, _, _ = p.getCameraImage(
+            width, height, view, proj,
+            lightDirection=[0.4, -0.6, 1.0], lightColor=[1.0, 1.0, 1.0], lightDistance=4.0,
+            shadow=1, lightAmbientCoeff=0.45, lightDiffuseCoeff=0.6, lightSpecularCoeff=0.15,
+            renderer=p.ER_BULLET_HARDWARE_OPENGL, physicsClientId=client)
     return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
 
 

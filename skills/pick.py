@@ -17,6 +17,9 @@ from skills.execution import follow, hold, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
 
 
+WIDTH_TOLERANCE = 0.004  # [m] finger gap vs the barrel diameter that still counts as holding it
+
+
 @dataclass(frozen=True)
 class PickParams:
     pen: str
@@ -86,6 +89,14 @@ class Pick(Skill):
         q_pre = ik_checked(ctx, T_pre, q0, "pre-grasp")
         transfer = joint_motion(ctx, q0, q_pre)
         approach = line_motion(ctx, q_pre, T_grasp, ignore_pens=(prm.pen,))
+        # The fingers must close on the barrel alone, not on the rack or a neighbour.
+        belief = ctx.belief
+        spec = belief.pen_specs[prm.pen]
+        belief.set_gripper(spec.barrel_radius)
+        closed_hits = belief.collisions(approach.q_goal, ignore_pens=(prm.pen,))
+        belief.set_gripper(spec.barrel_radius + prm.clearance)
+        if closed_hits:
+            raise PlanningFailed(f"closing the fingers would touch more than the pen ({closed_hits[0]})")
         lift = line_motion(ctx, approach.q_goal, T_lift, ignore_pens=(prm.pen,))
         return PickPlan(g, transfer, approach, lift)
 
@@ -108,8 +119,15 @@ class Pick(Skill):
         ctx.robot.gripper_close()
         yield from wait_gripper(ctx)
         width = ctx.robot.gripper_width()
-        if width < spec.barrel_radius:
-            raise ExecutionError(f"gripper closed on nothing (width {width * 1e3:.1f} mm) picking '{prm.pen}'")
+        diameter = 2 * spec.barrel_radius
+        if width < diameter - WIDTH_TOLERANCE:
+            raise ExecutionError(f"gripper closed on nothing (width {width * 1e3:.1f} mm, the barrel is "
+                                 f"{diameter * 1e3:.0f} mm) picking '{prm.pen}'")
+        if width > diameter + WIDTH_TOLERANCE:
+            ctx.robot.gripper_open(2 * (spec.barrel_radius + prm.clearance))
+            yield from wait_gripper(ctx)
+            raise ExecutionError(f"fingers blocked at {width * 1e3:.1f} mm (the barrel is {diameter * 1e3:.0f} mm) "
+                                 f"picking '{prm.pen}'")
         T_tcp_pen = g.T_pen_tcp.inverse()
         ctx.belief.set_gripper(width / 2)
         ctx.belief.set_q(plan.approach.q_goal)
@@ -119,7 +137,7 @@ class Pick(Skill):
         yield from hold(ctx, 0.1)
         ctx.belief.set_q(plan.lift.q_goal)
         width = ctx.robot.gripper_width()
-        if width < spec.barrel_radius:
+        if width < diameter - WIDTH_TOLERANCE:
             ctx.belief.detach()
             raise ExecutionError(f"pen '{prm.pen}' slipped out while lifting (width {width * 1e3:.1f} mm)")
         grasps = dict(self.bb.get(keys.GRASPS) or {}) if self.bb.exists(keys.GRASPS) else {}

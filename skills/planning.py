@@ -49,4 +49,12 @@ def line_motion(ctx: SkillContext, q_start: np.ndarray, T_goal: Pose,
         return belief.first_collision_on_segment(a, b, ignore_pens=ignore_pens)
 
     return plan_cartesian_motion(q_start, T_goal, limits or ctx.limits.scaled(0.5, 0.5, 0.5),
-                                 lambda T, seed: belief.ik(T, seed), belief.fk, first_collision)
+                                 lambda T, seed: _track(belief, T, seed), belief.fk, first_collision)
+
+
+def _track(belief: "object", T: Pose, seed: np.ndarray) -> np.ndarray:
+    """Path-tracking IK: the seed's branch first, a full solve from the seed if that stalls."""
+    try:
+        return belief.ik_local(T, seed)  # type: ignore[attr-defined]
+    except PlanningFailed:
+        return belief.ik(T, seed)  # type: ignore[attr-defined]

@@ -47,6 +47,8 @@ def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Ca
     q0 = np.asarray(q_start, dtype=float)
     q1 = np.asarray(q_goal, dtype=float)
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    # Encoders may read a hair outside the limits; OMPL rejects such a start outright.
+    q0, q1 = np.clip(q0, lo, hi), np.clip(q1, lo, hi)
     n = len(q0)
     if not is_valid(q0):
         raise PlanningFailed("RRT-Connect: the start configuration is in collision")
