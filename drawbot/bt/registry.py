@@ -98,3 +98,15 @@ def quantity(dimension: str, default: Any = dataclasses.MISSING) -> Any:
     if default is dataclasses.MISSING:
         return dataclasses.field(metadata={"dimension": dimension})
     return dataclasses.field(default=default, metadata={"dimension": dimension})
+
+
+class isolated_registry:  # noqa: N801  (used as a context manager, like contextlib's)
+    """Swap in an empty registry for the duration of a ``with`` block (tests), then restore it."""
+
+    def __enter__(self) -> None:
+        self._saved = dict(_REGISTRY)
+        _REGISTRY.clear()
+
+    def __exit__(self, *exc: object) -> None:
+        _REGISTRY.clear()
+        _REGISTRY.update(self._saved)

@@ -15,8 +15,13 @@ from drawbot.bt.snapshots import SnapshotRecorder
 
 log = logging.getLogger("drawbot.exec")
 
-FINAL_VIEW_EYE = (1.25, -0.55, 0.75)
-FINAL_VIEW_TARGET = (0.45, 0.05, 0.08)
+# Two viewpoints of the workspace (rack and target) for the run's images: front-right, back-left.
+VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    "front": ((1.00, -0.42, 0.45), (0.48, 0.06, 0.06)),
+    "side": ((0.10, -0.55, 0.42), (0.50, 0.08, 0.05)),
+}
+SLOT_TOLERANCE_MM = 5.0
+UPRIGHT_TOLERANCE_DEG = 5.0
 
 
 @dataclass(frozen=True)
@@ -33,7 +38,6 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             max_sim_time: float | None = None, svg: bool = True, live: bool = True) -> RunResult:
     """Run ``tree_file`` on a fresh plant and belief; write the run folder ``out``."""
     from sim.evaluate import grip_log, pen_placement
-    from sim.render import render_image
     from sim.session import Session
     from skills import keys
     from skills.context import SkillContext
@@ -45,7 +49,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
     with Session(tree_file.scene, tree_file.faults, seed=seed, gui=gui) as session:
         ctx = SkillContext(robot=session.robot, camera=session.camera, belief=session.belief,
                            scene=tree_file.scene, steps_per_tick=tree_file.run.steps_per_tick, seed=seed)
-        render_image(session.plant.client, out / "start.png", FINAL_VIEW_EYE, FINAL_VIEW_TARGET)
+        images = _render_views(session.plant.client, out, "start")
         root = build_tree(tree_file)
         tree = py_trees.trees.BehaviourTree(root)
         tree.setup(context=ctx)
@@ -77,27 +81,63 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                 recorder.record(tick + 1)
             recorder.close()
         status = root.status.name if not stop_reason else "TIMEOUT"
-        render_image(session.plant.client, out / "final.png", FINAL_VIEW_EYE, FINAL_VIEW_TARGET)
+        images += _render_views(session.plant.client, out, "final")
         wall = time.perf_counter() - wall0
-        failure = "" if status == "SUCCESS" else (stop_reason or _failure_reason(root))
+        placement = pen_placement(session.plant)
+        checks = _pen_checks(placement, ctx.events)
+        failed = [c for c in checks if not c["ok"]]
+        success = status == "SUCCESS" and not failed
+        if status != "SUCCESS":
+            failure = stop_reason or _failure_reason(root)
+        elif failed:
+            failure = "; ".join(f"{c['name']}: {c['detail']}" for c in failed)
+        else:
+            failure = ""
         metrics: dict[str, Any] = {
             "tree": tree_file.name,
             "tree_file": str(tree_file.path),
             "seed": seed,
             "status": status,
-            "success": status == "SUCCESS",
+            "success": success,
             "failure_reason": failure,
             "sim_time_s": round(session.robot.sim_time, 3),
             "wall_time_s": round(wall, 2),
             "ticks": tick,
             "snapshots": len(recorder.timeline()["snapshots"]),
+            "drawing": False,
             "layers": [],
-            "pens": _pen_rows(pen_placement(session.plant), grip_log(session.plant), ctx.events),
+            "checks": checks,
+            "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "events": ctx.events,
-            "images": ["start.png", "final.png"],
+            "images": images,
         }
         log.info("finished: %s in %.1f s sim, %.1f s wall", status, session.robot.sim_time, wall)
     return RunResult(metrics)
+
+
+def _render_views(client: int, out: Path, stem: str) -> list[str]:
+    from sim.render import render_image
+
+    names = []
+    for view, (eye, target) in VIEWS.items():
+        name = f"{stem}_{view}.png"
+        render_image(client, out / name, eye, target)
+        names.append(name)
+    return names
+
+
+def _pen_checks(placement: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Ground-truth checks of the run: nothing left in the hand, every pen upright in its slot."""
+    checks = []
+    for row in placement:
+        handled = any(e.get("pen") == row["pen"] and e["kind"] == "grasp_chosen" for e in events)
+        ok = (not row["held"] and row["slot_pos_err_mm"] <= SLOT_TOLERANCE_MM
+              and row["tilt_deg"] <= UPRIGHT_TOLERANCE_DEG)
+        detail = ("still in the hand" if row["held"] else
+                  f"{row['slot_pos_err_mm']:.1f} mm from its slot, {row['tilt_deg']:.1f} deg from upright")
+        checks.append({"name": f"pen '{row['pen']}' back in its slot", "ok": ok, "handled": handled,
+                       "detail": detail, "limits": f"<= {SLOT_TOLERANCE_MM} mm, <= {UPRIGHT_TOLERANCE_DEG} deg"})
+    return checks
 
 
 def _failure_reason(root: py_trees.behaviour.Behaviour) -> str:

@@ -24,5 +24,8 @@ def print_summary(metrics: dict[str, Any], out: Path) -> None:
     console.print(f"[{style}]{metrics['status']}[/]  sim {metrics['sim_time_s']:.1f} s, "
                   f"wall {metrics['wall_time_s']:.1f} s, {metrics['ticks']} ticks, "
                   f"{metrics['snapshots']} snapshots  →  {out}")
+    bad = [c for c in metrics.get("checks", []) if not c["ok"]]
+    console.print(f"checks: {len(metrics.get('checks', [])) - len(bad)}/{len(metrics.get('checks', []))} passed"
+                  + ("" if metrics.get("drawing") else "  (this tree draws nothing)"))
     if metrics.get("failure_reason"):
         console.print(f"reason: {metrics['failure_reason']}")

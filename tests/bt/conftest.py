@@ -11,7 +11,7 @@ from typing import Literal
 import py_trees
 import pytest
 
-from drawbot.bt.registry import quantity, register_skill, unregister_skill
+from drawbot.bt.registry import isolated_registry, quantity, register_skill, unregister_skill
 
 StatusName = Literal["SUCCESS", "FAILURE", "RUNNING"]
 
@@ -78,14 +78,16 @@ class Home(py_trees.behaviour.Behaviour):
 
 @pytest.fixture(autouse=True)
 def skills() -> Iterator[None]:
-    register_skill("Pick", params=PickParams)(Pick)
-    register_skill("Script", params=ScriptParams)(Script)
-    register_skill("Home")(Home)
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    for name in ("Pick", "Script", "Home"):
-        unregister_skill(name)
-    py_trees.blackboard.Blackboard.clear()
+    # The real skills may be registered in this process already: swap them out meanwhile.
+    with isolated_registry():
+        register_skill("Pick", params=PickParams)(Pick)
+        register_skill("Script", params=ScriptParams)(Script)
+        register_skill("Home")(Home)
+        py_trees.blackboard.Blackboard.clear()
+        yield
+        for name in ("Pick", "Script", "Home"):
+            unregister_skill(name)
+        py_trees.blackboard.Blackboard.clear()
 
 
 @pytest.fixture

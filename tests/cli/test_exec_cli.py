@@ -1,0 +1,125 @@
+"""drawbot-exec as a user meets it: exit statuses, one-line errors, run folders."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+TREES = sorted((ROOT / "trees").glob("*.yaml"))
+
+
+def exec_(*args: str, cwd: Path = ROOT, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "drawbot.cli.exec", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("tree", TREES, ids=[t.name for t in TREES])
+def test_every_tree_passes_check(tree: Path) -> None:
+    out = exec_("--check", str(tree.relative_to(ROOT)))
+    assert out.returncode == 0, out.stderr
+    assert "OK" in out.stdout
+
+
+@pytest.fixture
+def trees_copy(tmp_path: Path) -> Path:
+    shutil.copytree(ROOT / "trees", tmp_path / "trees")
+    return tmp_path
+
+
+def _one_line(stderr: str) -> str:
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, stderr
+    return lines[0]
+
+
+def test_misspelled_skill_names_file_line_and_nearest_skill(trees_copy: Path) -> None:
+    cycle = trees_copy / "trees" / "common" / "pen_cycle.yaml"
+    text = cycle.read_text()
+    line_no = next(i for i, line in enumerate(text.splitlines(), 1) if "Pick:" in line)
+    cycle.write_text(text.replace("Pick:", "Pikc:"))
+    out = exec_("--check", "trees/pick_place.yaml", cwd=trees_copy)
+    assert out.returncode == 2
+    line = _one_line(out.stderr)
+    assert f"trees/common/pen_cycle.yaml:{line_no}:" in line
+    assert "did you mean 'Pick'" in line
+    assert "Traceback" not in out.stderr
+
+
+def test_misspelled_skill_in_the_main_file(trees_copy: Path) -> None:
+    tree = trees_copy / "trees" / "pick_place.yaml"
+    text = tree.read_text()
+    line_no = next(i for i, line in enumerate(text.splitlines(), 1) if "MoveToJoints" in line)
+    tree.write_text(text.replace("MoveToJoints", "MoveToJoint", 1))
+    out = exec_("--check", "trees/pick_place.yaml", cwd=trees_copy)
+    assert out.returncode == 2
+    line = _one_line(out.stderr)
+    assert line.startswith(f"drawbot-exec: trees/pick_place.yaml:{line_no}:")
+    assert "tree.sequence.children[0]" in line and "did you mean 'MoveToJoints'" in line
+
+
+def test_bad_unit_and_missing_file_are_one_line_errors(trees_copy: Path) -> None:
+    tree = trees_copy / "trees" / "pick_place.yaml"
+    tree.write_text(tree.read_text().replace("axial: 2mm", "axial: 2 parsecs"))
+    out = exec_("--check", "trees/pick_place.yaml", cwd=trees_copy)
+    assert out.returncode == 2
+    line = _one_line(out.stderr)
+    assert "faults.grasp.axial" in line and "parsecs" in line
+    out = exec_("--check", "trees/nothing_here.yaml", cwd=trees_copy)
+    assert out.returncode == 2
+    assert "nothing_here.yaml" in _one_line(out.stderr)
+
+
+def test_render_writes_text_and_svg_without_simulating(tmp_path: Path) -> None:
+    out = exec_("--render", "trees/pick_place.yaml", "--out", str(tmp_path / "r"))
+    assert out.returncode == 0, out.stderr
+    txt = (tmp_path / "r" / "pick_place.txt").read_text()
+    assert "Pick" in txt and "PlacePen" in txt and "ShowToCamera" in txt
+    if shutil.which("dot"):
+        assert (tmp_path / "r" / "pick_place.svg").read_text().lstrip().startswith(("<?xml", "<svg"))
+
+
+def test_running_out_of_sim_time_exits_1(tmp_path: Path) -> None:
+    out = exec_("trees/pick_place.yaml", "--out", str(tmp_path / "run"), "--max-sim-time", "1.5",
+                "--quiet", "--no-svg")
+    assert out.returncode == 1, out.stderr
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["status"] == "TIMEOUT" and metrics["success"] is False
+    assert "sim-time limit" in metrics["failure_reason"]
+
+
+def test_pick_place_end_to_end(tmp_path: Path) -> None:
+    """Every pen is picked, shown to the camera and returned: ground truth within 5 mm and 5 deg."""
+    run = tmp_path / "run"
+    out = exec_("trees/pick_place.yaml", "--out", str(run), "--quiet", "--seed", "1")
+    assert out.returncode == 0, out.stdout + out.stderr
+    for name in ("snapshots.txt", "timeline.json", "metrics.json", "run.log", "final_front.png",
+                 "final_side.png"):
+        assert (run / name).is_file(), name
+    svgs = list((run / "snapshots").glob("*.svg"))
+    timeline = json.loads((run / "timeline.json").read_text())
+    snaps = timeline["snapshots"]
+    assert len(snaps) >= 10
+    if shutil.which("dot"):
+        assert len(svgs) == len(snaps)
+    ticks = [s["tick"] for s in snaps]
+    assert ticks == sorted(ticks) and len(set(ticks)) == len(ticks)
+    times = [s["sim_time"] for s in snaps]
+    assert times == sorted(times) and times[-1] > 10.0
+    assert all({"name", "status", "feedback", "path"} <= set(n) for n in snaps[-1]["nodes"])
+    writes = [w for s in snaps for w in s["blackboard"]]
+    assert any(w["key"] == "/held_pen" for w in writes)
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["success"] is True and metrics["drawing"] is False and metrics["layers"] == []
+    assert [p["pen"] for p in metrics["pens"]] == ["red", "green", "blue", "black"]
+    for pen in metrics["pens"]:
+        assert pen["picks"] >= 1
+        assert pen["slot_pos_err_mm"] <= 5.0 and pen["tilt_deg"] <= 5.0, pen
+        assert not pen["held"]
+        assert pen["inspection_points"] and pen["inspection_points"] >= 150
+    assert "SUCCESS" in out.stdout
