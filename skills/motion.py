@@ -9,6 +9,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from drawbot.bt.registry import quantity, register_skill
+from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from sim.panda import HOME_Q
 from skills.base import Skill, SkillRun
@@ -32,6 +33,12 @@ class MoveToJoints(Skill):
         ctx = self.ctx
         q0 = ctx.robot.joint_positions()
         q1 = np.array(self.params.q)
+        panda = ctx.belief.panda
+        outside = [i + 1 for i in range(7) if not panda.lower[i] <= q1[i] <= panda.upper[i]]
+        if outside:
+            i = outside[0] - 1
+            raise PlanningFailed(f"goal outside the joint limits: joint {i + 1} = {q1[i]:.3f} rad, "
+                                 f"range [{panda.lower[i]:.3f}, {panda.upper[i]:.3f}]")
         plan = joint_motion(ctx, q0, q1, limits=ctx.limits.scaled(self.params.speed / 0.3,
                                                                     self.params.speed / 0.3, 1.0))
         self.feedback_message = f"{plan.method} move, {plan.trajectory.duration:.2f} s"

@@ -19,6 +19,7 @@ from skills import keys
 from skills.motion import MoveToJoints, MoveToJointsParams
 from skills.pick import Pick, PickParams
 from skills.place import PlacePen, PlacePenParams
+from skills.show import ShowToCamera, ShowToCameraParams
 
 
 @pytest.fixture(scope="module")
@@ -64,11 +65,16 @@ def test_pick_then_place_blue(session: Session) -> None:
     assert T_true.distance_to(T_assumed) < 0.006
     assert T_true.angle_to(T_assumed) < np.radians(4.0)
 
+    show = ShowToCamera("show", ShowToCameraParams(pen="blue"))
     place = PlacePen("place", PlacePenParams(pen="blue"))
-    root2 = py_trees.composites.Sequence("seq2", memory=True, children=[place])
+    root2 = py_trees.composites.Sequence("seq2", memory=True, children=[show, place])
     history = tick_tree(root2, ctx)
-    assert all(h["place"] == Status.RUNNING for h in history[:-1])
+    shown = next(i for i, h in enumerate(history) if h["show"] == Status.SUCCESS)
+    assert all(h["show"] == Status.RUNNING for h in history[:shown])
+    assert all(h["place"] == Status.RUNNING for h in history[shown:-1])
     assert history[-1]["place"] == Status.SUCCESS
+    seen = blackboard(keys.INSPECTIONS)
+    assert isinstance(seen, dict) and seen["blue"]["points"] >= 150
     assert blackboard(keys.HELD_PEN) is None
     assert "blue" in blackboard(keys.PLACED)  # type: ignore[operator]
     assert session.plant.true_held_pen() is None
@@ -105,3 +111,20 @@ def test_move_home_reaches_the_configuration(session: Session) -> None:
     assert history[-1]["move"] == Status.SUCCESS and len(history) > 2
     np.testing.assert_allclose(session.robot.joint_positions(), q_goal, atol=3e-3)
     assert "straight move" in move.feedback_message
+
+
+def test_move_to_pose_and_gripper(session: Session) -> None:
+    from skills.motion import Gripper, GripperParams, MoveToPose, MoveToPoseParams
+
+    ctx = context(session)
+    move = MoveToPose("pose", MoveToPoseParams(position=(0.45, -0.05, 0.35), rpy=(np.pi, 0.0, 0.0)))
+    close = Gripper("close", GripperParams(action="close", force=10.0))
+    open_ = Gripper("open", GripperParams(action="open", width=0.06))
+    root = py_trees.composites.Sequence("seq", memory=True, children=[move, close, open_])
+    history = tick_tree(root, ctx)
+    assert root.status == Status.SUCCESS
+    order = [next(i for i, h in enumerate(history) if h[n] == Status.SUCCESS) for n in ("pose", "close", "open")]
+    assert order == sorted(order)
+    tcp = session.belief.fk(session.robot.joint_positions())
+    assert np.linalg.norm(tcp.position - (0.45, -0.05, 0.35)) < 1e-3
+    assert abs(session.robot.gripper_width() - 0.06) < 2e-3

@@ -1,0 +1,53 @@
+"""The contract table: every registered skill, given degenerate input, FAILs with a reason.
+
+No exception escapes a skill, no skill claims success on input it cannot serve,
+and the reason names the problem. A new skill must add its row here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import py_trees
+import pytest
+from skilltest import Status, context, make_session, tick_tree
+
+import skills  # noqa: F401  (registers every skill)
+from drawbot.bt.registry import known_skills, lookup_skill
+from sim.session import Session
+
+# skill name -> (degenerate parameters, a phrase the failure must contain)
+DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
+    "MoveToJoints": ({"q": (0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0)}, "outside the joint limits"),
+    "MoveToPose": ({"position": (2.5, 0.0, 0.3)}, "no IK solution"),
+    "Gripper": ({"action": "squeeze"}, "unknown gripper action"),
+    "Pick": ({"pen": "purple"}, "unknown pen 'purple'"),
+    "ShowToCamera": ({"pen": "red"}, "not in the hand"),
+    "PlacePen": ({"pen": "red"}, "holds nothing"),
+}
+
+
+@pytest.fixture(scope="module")
+def session() -> Iterator[Session]:
+    s = make_session(seed=5)
+    yield s
+    s.close()
+
+
+def test_every_registered_skill_has_a_row() -> None:
+    missing = sorted(set(known_skills()) - set(DEGENERATE))
+    assert missing == [], f"add degenerate-input rows for: {missing}"
+
+
+@pytest.mark.parametrize("name", sorted(DEGENERATE))
+def test_degenerate_input_fails_with_a_reason(name: str, session: Session) -> None:
+    py_trees.blackboard.Blackboard.clear()
+    entry = lookup_skill(name)
+    assert entry is not None
+    params, phrase = DEGENERATE[name]
+    behaviour = entry.cls(name=name, params=entry.params(**params))
+    history = tick_tree(py_trees.composites.Sequence("seq", memory=True, children=[behaviour]),
+                        context(session), max_ticks=200)
+    assert history[-1][name] == Status.FAILURE
+    assert phrase in behaviour.feedback_message, behaviour.feedback_message
