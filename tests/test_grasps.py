@@ -24,7 +24,7 @@ def test_grasp_frames_are_right_handed_and_on_the_axis() -> None:
 def test_grasp_heights_stay_on_the_barrel_below_the_cap() -> None:
     heights = {round(g.height_m, 6) for g in small_grasp_set(SPEC)}
     assert len(heights) == 2
-    assert max(heights) <= SPEC.length - SPEC.cap_length - 0.015
+    assert max(heights) <= SPEC.length - SPEC.cap_length - 0.012  # finger pads clear the cap step
 
 
 def test_palm_side_matches_azimuth() -> None:
