@@ -78,3 +78,14 @@ def test_grasp_holds_through_a_fast_move_with_direction_changes(held: Session) -
             worst_deg = max(worst_deg, float(np.degrees(T.angle_to(T0))))
     assert held.plant.true_held_pen() == "red"
     assert worst_mm < 1.0 and worst_deg < 1.0, (worst_mm, worst_deg)
+
+
+def test_wrist_force_torque_reads_the_hand_weight_with_modelled_noise(held: Session) -> None:
+    held.robot.command_joints(held.robot.joint_positions())
+    held.robot.step(60)
+    readings = np.array([held.robot.wrist_wrench() for _ in range(200)])
+    force = np.linalg.norm(readings[:, :3].mean(axis=0))
+    # Hand and fingers weigh about 1 kg (PROBES: 10.06 N at rest), plus the 15 g pen.
+    assert 9.0 < force < 11.5, force
+    sigma = held.scene.plant.ft_noise_sigma
+    assert 0.7 * sigma < readings[:, 2].std() < 1.3 * sigma
