@@ -123,3 +123,19 @@ def test_pick_place_end_to_end(tmp_path: Path) -> None:
         assert not pen["held"]
         assert pen["inspection_points"] and pen["inspection_points"] >= 150
     assert "SUCCESS" in out.stdout
+
+
+def test_same_seed_same_run(tmp_path: Path) -> None:
+    """Two runs with one seed give the same snapshots and the same ground truth."""
+    results = []
+    for k in range(2):
+        run = tmp_path / f"run{k}"
+        out = exec_("trees/pick_place.yaml", "--out", str(run), "--max-sim-time", "7", "--quiet",
+                    "--no-svg", "--seed", "4")
+        assert out.returncode == 1  # the sim-time limit ends it before the task is done
+        timeline = json.loads((run / "timeline.json").read_text())
+        metrics = json.loads((run / "metrics.json").read_text())
+        snaps = [(s["tick"], round(s["sim_time"], 6), [(n["name"], n["status"], n["feedback"]) for n in s["nodes"]])
+                 for s in timeline["snapshots"]]
+        results.append((snaps, metrics["pens"], metrics["sim_time_s"]))
+    assert results[0] == results[1]
