@@ -120,10 +120,16 @@ class CameraSpec:
 
 @dataclass(frozen=True)
 class PlantSpec:
-    """Physics settings of the plant world."""
+    """Physics settings of the plant world.
+
+    240 Hz with 50 solver iterations: trees/pick_place.yaml ran in 25 s wall
+    with 50 iterations against 47 s with 150, with the same pen placement
+    (all pens within 1 mm and 2.6 deg of their slots over two seeds). The grip
+    is a fixed constraint, so friction fidelity does not need more.
+    """
 
     rate_hz: float = quantity("frequency", 240.0)
-    solver_iterations: int = 150
+    solver_iterations: int = 50
     gripper_force: float = quantity("force", 20.0)
     grasp_hold_force: float = quantity("force", 50.0)
     ft_noise_sigma: float = quantity("force", 0.05)
