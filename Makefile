@@ -8,13 +8,17 @@ PY := $(VENV)/bin/python
 DEB_PACKAGES := libusb-1.0-0 graphviz libegl1 libegl-mesa0 libgl1-mesa-dri
 TREE ?= trees/multi_pen.yaml
 
-.PHONY: run test deps venv clean check-trees
+.PHONY: run test lint deps venv clean check-trees
 
 run: venv
 	$(VENV)/bin/drawbot-exec $(TREE)
 
 test: venv
 	$(VENV)/bin/pytest -n 2 -q
+
+lint: venv
+	$(VENV)/bin/ruff check drawbot sim skills tests
+	$(VENV)/bin/mypy drawbot sim skills
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do \

@@ -11,7 +11,6 @@ import datetime as _dt
 import json
 import logging
 import sys
-import time
 import traceback
 from pathlib import Path
 from typing import Any
