@@ -8,6 +8,7 @@ checks run here. Planners get it as callables (``is_valid(q)``, ``ik(pose)``).
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass
 
@@ -18,8 +19,9 @@ import pybullet as p
 from drawbot.config.scene import SceneConfig
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.pen_model import TriangleMesh
 from sim import bodies
-from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK, Panda
+from sim.panda import ARM_JOINTS, GRIPPER_LINKS, HAND_LINK, HOME_Q, TCP_LINK, Panda
 from sim.world import World
 
 log = logging.getLogger(__name__)
@@ -116,13 +118,17 @@ class Belief:
         self.panda.set_q(q)
         self._update_attached()
 
+    def hand_tcp(self) -> Pose:
+        """T_hand_tcp: the TCP in the hand link's frame (a constant of the gripper)."""
+        return self.panda.link_pose(HAND_LINK).inverse() @ self.panda.tcp_pose()
+
     def fk(self, q: npt.ArrayLike) -> Pose:
         """T_world_tcp at ``q`` (7,) [rad]."""
         self.panda.set_q(q)
         return self.panda.tcp_pose()
 
     def ik(self, T_world_tcp: Pose, seed: npt.ArrayLike, *, tol_m: float = 2e-4,
-           tol_rad: float = 2e-3, restarts: int = 6) -> np.ndarray:
+           tol_rad: float = 2e-3, restarts: int = 12) -> np.ndarray:
         """Joint configuration (7,) placing the TCP at ``T_world_tcp``, near ``seed``.
 
         PyBullet's damped-least-squares IK from the seed, refined by re-solving
@@ -133,7 +139,12 @@ class Belief:
         seed_q = np.asarray(seed, dtype=float)
         best: tuple[float, np.ndarray] | None = None
         for attempt in range(restarts + 1):
-            start = seed_q if attempt == 0 else self._random_q(seed_q, attempt)
+            if attempt == 0:
+                start = seed_q
+            elif attempt == 1:
+                start = np.array(HOME_Q)
+            else:
+                start = self._random_q(seed_q, attempt)
             q = self._solve_from(T_world_tcp, start)
             if q is None:
                 continue
@@ -185,6 +196,14 @@ class Belief:
             f"local IK did not converge: residual {pose.distance_to(T_world_tcp) * 1e3:.2f} mm, "
             f"{np.degrees(pose.angle_to(T_world_tcp)):.2f} deg")
 
+    def ik_track(self, T_world_tcp: Pose, seed: npt.ArrayLike, iterations: int = 4) -> np.ndarray:
+        """Best-effort IK for control loops: a few damped least-squares steps from ``seed``
+        (the previous command), never raising; the caller watches the residual."""
+        try:
+            return self.ik_local(T_world_tcp, seed, iterations=iterations, max_step_rad=0.05)
+        except PlanningFailed:
+            return self.panda.q()
+
     def _random_q(self, seed_q: np.ndarray, attempt: int) -> np.ndarray:
         spread = min(1.0, 0.3 * attempt)
         lo, hi = self.panda.lower, self.panda.upper
@@ -233,7 +252,7 @@ class Belief:
             if other in ignored:
                 continue
             found.append(f"{self._link_name(robot, cp[3])} vs {self._body_name(other, cp[4])}")
-        if self.attachment is not None:
+        if self.attachment is not None and self.attachment.pen not in ignore_pens:
             held = self.pens[self.attachment.pen]
             for cp in p.getContactPoints(bodyA=held, physicsClientId=c):
                 if cp[8] > -penetration_m or cp[2] in ignored:
@@ -278,3 +297,36 @@ class Belief:
 
     def close(self) -> None:
         self.world.close()
+
+    # ---- perception support -------------------------------------------------
+    def set_target_estimate(self, T_world_object: Pose) -> None:
+        """Move the belief's target to where perception found it (object frame as in the scene)."""
+        self._target_estimate = T_world_object
+        p.resetBasePositionAndOrientation(self.target.body_id, *T_world_object.as_tuple(),
+                                          physicsClientId=self.world.client)
+
+    def target_pose(self) -> Pose:
+        """T_world_object of the target: the last estimate, else the scene's nominal pose."""
+        estimate: Pose | None = getattr(self, "_target_estimate", None)
+        return estimate if estimate is not None else self.target.T_world_object
+
+    def link_meshes(self, links: tuple[int, ...] = GRIPPER_LINKS[:3]) -> list[TriangleMesh]:
+        """World-frame visual meshes of the robot's ``links`` at the current belief q (default:
+        hand and fingers) — what a camera sees of them, to remove the robot's own points."""
+        c = self.world.client
+        meshes: list[TriangleMesh] = []
+        for shape in p.getVisualShapeData(self.panda.body, physicsClientId=c):
+            link, geom, scale, path = shape[1], shape[2], shape[3], shape[4].decode()
+            if link not in links or geom != p.GEOM_MESH:
+                continue
+            local = _visual_mesh(path, tuple(float(s) for s in scale))
+            meshes.append(local.transformed(self.panda.link_pose(link) @ Pose(shape[5], shape[6])))
+        return meshes
+
+
+@functools.lru_cache(maxsize=16)
+def _visual_mesh(path: str, scale: tuple[float, float, float]) -> TriangleMesh:
+    import trimesh
+
+    m = trimesh.load(path, force="mesh", process=False)
+    return TriangleMesh(np.asarray(m.vertices, dtype=float) * np.asarray(scale), np.asarray(m.faces))

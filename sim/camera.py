@@ -146,7 +146,11 @@ class DepthCamera:
     ``spec.depth_noise_sigma`` [m], drawn from ``rng``.
     """
 
-    def __init__(self, client: int, spec: CameraSpec, rng: np.random.Generator) -> None:
+    def __init__(self, client: int, spec: CameraSpec, rng: np.random.Generator,
+                 calibration_error: Pose | None = None) -> None:
+        """``calibration_error`` is T_calibrated_true: the camera renders from its true pose
+        ``T_world_camera @ calibration_error`` but back-projects with the calibrated
+        ``T_world_camera`` (the paper's error source (2)); None means perfect calibration."""
         if not spec.near > 0 or not spec.far > spec.near:
             raise ConfigError(f"camera needs 0 < near < far, got near={spec.near} far={spec.far}")
         self.client = client
@@ -154,9 +158,10 @@ class DepthCamera:
         self.rng = rng
         self.intrinsics = Intrinsics.from_spec(spec)
         self.T_world_camera = camera_pose(spec)
+        T_world_true = self.T_world_camera @ (calibration_error or Pose())
         self.renderer_name = self._choose_renderer(spec.renderer)
         gl_from_cv = np.diag([1.0, -1.0, -1.0, 1.0])
-        view = gl_from_cv @ self.T_world_camera.inverse().matrix()
+        view = gl_from_cv @ T_world_true.inverse().matrix()
         self._view = view.T.reshape(-1).tolist()  # pybullet takes column-major matrices
         proj = self.intrinsics.projection_matrix(spec.near, spec.far)
         self._proj = proj.T.reshape(-1).tolist()

@@ -32,3 +32,29 @@ def pen_placement(plant: Plant) -> list[dict[str, Any]]:
 def grip_log(plant: Plant) -> list[dict[str, Any]]:
     """Every grip the plant made, with the in-hand displacement it injected."""
     return [dict(entry) for entry in plant.grip_log]
+
+
+def landed_plan(plant: Plant, strokes_world: list[np.ndarray], normals_world: list[np.ndarray],
+                reach_m: float = 0.02) -> list[np.ndarray]:
+    """The planned strokes as they land on the *true* target along their (believed) normals,
+    in the true target frame: what a perfect normal-force controller could ink when the
+    target is not where the belief has it. Points whose ray misses the target are dropped
+    (the polyline is split there)."""
+    import pybullet as p
+
+    inv = plant.T_world_target.inverse()
+    out: list[np.ndarray] = []
+    for pts, nrm in zip(strokes_world, normals_world):
+        start = pts + reach_m * nrm
+        end = pts - reach_m * nrm
+        hits = p.rayTestBatch(start.tolist(), end.tolist(), physicsClientId=plant.client)
+        piece: list[np.ndarray] = []
+        for hit in hits:
+            if hit[0] == plant.target.body_id:
+                piece.append(np.asarray(hit[3]))
+            elif piece:
+                out.append(inv.apply(np.array(piece)))
+                piece = []
+        if piece:
+            out.append(inv.apply(np.array(piece)))
+    return out

@@ -36,6 +36,7 @@ log = logging.getLogger(__name__)
 SETTLE_S = 0.5
 DISPLACEMENT_BLEND_S = 0.2
 CLEAR_STEPS = 6
+SLIP_SATURATION = 0.98  # fraction of the grip's force cap at which the pen slips in the hand
 
 
 @dataclass(frozen=True)
@@ -84,10 +85,16 @@ class Plant:
         for i, spec in enumerate(scene.pens):
             self.pens[spec.name] = bodies.spawn_pen(c, spec, self.rack.slot_poses[i])
         self.target = bodies.spawn_target(c, scene.target)
+        self.T_world_target = self.target.T_world_object  # the true pose (faults may move it)
+        self._setup_target_contact()
+        if faults.target.when == "start":
+            self._displace_target()
         self.panda = Panda(c, self_collision=False)
         self._setup_gripper()
         p.enableJointForceTorqueSensor(self.panda.body, HAND_JOINT, True, physicsClientId=c)
-        self.camera = DepthCamera(c, scene.camera, np.random.default_rng([seed, 1]))
+        cam = faults.camera
+        calibration_error = Pose(cam.offset, Rotation.from_euler("xyz", cam.rotation).as_quat())
+        self.camera = DepthCamera(c, scene.camera, np.random.default_rng([seed, 1]), calibration_error)
         self.sim_time = 0.0
         self.steps = 0
         self._q_cmd = np.array(self.panda.q())
@@ -98,6 +105,10 @@ class Plant:
         self._hold: _Hold | None = None
         self._grip_candidate_steps = 0
         self.grip_log: list[dict[str, float | str]] = []
+        self.slip_log: list[dict[str, float | str]] = []
+        from sim.ink import InkRecorder
+
+        self.ink = InkRecorder(self, scene.plant.ink_threshold)
         self.command_arm(self._q_cmd)
         self.step(int(SETTLE_S * self.rate_hz))
 
@@ -112,6 +123,26 @@ class Plant:
             p.changeDynamics(body, link, lateralFriction=1.2, spinningFriction=0.01,
                              rollingFriction=0.0, contactStiffness=1e5, contactDamping=1e3,
                              physicsClientId=c)
+
+    def _setup_target_contact(self) -> None:
+        f = self.faults.contact
+        kwargs: dict[str, float] = {"lateralFriction": f.tip_friction}
+        if f.target_stiffness > 0:
+            kwargs.update(contactStiffness=f.target_stiffness,
+                          contactDamping=f.target_damping or 2.0 * np.sqrt(f.target_stiffness) * 0.1)
+        p.changeDynamics(self.target.body_id, -1, physicsClientId=self.client, **kwargs)
+
+    def _displace_target(self) -> None:
+        """Move the true target by the configured fault (once)."""
+        f = self.faults.target
+        if not np.any(np.asarray(f.offset)) and f.yaw == 0.0:
+            return
+        T = self.target.T_world_object
+        R = Rotation.from_euler("z", f.yaw) * T.rotation
+        self.T_world_target = Pose(T.position + np.asarray(f.offset), R.as_quat())
+        p.resetBasePositionAndOrientation(self.target.body_id, *self.T_world_target.as_tuple(),
+                                          physicsClientId=self.client)
+        log.info("target displaced by %s m, %.2f rad", f.offset, f.yaw)
 
     # ---- commands (reached through sim.robot.RobotInterface) ---------------
     def command_arm(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
@@ -146,6 +177,7 @@ class Plant:
                 self._try_grip()
             elif self._hold is not None:
                 self._update_hold()
+            self.ink.update()
 
     # ---- grasp model ------------------------------------------------------
     def _finger_contacts(self) -> set[int]:
@@ -178,7 +210,9 @@ class Plant:
         cid = p.createConstraint(self.panda.body, HAND_LINK, body, -1, p.JOINT_FIXED, [0, 0, 0],
                                  T_ch_cp.position.tolist(), [0, 0, 0], T_ch_cp.quaternion.tolist(),
                                  physicsClientId=c)
-        p.changeConstraint(cid, maxForce=self.scene.plant.grasp_hold_force, physicsClientId=c)
+        p.changeConstraint(cid, maxForce=self.faults.contact.hold_force, physicsClientId=c)
+        if self.faults.target.when == "first_grasp" and not self.grip_log:
+            self._displace_target()
         for link in GRIPPER_LINKS:
             p.setCollisionFilterPair(self.panda.body, body, link, -1, 0, physicsClientId=c)
         # The fingers stay where they closed on the barrel (their collisions with the pen are
@@ -228,6 +262,8 @@ class Plant:
             h.clear_steps = 0 if touching else h.clear_steps + 1
             if h.clear_steps >= CLEAR_STEPS:
                 h.displaced = True
+        if h.displaced and h.blend >= 1.0:
+            self._slip_if_saturated(h)
         if h.displaced and h.blend < 1.0:
             h.blend = min(1.0, h.blend + 1.0 / max(1.0, DISPLACEMENT_BLEND_S * self.rate_hz))
             a, b = h.T_comhand_compen, h.T_target
@@ -235,13 +271,30 @@ class Plant:
             q = Slerp([0.0, 1.0], Rotation.from_quat([a.quaternion, b.quaternion]))([h.blend])[0].as_quat()
             self._set_hold_pose(h, Pose(pos, q))
 
+    def _slip_if_saturated(self, h: _Hold) -> None:
+        """Plastic slip: when the grip's force saturates on any axis, the pen stays where
+        the load pushed it (the constraint is re-anchored at the current relative pose)."""
+        c = self.client
+        state = p.getConstraintState(h.constraint, physicsClientId=c)
+        cap = self.faults.contact.hold_force
+        if max(abs(v) for v in state[:3]) < SLIP_SATURATION * cap:
+            return
+        pos, orn = p.getBasePositionAndOrientation(self.pens[h.pen], physicsClientId=c)
+        T_now = self.panda.link_com_pose(HAND_LINK).inverse() @ Pose(pos, orn)
+        slipped = T_now.distance_to(h.T_target)
+        turned = T_now.angle_to(h.T_target)
+        h.T_target = T_now
+        self._set_hold_pose(h, T_now)
+        self.slip_log.append({"pen": h.pen, "sim_time": round(self.sim_time, 4),
+                              "slip_mm": round(slipped * 1e3, 3), "turn_deg": round(float(np.degrees(turned)), 3)})
+
     def _set_hold_pose(self, h: _Hold, T_ch_cp: Pose) -> None:
         """Move the grip to ``T_ch_cp``: the constraint keeps parent frame F_p = the closing pose,
         and enforces T_ch_cp = F_p · F_c⁻¹, so the child frame becomes F_c = T_ch_cp⁻¹ · F_p."""
         child = T_ch_cp.inverse() @ h.T_comhand_compen
         p.changeConstraint(h.constraint, jointChildPivot=child.position.tolist(),
                            jointChildFrameOrientation=child.quaternion.tolist(),
-                           maxForce=self.scene.plant.grasp_hold_force, physicsClientId=self.client)
+                           maxForce=self.faults.contact.hold_force, physicsClientId=self.client)
 
     def _release(self) -> None:
         h = self._hold

@@ -16,6 +16,8 @@ from drawbot.errors import DrawbotError
 
 SUBCOMMANDS: dict[str, str] = {
     "mapping": "drawbot.bench.mapping",
+    "planning": "drawbot.bench.planning",
+    "perception": "drawbot.bench.perception",
 }
 
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import py_trees
 
 from drawbot.bt.loader import TreeFile, build_tree
@@ -21,6 +22,7 @@ VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] 
     "side": ((0.10, -0.55, 0.42), (0.50, 0.08, 0.05)),
 }
 SLOT_TOLERANCE_MM = 5.0
+COVERAGE_TARGET = 0.98
 UPRIGHT_TOLERANCE_DEG = 5.0
 
 
@@ -81,10 +83,17 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                 recorder.record(tick + 1)
             recorder.close()
         status = root.status.name if not stop_reason else "TIMEOUT"
-        images += _render_views(session.plant.client, out, "final")
+        plans = _blackboard(keys.DRAWING) or {}
+        layers = _layer_rows(session.plant, plans, ctx.events)
+        ink = [(session.plant.ink.world_points(pen), tuple(session.plant.pen_specs[pen].colour[:3]))
+               for pen in session.plant.pens]
+        images += _render_views(session.plant.client, out, "final", ink,
+                                 _target_views(session.plant) if plans else None)
+        if plans:
+            session.plant.ink.export(out)
         wall = time.perf_counter() - wall0
         placement = pen_placement(session.plant)
-        checks = _pen_checks(placement, ctx.events)
+        checks = _pen_checks(placement, ctx.events) + _layer_checks(layers)
         failed = [c for c in checks if not c["ok"]]
         success = status == "SUCCESS" and not failed
         if status != "SUCCESS":
@@ -104,8 +113,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "wall_time_s": round(wall, 2),
             "ticks": tick,
             "snapshots": len(recorder.timeline()["snapshots"]),
-            "drawing": False,
-            "layers": [],
+            "drawing": bool(plans),
+            "layers": layers,
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "events": ctx.events,
@@ -115,15 +124,68 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
     return RunResult(metrics)
 
 
-def _render_views(client: int, out: Path, stem: str) -> list[str]:
+def _target_views(plant: Any) -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
+    """Two close views of the target's side facing the robot (where drawings go), 40 deg apart."""
+    c = plant.T_world_target.position
+    yaw = float(np.arctan2(-c[1], -c[0]))
+    views = {}
+    for name, dyaw in (("drawing_left", 0.35), ("drawing_right", -0.35)):
+        d = np.array([np.cos(yaw + dyaw), np.sin(yaw + dyaw), 0.0])
+        eye = c + 0.30 * d + np.array([0.0, 0.0, 0.16])
+        views[name] = (tuple(eye.tolist()), (float(c[0]), float(c[1]), 0.05))
+    return views
+
+
+def _render_views(client: int, out: Path, stem: str, ink: list[Any] | None = None,
+                  extra: dict[str, Any] | None = None) -> list[str]:
     from sim.render import render_image
 
     names = []
-    for view, (eye, target) in VIEWS.items():
+    for view, (eye, target) in {**VIEWS, **(extra or {})}.items():
         name = f"{stem}_{view}.png"
-        render_image(client, out / name, eye, target)
+        render_image(client, out / name, eye, target, ink=ink)
         names.append(name)
     return names
+
+
+def _blackboard(key: str) -> Any:
+    return py_trees.blackboard.Blackboard.storage.get(key)
+
+
+def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per drawn pen: ink against its plan, from the plant's ground truth."""
+    from drawbot.drawing.metrics import force_in_band, ink_metrics
+
+    rows = []
+    times = np.array([t for t, _, _ in plant.ink.force_log])
+    from sim.evaluate import landed_plan
+
+    for pen, plan in plans.items():
+        ink = plant.ink.traces[pen].array()
+        m = ink_metrics(plan.points_surface(), ink)
+        landed = ink_metrics(landed_plan(plant, [s.points_m for s in plan.strokes],
+                                         [s.normals for s in plan.strokes]), ink)
+        contacts = [e for e in events if e["kind"] == "contact" and e["pen"] == pen]
+        forces = np.array([f if held == pen else 0.0 for _, held, f in plant.ink.force_log])
+        target = contacts[0]["target_n"] if contacts else 0.0
+        band = contacts[0]["band_n"] if contacts else 0.0
+        in_band = force_in_band(times, forces, [(e["t_start"], e["t_end"]) for e in contacts], target, band)
+        recoveries = [{"stroke": e["stroke"], "index": e["index"], "reason": e["reason"]}
+                      for e in events if e["kind"] == "recovery" and e["pen"] == pen]
+        rows.append({"pen": pen, "coverage": round(m.coverage, 4), "mean_dev_mm": round(m.mean_dev_mm, 3),
+                     "max_dev_mm": round(m.max_dev_mm, 3), "spurious_mm": round(m.spurious_mm, 2),
+                     "force_in_band": round(in_band, 4), "recoveries": len(recoveries),
+                     "recovery_events": recoveries, "gaps_mm": list(m.gaps_mm),
+                     "planned_mm": round(m.planned_mm, 1), "ink_points": m.ink_points,
+                     "coverage_landed": round(landed.coverage, 4), "mean_dev_landed_mm": round(landed.mean_dev_mm, 3),
+                     "strokes": len(plan.strokes)})
+    return rows
+
+
+def _layer_checks(layers: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{"name": f"layer '{row['pen']}' coverage", "ok": row["coverage"] >= COVERAGE_TARGET,
+             "detail": f"{100 * row['coverage']:.1f} % of {row['planned_mm']:.0f} mm inked",
+             "limits": f">= {100 * COVERAGE_TARGET:.0f} %"} for row in layers]
 
 
 def _pen_checks(placement: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -131,8 +131,8 @@ class PlantSpec:
     rate_hz: float = quantity("frequency", 240.0)
     solver_iterations: int = 50
     gripper_force: float = quantity("force", 20.0)
-    grasp_hold_force: float = quantity("force", 50.0)
     ft_noise_sigma: float = quantity("force", 0.05)
+    ink_threshold: float = quantity("force", 0.5)  # tip normal force that leaves ink
     encoder_noise_sigma: float = quantity("angle", 0.0)
 
 
@@ -160,7 +160,49 @@ class GraspFault:
 
 
 @dataclass(frozen=True)
+class TargetFault:
+    """The true target displaced from where the scene (and so perception) put it.
+
+    ``offset`` [m] and ``yaw`` [rad] move the plant's target when ``when`` happens:
+    at the start (perception sees the displaced object) or at the first grasp
+    (after perception looked: the belief is then wrong by the offset).
+    """
+
+    offset: tuple[float, float, float] = quantity("length", (0.0, 0.0, 0.0))
+    yaw: float = quantity("angle", 0.0)
+    when: Literal["start", "first_grasp"] = "first_grasp"
+
+
+@dataclass(frozen=True)
+class CameraFault:
+    """Calibration error: the camera's true pose differs from the calibrated one it reports
+    clouds with, by ``offset`` [m] and ``rotation`` (roll, pitch, yaw) [rad] in the camera frame."""
+
+    offset: tuple[float, float, float] = quantity("length", (0.0, 0.0, 0.0))
+    rotation: tuple[float, float, float] = quantity("angle", (0.0, 0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class ContactFault:
+    """Contact properties that produce the paper's drawing errors.
+
+    ``tip_friction`` is the pen tip's friction on the target (sliding needs lateral
+    force); ``hold_force`` [N] caps the in-hand grip per axis: beyond it the pen
+    slips in the hand and stays where it slipped to. ``target_stiffness`` [N/m] and
+    ``target_damping`` make the target compliant (0: rigid).
+    """
+
+    tip_friction: float = 0.3
+    hold_force: float = quantity("force", 50.0)
+    target_stiffness: float = quantity("stiffness", 0.0)
+    target_damping: float = 0.0
+
+
+@dataclass(frozen=True)
 class FaultsConfig:
-    """The ``faults:`` section of a tree file (later issues extend it)."""
+    """The ``faults:`` section of a tree file: seeded, physical sources of error."""
 
     grasp: GraspFault = field(default_factory=GraspFault)
+    target: TargetFault = field(default_factory=TargetFault)
+    camera: CameraFault = field(default_factory=CameraFault)
+    contact: ContactFault = field(default_factory=ContactFault)

@@ -42,10 +42,13 @@ def local_errors(mapped: MappedDrawing) -> np.ndarray:
 
 def crossing_pairs(mapped: MappedDrawing, tolerance_m: float = 1e-6
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Closest point pairs of different strokes that touch on the page (eq. 4's p_m, p_n).
+    """Closest point pairs of strokes that touch on the page (eq. 4's p_m, p_n).
 
     For every pair of strokes, the pair of points with the smallest page
-    distance is kept when that distance is at most ``tolerance_m``.
+    distance is kept when that distance is at most ``tolerance_m``. A stroke
+    that touches itself (a closed circle or star: its last point on its first)
+    counts as a pair with itself, through two non-neighbouring points, so its
+    closing gap is a global error too.
     Returns (page distance (K,) [m], mapped 3D distance (K,) [m], stroke pairs (K, 2)).
     """
     pages, spaces, ids = [], [], []
@@ -53,13 +56,17 @@ def crossing_pairs(mapped: MappedDrawing, tolerance_m: float = 1e-6
         pages.append(stroke.points_m)
         spaces.append(path.points_m)
         ids.append(np.full(len(stroke), k))
-    if len(pages) < 2:
-        return np.zeros(0), np.zeros(0), np.zeros((0, 2), dtype=int)
+    none = np.zeros(0), np.zeros(0), np.zeros((0, 2), dtype=int)
+    if not pages:
+        return none
     page, space, sid = np.concatenate(pages), np.concatenate(spaces), np.concatenate(ids)
     pairs = cKDTree(page).query_pairs(tolerance_m, output_type="ndarray")
     if len(pairs) == 0:
-        return np.zeros(0), np.zeros(0), np.zeros((0, 2), dtype=int)
-    pairs = pairs[sid[pairs[:, 0]] != sid[pairs[:, 1]]]
+        return none
+    pairs = pairs[(sid[pairs[:, 0]] != sid[pairs[:, 1]])
+                  | (np.abs(pairs[:, 0] - pairs[:, 1]) > 1)]
+    if len(pairs) == 0:
+        return none
     d_page = np.linalg.norm(page[pairs[:, 0]] - page[pairs[:, 1]], axis=1)
     stroke_pair = np.sort(sid[pairs], axis=1)
     order = np.lexsort((d_page, stroke_pair[:, 1], stroke_pair[:, 0]))
@@ -72,7 +79,7 @@ def crossing_pairs(mapped: MappedDrawing, tolerance_m: float = 1e-6
 
 
 def global_errors_m(mapped: MappedDrawing, tolerance_m: float = 1e-6) -> np.ndarray:
-    """Eq. 4 per touching stroke pair: |q_m q_n| - |p_m p_n| [m]."""
+    """Eq. 4 per touching stroke pair (and per closed stroke): |q_m q_n| - |p_m p_n| [m]."""
     d_page, d_space, _ = crossing_pairs(mapped, tolerance_m)
     return d_space - d_page
 

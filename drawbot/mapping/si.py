@@ -6,7 +6,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from drawbot.mapping.base import Mapper, TangentFrame, concat_pages, split
-from drawbot.mapping.unfold import unfold
+from drawbot.mapping.unfold import surface_mesh, unfold
 from drawbot.strokes.model import Stroke
 from drawbot.surfaces.base import Surface
 
@@ -24,12 +24,12 @@ class SinglePoint(Mapper):
     name = "si"
 
     def prepare(self, surface: Surface) -> None:
-        surface.as_mesh().prepare()
+        surface_mesh(surface).prepare()
 
     def map_strokes(self, strokes: list[Stroke], surface: Surface, frame: TangentFrame
                     ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         page, offsets = concat_pages(strokes)
-        mesh = surface.as_mesh()
+        mesh = surface_mesh(surface)
         patch = unfold(mesh, frame, reach_m(page))
         dist, idx = cKDTree(patch.uv_m).query(page, k=1)
         ok = dist <= 2.0 * mesh.spacing_m

@@ -19,6 +19,8 @@ from scipy.spatial import cKDTree
 
 from drawbot.errors import MappingError
 from drawbot.mapping.base import TangentFrame
+from drawbot.surfaces.base import Surface
+from drawbot.surfaces.cloud import PointCloudSurface, smooth_mesh
 from drawbot.surfaces.mesh import MeshSurface
 
 
@@ -35,6 +37,14 @@ class Unfolding:
     uv_m: np.ndarray
     corner_normals: np.ndarray
     vertex_normals: np.ndarray
+
+
+def surface_mesh(surface: Surface) -> MeshSurface:
+    """A mesh whose lengths are the surface's: the mesh itself, or for a point cloud the
+    ball-pivoting mesh moved onto the cloud's smooth surface (``smooth_mesh``)."""
+    if isinstance(surface, PointCloudSurface):
+        return smooth_mesh(surface)
+    return surface.as_mesh()
 
 
 def cut_patch(mesh: MeshSurface, frame: TangentFrame, reach_m: float,

@@ -123,16 +123,16 @@ def fit_planes(samples_m: np.ndarray, normals: np.ndarray, idx: np.ndarray,
     """
     nb = samples_m[idx]
     if weights is None:
-        centroid = nb.mean(axis=1)
+        centroid = nb.sum(axis=1) * (1.0 / idx.shape[1])
         d = nb - centroid[:, None, :]
-        cov = np.einsum("nki,nkj->nij", d, d)
+        cov = d.transpose(0, 2, 1) @ d
     else:
         w = weights / weights.sum(axis=1, keepdims=True)
         centroid = np.einsum("nk,nki->ni", w, nb)
         d = nb - centroid[:, None, :]
-        cov = np.einsum("nk,nki,nkj->nij", w, d, d)
+        cov = (d * w[..., None]).transpose(0, 2, 1) @ d
     _, vecs = np.linalg.eigh(cov)
     normal = vecs[:, :, 0]
     ref = normals[idx].sum(axis=1)
-    normal *= np.where(np.einsum("ni,ni->n", normal, ref) < 0, -1.0, 1.0)[:, None]
+    normal *= np.sign((normal * ref).sum(axis=1) + 1e-300)[:, None]
     return centroid, normal

@@ -1,4 +1,4 @@
-"""Point-cloud surfaces: moving-least-squares projection, outward normals, ball pivoting."""
+"""Point-cloud surfaces: moving-least-squares projection, outward normals, a mesh."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from scipy.spatial import cKDTree
 from drawbot.errors import MappingError
 from drawbot.surfaces.base import Projection, Surface, as_points_3d, fit_planes
 from drawbot.surfaces.mesh import MeshSurface
+from drawbot.surfaces.reconstruct import ball_pivot, smooth_mesh
 
 _log = logging.getLogger(__name__)
 
@@ -26,15 +27,18 @@ class PointCloudSurface(Surface):
     or None to estimate them (Open3D, k nearest). Normals are turned outward:
     towards ``viewpoint_m`` when given (the camera), else away from the
     centroid. Around every point a quadric height field is fitted once to its
-    ``k`` nearest neighbours (Gaussian weights); ``project`` blends the
-    patches of the nearest points (a smooth moving-least-squares surface). A
+    ``k`` nearest neighbours, Gaussian-weighted with a width of
+    ``smoothing_spacings`` point spacings; ``project`` blends the patches of
+    the nearest points (a smooth moving-least-squares surface). At 0.1 mm
+    depth noise and 0.9 mm spacing its normals are within 0.17 deg of the true
+    ones (median; 0.4 deg with 3 spacings and 96 neighbours). A
     point farther than ``max_gap_factor`` spacings from every cloud point is
     off the surface.
     """
 
     def __init__(self, points_m: npt.ArrayLike, normals: npt.ArrayLike | None = None,
-                 name: str = "cloud", viewpoint_m: npt.ArrayLike | None = None, k: int = 96,
-                 max_gap_factor: float = 3.0) -> None:
+                 name: str = "cloud", viewpoint_m: npt.ArrayLike | None = None, k: int = 160,
+                 max_gap_factor: float = 3.0, smoothing_spacings: float = 5.0) -> None:
         self.name = name
         pts = np.asarray(points_m, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 3:
@@ -50,6 +54,7 @@ class PointCloudSurface(Surface):
         self.tree = cKDTree(pts)
         self.k = min(k, len(pts))
         self.max_gap_factor = max_gap_factor
+        self.smoothing_spacings = smoothing_spacings
         nrm = _estimate_normals(pts) if normals is None else as_points_3d(normals, "normals")
         if nrm.shape != pts.shape:
             raise MappingError(f"point cloud {name!r}: normals {nrm.shape} do not match points "
@@ -90,7 +95,7 @@ class PointCloudSurface(Surface):
     def patches(self) -> QuadricPatches:
         """Quadric height fields fitted around every point (the set-up of ``project``)."""
         return QuadricPatches.fit(self.points_m, self.normals, self.tree, self.spacing_m,
-                                  self.k)
+                                  self.k, self.smoothing_spacings)
 
     def prepare(self) -> None:
         _ = self.patches
@@ -105,11 +110,13 @@ class PointCloudSurface(Surface):
         return Projection(p, n, np.linalg.norm(q - p, axis=1), on)
 
     def samples(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """The cloud points plus ``n`` samples of the ball-pivoting mesh."""
+        """The vertices and ``n`` samples of ``smooth_mesh`` (the ball-pivoting mesh on the
+        smooth surface), or for n <= 0 the raw cloud points. Neighbourhoods of raw
+        points carry the scanner noise: a plane through 10 of them tilts by ~0.4 deg
+        at 0.1 mm noise and 0.9 mm spacing."""
         if n <= 0:
             return self.points_m, self.normals
-        pts, nrm = self.as_mesh().samples(n, seed)
-        return np.vstack([self.points_m, pts]), np.vstack([self.normals, nrm])
+        return smooth_mesh(self).samples(n, seed)
 
     def as_mesh(self) -> MeshSurface:
         cached = self.__dict__.get("_mesh")
@@ -125,36 +132,6 @@ def _estimate_normals(pts: np.ndarray, k: int = 20) -> np.ndarray:
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
     pcd.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(knn=k))
     return np.asarray(pcd.normals).copy()
-
-
-def ball_pivot(cloud: PointCloudSurface, radii_factors: tuple[float, ...] = (1.5, 3.0)
-               ) -> MeshSurface:
-    """Ball-pivoting reconstruction (Open3D) with radii in multiples of the spacing.
-
-    Faces are wound to agree with the cloud's outward normals; non-manifold
-    edges are removed. Raises MappingError when nothing could be built.
-    """
-    import open3d as o3d
-
-    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.points_m))
-    pcd.normals = o3d.utility.Vector3dVector(cloud.normals)
-    radii = o3d.utility.DoubleVector([f * cloud.spacing_m for f in radii_factors])
-    mesh = o3d.geometry.TriangleMesh.create_from_point_cloud_ball_pivoting(pcd, radii)
-    mesh.remove_degenerate_triangles()
-    mesh.remove_duplicated_triangles()
-    mesh.remove_non_manifold_edges()
-    mesh.remove_unreferenced_vertices()
-    v = np.asarray(mesh.vertices)
-    f = np.asarray(mesh.triangles).astype(np.int64)
-    if len(f) == 0:
-        raise MappingError(f"point cloud {cloud.name!r}: ball pivoting built no triangles")
-    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    _, nearest = cloud.tree.query(v[f].mean(axis=1), k=1)
-    flip = np.einsum("ni,ni->n", fn, cloud.normals[nearest]) < 0
-    f[flip] = f[flip][:, ::-1]
-    _log.info("ball pivoting %s: %d points -> %d vertices, %d faces", cloud.name,
-              len(cloud.points_m), len(v), len(f))
-    return MeshSurface(v, f, name=f"{cloud.name}_bpa")
 
 
 class QuadricPatches:
@@ -173,13 +150,13 @@ class QuadricPatches:
 
     @classmethod
     def fit(cls, points_m: np.ndarray, normals: np.ndarray, tree: cKDTree, spacing_m: float,
-            k: int) -> QuadricPatches:
+            k: int, width_spacings: float = 5.0) -> QuadricPatches:
         frames = np.empty((len(points_m), 3, 3))
         coeffs = np.empty((len(points_m), 6))
         for start in range(0, len(points_m), 4096):
             chunk = slice(start, start + 4096)
             frames[chunk], coeffs[chunk] = _fit_chunk(points_m, normals, tree, points_m[chunk],
-                                                      spacing_m, k)
+                                                      spacing_m, k, width_spacings)
         return cls(points_m, frames, coeffs, spacing_m, tree)
 
     def project(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -205,9 +182,9 @@ class QuadricPatches:
 
 
 def _fit_chunk(points_m: np.ndarray, normals: np.ndarray, tree: cKDTree, centres_m: np.ndarray,
-               spacing_m: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+               spacing_m: float, k: int, width_spacings: float) -> tuple[np.ndarray, np.ndarray]:
     d, idx = tree.query(centres_m, k=k)
-    w = np.exp(-((d / (3.0 * spacing_m)) ** 2))
+    w = np.exp(-((d / (width_spacings * spacing_m)) ** 2))
     _, n = fit_planes(points_m, normals, idx, w)
     t1 = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)

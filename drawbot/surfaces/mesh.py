@@ -17,6 +17,9 @@ _log = logging.getLogger(__name__)
 
 # A closest point this far outside a boundary edge is "off the surface".
 DEFAULT_EDGE_TOLERANCE_M = 5e-5
+# Open3D query threads: one, so that mapping runs on one core (the batches of a
+# walk step are a few hundred points, too small to gain from threads).
+QUERY_THREADS = 1
 
 
 class MeshSurface(Surface):
@@ -141,7 +144,7 @@ class MeshSurface(Surface):
 
         q = as_points_3d(points_m)
         res = self._scene.compute_closest_points(  # type: ignore[attr-defined]
-            o3d.core.Tensor(q.astype(np.float32)))
+            o3d.core.Tensor(q.astype(np.float32)), nthreads=QUERY_THREADS)
         fid = res["primitive_ids"].numpy().astype(np.int64)
         uv = res["primitive_uvs"].numpy().astype(float)
         bary = np.empty((len(q), 3))
@@ -188,7 +191,8 @@ class MeshSurface(Surface):
         import open3d as o3d
 
         rays = np.hstack([origins_m, directions]).astype(np.float32)
-        res = self._scene.cast_rays(o3d.core.Tensor(rays))  # type: ignore[attr-defined]
+        res = self._scene.cast_rays(o3d.core.Tensor(rays),  # type: ignore[attr-defined]
+                                    nthreads=QUERY_THREADS)
         return res["t_hit"].numpy().astype(float)
 
 

@@ -27,7 +27,7 @@ def top(s):
 
 SMALL = shapes.lattice_drawing(0.030, 4, 31)
 X = np.array([1.0, 0.0, 0.0])
-FAST = ["baseline", "di_sparse", "ei", "si", "ii", "arcwalk", "chebyshev"]
+FAST = ["baseline", "di_sparse", "ei", "si", "ii", "arcwalk", "chebyshev", "geodesic"]
 
 
 @pytest.mark.parametrize("name", ["box_mesh", "cylinder_mesh", "sphere_mesh", "cylinder_cloud"])
@@ -47,7 +47,7 @@ def unrolled_cylinder(page, radius=0.05):
     return np.column_stack([page[:, 0], radius * np.sin(a), radius * np.cos(a)])
 
 
-@pytest.mark.parametrize("method", ["chebyshev", "arcwalk", "ii", "ei"])
+@pytest.mark.parametrize("method", ["chebyshev", "arcwalk", "ii", "ei", "geodesic"])
 def test_cylinder_matches_the_analytic_unrolling(method):
     s = surface("cylinder_mesh")
     drawing = shapes.lattice_drawing(0.080, 9, 81)
@@ -65,7 +65,7 @@ def exp_map_sphere(page, radius=0.05):
     return np.column_stack([d[:, 0] * s, d[:, 1] * s, radius * np.cos(r / radius)])
 
 
-@pytest.mark.parametrize("method", ["chebyshev", "arcwalk"])
+@pytest.mark.parametrize("method", ["chebyshev", "arcwalk", "geodesic"])
 def test_sphere_axes_follow_the_exact_exponential_map(method):
     s = surface("sphere_mesh")
     t = np.linspace(-0.03, 0.03, 61)
@@ -78,7 +78,7 @@ def test_sphere_axes_follow_the_exact_exponential_map(method):
 
 def test_chebyshev_lattice_on_sphere_keeps_lengths_and_crossings():
     s = surface("sphere_mesh")
-    mapped = map_drawing(shapes.lattice_drawing(0.060, 7, 61), s, top(s), X)
+    mapped = map_drawing(shapes.lattice_drawing(0.060, 7, 61), s, top(s), X, "chebyshev")
     assert np.abs(local_errors(mapped)).mean() < 1e-5
     g = np.abs(global_errors_m(mapped))
     assert len(g) == 49 and g.mean() < 5e-4
@@ -93,7 +93,7 @@ def test_ei_has_the_known_floor_and_arcwalk_removes_it():
     assert arc < 1e-5
 
 
-@pytest.mark.parametrize("method", ["baseline", "ei", "arcwalk", "chebyshev", "ii"])
+@pytest.mark.parametrize("method", ["baseline", "ei", "arcwalk", "chebyshev", "ii", "geodesic"])
 def test_drawing_too_large_names_the_stroke(method):
     s = surface("sphere_mesh")
     big = shapes.lattice_drawing(0.200, 3, 201)
@@ -126,3 +126,48 @@ def test_layers_are_kept():
     for stroke, path in mapped.paths():
         assert len(path) == len(stroke)
         assert path.arc_length_m[-1] == pytest.approx(stroke.length_m, rel=0.01)
+
+
+def test_closed_strokes_count_their_closing_gap():
+    s = surface("sphere_mesh")
+    ring = Drawing.single([shapes.circle(0.030, 188)])
+    walked = global_errors_m(map_drawing(ring, s, top(s), X, "arcwalk"))
+    decal = global_errors_m(map_drawing(ring, s, top(s), X, "geodesic"))
+    assert len(walked) == len(decal) == 1
+    assert walked[0] > 5e-4  # the walk does not come back to its start on the sphere
+    assert abs(decal[0]) < 1e-9
+
+
+def test_geodesic_keeps_distances_from_an_anchor_between_vertices():
+    s = surface("sphere_mesh")
+    theta = 0.2
+    anchor = 0.05 * np.array([np.sin(theta) * 0.3, np.sin(theta), np.cos(theta)])
+    anchor *= 0.05 / np.linalg.norm(anchor)
+    assert np.linalg.norm(s.vertices_m - anchor, axis=1).min() > 1e-4
+    mapped = map_drawing(shapes.lattice_drawing(0.040, 5, 41), s, anchor, X, "geodesic")
+    a = s.project(anchor[None]).points_m[0]
+    for stroke, path in mapped.paths():
+        cos = path.points_m @ a / (np.linalg.norm(path.points_m, axis=1) * np.linalg.norm(a))
+        geodesic_m = 0.05 * np.arccos(np.clip(cos, -1.0, 1.0))
+        assert np.abs(geodesic_m - np.linalg.norm(stroke.points_m, axis=1)).max() < 5e-5
+
+
+def test_parameterisations_and_ei_work_on_a_cloud():
+    s = surface("cylinder_cloud")
+    d = shapes.lattice_drawing(0.060, 7, 61)
+    ii = evaluate(map_drawing(d, s, top(s), X, "ii"), s)
+    si = evaluate(map_drawing(d, s, top(s), X, "si"), s)
+    ei = evaluate(map_drawing(d, s, top(s), X, "ei"), s)
+    assert ii.local_mean < 5e-4 and ii.global_mean_m < 1e-9
+    assert si.local_mean < 0.5  # snaps to vertices 0.9 mm apart: poor, but it maps
+    assert ei.local_mean < 5e-4
+
+
+def test_geodesic_walks_its_rays_where_the_tracer_is_unavailable():
+    s = P.cylinder_mesh()
+    s.__dict__["_geodesic_tracer"] = (s, None)  # as for a mesh geometry-central rejects
+    drawing = shapes.lattice_drawing(0.060, 7, 61)
+    mapped = map_drawing(drawing, s, top(s), X, method="geodesic")
+    worst = max(np.linalg.norm(path.points_m - unrolled_cylinder(stroke.points_m), axis=1).max()
+                for stroke, path in mapped.paths())
+    assert worst < 5e-5

@@ -25,6 +25,15 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
     "Pick": ({"pen": "purple"}, "unknown pen 'purple'"),
     "ShowToCamera": ({"pen": "red"}, "not in the hand"),
     "PlacePen": ({"pen": "red"}, "holds nothing"),
+    "DetectScene": ({"pens": ("purple",)}, "unknown pen 'purple'"),
+    "InHandEstimate": ({"pen": "red"}, "holds nothing"),
+    "MapStrokes": ({"artwork": "svg", "svg": ""}, "needs an svg file"),
+    "DrawWithImpedance": ({"pen": "red"}, "not in the hand"),
+    "RecoverError": ({"pen": "red"}, "no drawing error"),
+    "ReasonGrasps": ({"pen": "red"}, "no drawing for pen 'red'"),
+    "NextGrasp": ({"pen": "red"}, "no grasp candidates for pen 'red'"),
+    "InvalidateGrasp": ({"pen": "red"}, "no grasp of pen 'red' is chosen"),
+    "RefineReplan": ({"pen": "red"}, "no chosen grasp of pen 'red'"),
 }
 
 

@@ -4,6 +4,7 @@ import pytest
 from drawbot.errors import MappingError
 from drawbot.surfaces import MeshSurface, PointCloudSurface
 from drawbot.surfaces import procedural as P
+from drawbot.surfaces.cloud import smooth_mesh
 
 
 @pytest.fixture(scope="module")
@@ -95,9 +96,30 @@ def test_cloud_surface_is_near_truth_and_outward():
     assert not far.on_surface[0]
 
 
-def test_ball_pivoting_builds_a_manifold_mesh():
-    cloud = P.cylinder_cloud()
-    mesh = cloud.as_mesh()
+@pytest.fixture(scope="module")
+def cylinder_cloud():
+    return P.cylinder_cloud()
+
+
+def test_ball_pivoting_builds_a_manifold_mesh(cylinder_cloud):
+    import igl
+    import potpourri3d as pp3d
+
+    mesh = cylinder_cloud.as_mesh()
     assert len(mesh.faces) > 15000
     z = mesh.face_normals[:, 2]
     assert np.mean(z > 0) > 0.99
+    # oriented 2-manifold with the scan's rim as its only boundary
+    directed = np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]],
+                               mesh.faces[:, [2, 0]]])
+    assert len(np.unique(directed, axis=0)) == len(directed)
+    assert len(igl.boundary_loop_all(mesh.faces)) == 1
+    pp3d.GeodesicTracer(mesh.vertices_m, mesh.faces)  # geometry-central accepts it
+
+
+def test_smooth_mesh_lies_on_the_cloud_surface(cylinder_cloud):
+    mesh = smooth_mesh(cylinder_cloud)
+    r = np.linalg.norm(mesh.vertices_m[:, 1:] - [0.0, -0.048], axis=1)
+    inner = np.abs(mesh.vertices_m[:, 1]) < 0.035
+    assert np.abs(r[inner] - 0.048).std() < 3e-5  # raw points scatter by 1e-4
+    assert np.all(mesh.face_normals[:, 2] > 0.0)  # no folded faces

@@ -1,0 +1,1 @@
+"""Control laws for drawing: force filtering and admittance along the surface normal."""

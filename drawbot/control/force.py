@@ -1,0 +1,60 @@
+"""Contact force from the wrist force/torque sensor, filtered with a Kalman filter.
+
+The sensor (pybullet's hand-joint reaction, plus modelled Gaussian noise)
+reports, in the hand frame, the force it exerts on the hand: minus the external
+load. The tip's contact force along the pen axis is therefore
+``f = -(F - F_tare) · axis_hand`` with the tare taken at the working pose just
+before contact (it removes the hand's and pen's weight, PROBES.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from filterpy.kalman import KalmanFilter
+
+
+def axial_contact_force(wrench: npt.ArrayLike, tare: npt.ArrayLike, axis_hand: npt.ArrayLike) -> float:
+    """Contact force [N] pushing the pen back along its axis (positive when pressing)."""
+    dF = np.asarray(wrench, dtype=float)[:3] - np.asarray(tare, dtype=float)[:3]
+    return float(-dF @ np.asarray(axis_hand, dtype=float))
+
+
+@dataclass(frozen=True)
+class ForceFilterConfig:
+    """Noise model: measurement sigma [N] (the sensor's), process jerk [N/s^2] (contact dynamics)."""
+
+    measurement_sigma: float = 0.05
+    process_sigma: float = 400.0
+
+
+class ForceFilter:
+    """A constant-rate Kalman filter on the axial force: state [f, df/dt]."""
+
+    def __init__(self, dt: float, config: ForceFilterConfig = ForceFilterConfig()) -> None:
+        if dt <= 0:
+            raise ValueError(f"dt must be positive, got {dt}")
+        kf = KalmanFilter(dim_x=2, dim_z=1)
+        kf.F = np.array([[1.0, dt], [0.0, 1.0]])
+        kf.H = np.array([[1.0, 0.0]])
+        kf.R = np.array([[config.measurement_sigma ** 2]])
+        q = config.process_sigma ** 2
+        kf.Q = q * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+        kf.P = np.diag([1.0, 100.0])
+        self._kf = kf
+
+    def reset(self, force: float = 0.0) -> None:
+        self._kf.x = np.array([[force], [0.0]])
+        self._kf.P = np.diag([0.01, 100.0])
+
+    def update(self, measured: float) -> float:
+        """Fold in one measurement [N]; return the filtered force [N]."""
+        self._kf.predict()
+        self._kf.update(np.array([[measured]]))
+        return float(self._kf.x[0, 0])
+
+    @property
+    def force(self) -> float:
+        return float(self._kf.x[0, 0])

@@ -1,0 +1,103 @@
+"""Drawing quality from ground truth: ink against the planned strokes.
+
+Both are compared in the target's own frame (the plan in the frame the belief
+had for the target, the ink in the target's true frame), so a target that was
+displaced is judged by where the drawing landed on the object.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+COVER_RADIUS_M = 0.001
+SPURIOUS_M = 0.002
+SAMPLE_STEP_M = 0.0005
+
+
+@dataclass(frozen=True)
+class InkMetrics:
+    """Coverage (fraction of planned length with ink within 1 mm), deviation of ink from the
+    plan [mm] (mean, max, over ink within 2 mm), gaps (uncovered runs > 1 mm, [mm]) and
+    spurious ink (ink farther than 2 mm from any planned stroke, [mm] of trace)."""
+
+    coverage: float
+    mean_dev_mm: float
+    max_dev_mm: float
+    gaps_mm: tuple[float, ...]
+    spurious_mm: float
+    planned_mm: float
+    ink_points: int
+
+
+def _densify(stroke: np.ndarray, step: float) -> np.ndarray:
+    out = [stroke[:1]]
+    for a, b in zip(stroke[:-1], stroke[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+    return np.concatenate(out)
+
+
+def ink_metrics(planned: list[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetrics:
+    """Compare ``ink`` (M, 3) with the ``planned`` polylines (each (N, 3)), same frame, [m]."""
+    strokes = [np.asarray(s, dtype=float).reshape(-1, 3) for s in planned]
+    strokes = [s for s in strokes if len(s) >= 2]
+    pts = np.asarray(ink, dtype=float).reshape(-1, 3)
+    planned_len = float(sum(np.sum(np.linalg.norm(np.diff(s, axis=0), axis=1)) for s in strokes))
+    if not strokes:
+        return InkMetrics(0.0, 0.0, 0.0, (), 0.0, 0.0, len(pts))
+    dense = [_densify(s, SAMPLE_STEP_M) for s in strokes]
+    samples = np.concatenate(dense)
+    if len(pts) == 0:
+        return InkMetrics(0.0, 0.0, 0.0, (planned_len * 1e3,), 0.0, planned_len * 1e3, 0)
+    ink_tree = cKDTree(pts)
+    covered_len, gaps = 0.0, []
+    for d in dense:
+        near = ink_tree.query(d, distance_upper_bound=COVER_RADIUS_M)[0] <= COVER_RADIUS_M
+        seg = np.linalg.norm(np.diff(d, axis=0), axis=1)
+        ok = near[:-1] & near[1:]
+        covered_len += float(np.sum(seg[ok]))
+        run = 0.0
+        for good, length in zip(ok, seg):
+            if good:
+                if run > COVER_RADIUS_M:
+                    gaps.append(run * 1e3)
+                run = 0.0
+            else:
+                run += float(length)
+        if run > COVER_RADIUS_M:
+            gaps.append(run * 1e3)
+    dist = cKDTree(samples).query(pts)[0]
+    on = dist <= SPURIOUS_M
+    # Spurious length: the trace between consecutive (recording-order) spurious points.
+    spacing = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    both = ~on[:-1] & ~on[1:] & (spacing < SPURIOUS_M)
+    spurious = float(np.sum(spacing[both]))
+    dev = dist[on]
+    return InkMetrics(
+        coverage=covered_len / planned_len if planned_len > 0 else 0.0,
+        mean_dev_mm=float(np.mean(dev) * 1e3) if len(dev) else 0.0,
+        max_dev_mm=float(np.max(dev) * 1e3) if len(dev) else 0.0,
+        gaps_mm=tuple(round(g, 2) for g in gaps),
+        spurious_mm=spurious * 1e3,
+        planned_mm=planned_len * 1e3,
+        ink_points=len(pts),
+    )
+
+
+def force_in_band(times: npt.ArrayLike, forces: npt.ArrayLike, intervals: list[tuple[float, float]],
+                  target_n: float, band_n: float) -> float:
+    """Fraction of samples inside the drawing-contact ``intervals`` whose force is in
+    [target - band, target + band] (1.0 when there was no contact time)."""
+    t = np.asarray(times, dtype=float)
+    f = np.asarray(forces, dtype=float)
+    mask = np.zeros(len(t), dtype=bool)
+    for t0, t1 in intervals:
+        mask |= (t >= t0) & (t <= t1)
+    if not np.any(mask):
+        return 1.0
+    sel = f[mask]
+    return float(np.mean((sel >= target_n - band_n) & (sel <= target_n + band_n)))

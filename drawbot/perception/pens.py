@@ -1,0 +1,182 @@
+"""Registering a pen model to its segment of a depth cloud, around a prior pose.
+
+The pen's asymmetric features make its pose observable: the cap step fixes it
+along the axis, the clip fixes the roll about it. Hypotheses are the prior
+pose turned about the pen axis (``roll_hypotheses`` of them) and shifted along
+it (``axial_offsets_m``), plus optionally the FPFH + RANSAC global estimate;
+all are refined by a coarse ICP, the best few by a fine ICP, and the fittest
+wins. When the clip is not seen the roll is not reported as a measurement:
+the estimate keeps the prior's roll and says so (``roll_observable``).
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from drawbot.config.scene import PenSpec
+from drawbot.errors import PerceptionError
+from drawbot.geometry.pose import Pose
+from drawbot.pen_model import TriangleMesh, pen_mesh
+from drawbot.perception.register import (ROLL_OBSERVABLE_RAD, Fit, ModelCloud, PositionPrior,
+                                         Registration, SceneCloud, axis_angle_between, evaluate_fit,
+                                         icp, ransac_hypothesis, roll_profile, with_roll_of)
+from drawbot.perception.templates import Template, TemplateMode, view_template
+
+log = logging.getLogger(__name__)
+
+
+
+@functools.lru_cache(maxsize=16)
+def pen_model(spec: PenSpec) -> tuple[TriangleMesh, ModelCloud]:
+    """The pen's mesh and dense model samples (cached per spec)."""
+    mesh = pen_mesh(spec, segments=48)
+    return mesh, ModelCloud.from_mesh(mesh, n=30000, seed=0)
+
+
+@dataclass(frozen=True)
+class RegistrationConfig:
+    """Settings of :func:`register_model`; lengths [m], angles [rad].
+
+    ``template``: the viewpoint template's sampling; ``roll_hypotheses`` ×
+    ``axial_offsets_m``: starting poses around the prior; ``global_search``
+    adds the FPFH + RANSAC estimate (``ransac_iterations``) when it lands
+    within ``global_gate_m`` / ``global_gate_rad`` of the prior; the coarse ICP
+    runs on at most ``coarse_points`` scene points, the fine ICP on the
+    ``keep_best`` best; ``inlier_m`` scores; ``noise_sigma_m`` weighs the
+    point terms against a position prior.
+    """
+
+    template: TemplateMode = "uneven"
+    roll_hypotheses: int = 12
+    axial_offsets_m: tuple[float, ...] = (0.0,)
+    global_search: bool = True
+    ransac_iterations: int = 20000
+    inlier_m: float = 0.0015
+    noise_sigma_m: float = 0.0005
+    template_points: int = 1500
+    template_weight: float = 1.0
+    keep_best: int = 3
+    coarse_points: int = 600
+    min_points: int = 60
+    coarse_schedule_m: tuple[float, ...] = (0.008, 0.004)
+    fine_schedule_m: tuple[float, ...] = (0.002, 0.0012)
+    global_gate_m: float = 0.02
+    global_gate_rad: float = float(np.radians(20.0))
+    seed: int = 0
+
+
+def register_pen(points: npt.ArrayLike, spec: PenSpec, eye_world: npt.ArrayLike, T_prior: Pose,
+                 config: RegistrationConfig = RegistrationConfig(),
+                 position_prior: PositionPrior | None = None,
+                 visible: Callable[[np.ndarray], np.ndarray] | None = None,
+                 what: str | None = None) -> Registration:
+    """Register pen ``spec`` to ``points`` (N, 3) [m], world frame, seen from ``eye_world``.
+
+    ``T_prior`` is the expected T_world_pen (the rack slot, the assumed grasp);
+    ``position_prior`` optionally pins the apex (a pen seated in the rack);
+    ``visible`` masks template points the camera cannot see (world points →
+    bool). Raises PerceptionError naming ``what`` (default the pen) when there
+    are too few points.
+    """
+    mesh, model = pen_model(spec)
+    return register_model(points, mesh, model, eye_world, T_prior, config, position_prior, visible,
+                          what or f"pen '{spec.name}'")
+
+
+def register_model(points: npt.ArrayLike, mesh: TriangleMesh, model: ModelCloud,
+                   eye_world: npt.ArrayLike, T_prior: Pose,
+                   config: RegistrationConfig = RegistrationConfig(),
+                   position_prior: PositionPrior | None = None,
+                   visible: Callable[[np.ndarray], np.ndarray] | None = None,
+                   what: str = "model") -> Registration:
+    """Register ``mesh`` (dense samples ``model``) to ``points``; see :func:`register_pen`.
+
+    Hypotheses turn ``T_prior`` about its own z axis, so the model's z axis
+    should be its axis of (near) symmetry: a pen's axis, an object's up.
+    """
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) < config.min_points:
+        raise PerceptionError(f"{what}: {len(pts)} points, need {config.min_points} to register")
+    t0 = time.perf_counter()
+    search = _Search(mesh, model, np.asarray(eye_world, dtype=float).reshape(3), pts, config,
+                     position_prior, visible)
+    coarse = sorted((search.coarse(T, source) for T, source in search.starts(T_prior)),
+                    key=lambda c: c[0].cost)
+    log.debug("%s: coarse costs %s", what, [round(c[0].cost, 3) for c in coarse])
+    fine = sorted((search.fine(T, source) for _, T, source in coarse[: config.keep_best]),
+                  key=lambda f: f[0].cost)
+    fit, T_best, source = fine[0]
+    profile = roll_profile(search.scene, model, T_best, config.inlier_m)
+    observable = profile.spread_rad <= ROLL_OBSERVABLE_RAD
+    if not observable:
+        T_best = with_roll_of(T_best, T_prior)
+    log.debug("%s: score %.3f (fit %.3f, cov %.3f), rmse %.2f mm, roll spread %.0f deg, %.3f s",
+              what, fit.score, fit.fitness, fit.coverage, fit.rmse_m * 1e3,
+              np.degrees(profile.spread_rad), time.perf_counter() - t0)
+    return Registration(T_best, fit.fitness, fit.coverage, fit.rmse_m, fit.score, fit.cost, len(pts),
+                        profile.spread_rad, observable, len(coarse), source)
+
+
+class _Search:
+    """One registration's scene, model and settings: hypotheses, coarse and fine refinement."""
+
+    def __init__(self, mesh: TriangleMesh, model: ModelCloud, eye: np.ndarray, pts: np.ndarray,
+                 config: RegistrationConfig, prior: PositionPrior | None,
+                 visible: Callable[[np.ndarray], np.ndarray] | None) -> None:
+        self.mesh, self.model, self.eye, self.config = mesh, model, eye, config
+        self.prior, self.visible = prior, visible
+        self.scene = SceneCloud.build(pts, eye)
+        self.rng = np.random.default_rng(config.seed)
+        if len(pts) > config.coarse_points:
+            sub = np.sort(self.rng.choice(len(pts), config.coarse_points, replace=False))
+            self.coarse_scene = SceneCloud(self.scene.points[sub], self.scene.normals[sub],
+                                           cKDTree(self.scene.points[sub]))
+        else:
+            self.coarse_scene = self.scene
+        self.n_template = int(np.clip(len(pts), 300, config.template_points))
+
+    def template(self, T: Pose) -> Template:
+        return view_template(self.mesh, T, self.eye, self.n_template, self.config.template,
+                             self.rng, self.visible)
+
+    def starts(self, T_prior: Pose) -> list[tuple[Pose, str]]:
+        """The prior turned about and shifted along its z axis, and the gated RANSAC estimate."""
+        cfg = self.config
+        n = max(1, cfg.roll_hypotheses)
+        starts = [(T_prior @ Pose((0.0, 0.0, dz), _rz(2 * np.pi * k / n)), "prior")
+                  for dz in cfg.axial_offsets_m for k in range(n)]
+        if cfg.global_search:
+            T_g = ransac_hypothesis(self.template(T_prior), self.scene,
+                                    iterations=cfg.ransac_iterations, seed=cfg.seed)
+            if T_g is not None and (T_g.distance_to(T_prior) < cfg.global_gate_m
+                                    and axis_angle_between(T_g, T_prior) < cfg.global_gate_rad):
+                starts.append((T_g, "ransac"))
+        return starts
+
+    def coarse(self, T_start: Pose, source: str) -> tuple[Fit, Pose, str]:
+        cfg = self.config
+        tpl = self.template(T_start)
+        T = icp(self.coarse_scene, self.model, tpl, T_start, cfg.coarse_schedule_m, 5, self.prior,
+                cfg.template_weight, cfg.noise_sigma_m)
+        return evaluate_fit(self.coarse_scene, self.model, tpl, T, cfg.inlier_m), T, source
+
+    def fine(self, T_coarse: Pose, source: str) -> tuple[Fit, Pose, str]:
+        cfg = self.config
+        T = icp(self.scene, self.model, self.template(T_coarse), T_coarse, cfg.fine_schedule_m, 8,
+                self.prior, cfg.template_weight, cfg.noise_sigma_m)
+        return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
+
+
+def _rz(angle: float) -> np.ndarray:
+    return np.array([0.0, 0.0, np.sin(0.5 * angle), np.cos(0.5 * angle)])

@@ -1,0 +1,225 @@
+"""Fast callables on the belief for planners: a numeric kinematic chain and lean collision checks.
+
+:func:`panda_chain` reads the Panda's joint frames from the belief's PyBullet
+model (at q = 0) into a :class:`drawbot.planning.kinematics.SerialChain`, so
+drawbot computes batched FK, Jacobians and IK in numpy. :class:`BeliefChecks`
+answers "is this configuration in collision?" with one reset, one collision
+pass and two contact queries (no name strings unless asked for the reason).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+import numpy.typing as npt
+import pybullet as p
+
+from drawbot.geometry import Pose
+from drawbot.planning.kinematics import SerialChain
+from sim.belief import Belief
+from sim.bodies import pen_inertial_frame
+from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK
+
+_JOINTS = list(ARM_JOINTS)
+
+
+def panda_chain(belief: Belief) -> SerialChain:
+    """The belief Panda's arm as a SerialChain ending at the TCP (``panda_grasptarget``)."""
+    panda, c = belief.panda, belief.world.client
+    q_saved = panda.q()
+    panda.set_q(np.zeros(7))
+    frames = [panda.link_pose(j).matrix() for j in ARM_JOINTS]
+    T_tcp = panda.link_pose(TCP_LINK).matrix()
+    axes = np.array([p.getJointInfo(panda.body, j, physicsClientId=c)[13] for j in ARM_JOINTS], dtype=float)
+    panda.set_q(q_saved)
+    origins = [np.eye(4)] + [np.linalg.inv(frames[i - 1]) @ frames[i] for i in range(1, 7)]
+    return SerialChain(T_world_base=frames[0], origins=np.array(origins), axes=axes,
+                       T_last_tool=np.linalg.inv(frames[-1]) @ T_tcp,
+                       lower=panda.lower.copy(), upper=panda.upper.copy())
+
+
+class BeliefChecks:
+    """Collision checks on the belief for reasoning and planning (the scene protocol of
+    :mod:`drawbot.grasping.reasoning`).
+
+    ``free_hand(q)``: the arm with no pen held, ignoring ``pick_pen`` (the pen the open
+    fingers reach around). ``holding(q, T_tcp_pen)``: the arm holding ``held_pen`` at
+    ``T_tcp_pen``. Both return None when free, else a reason "link vs body". The fast
+    boolean forms (``*_ok``) skip building names. Every call leaves the belief's arm at
+    ``q``; use :meth:`restored` to put it back.
+    """
+
+    def __init__(self, belief: Belief, pen: str, open_m: float, closed_m: float) -> None:
+        belief._require_pen(pen)
+        self.belief = belief
+        self.pen = pen
+        self.pen_body = belief.pens[pen]
+        self.open_m = open_m
+        self.closed_m = closed_m
+        self.client = belief.world.client
+        self.robot = belief.panda.body
+        self.target = belief.target.body_id
+        self._T_pen_com = pen_inertial_frame(belief.pen_specs[pen])[0]
+        self._mode: str | None = None
+        self.checks = 0
+        self._com_cache: dict[int, tuple[Pose, np.ndarray, tuple[list[float], list[float]]]] = {}
+        self._rack_links = list(range(-1, p.getNumJoints(belief.rack.body_id, physicsClientId=self.client)))
+
+    def _filter_resting_pens(self, enable: int, pens: list[int]) -> None:
+        """Pens standing in the rack touch it; their contacts cost ~20 us a check and never
+        matter for the arm, so they are filtered while checking (and restored afterwards)."""
+        rack, table = self.belief.rack.body_id, self.belief.table
+        for body in pens:
+            for link in self._rack_links:
+                p.setCollisionFilterPair(body, rack, -1, link, enable, physicsClientId=self.client)
+            p.setCollisionFilterPair(body, table, -1, -1, enable, physicsClientId=self.client)
+
+    @contextmanager
+    def restored(self) -> Iterator[None]:
+        """Restore the belief's arm, fingers, attachment and pen pose afterwards."""
+        b = self.belief
+        q, fingers, att = b.panda.q(), b.panda.finger_positions(), b.attachment
+        T_pen = b.pen_estimates[self.pen]
+        others = [bid for name, bid in b.pens.items() if name != self.pen]
+        self._filter_resting_pens(0, others)
+        try:
+            yield
+        finally:
+            # Enabling a pair again is PyBullet's default for a dynamic pen against anything.
+            self._filter_resting_pens(1, list(b.pens.values()))
+            self._set_mode(None)
+            b.panda.set_fingers(float(fingers[0]))
+            if att is not None:
+                b.attach(att.pen, att.T_tcp_pen)
+            else:
+                b.set_pen_estimate(self.pen, T_pen)
+            b.set_q(q)
+
+    def _set_mode(self, mode: str | None) -> None:
+        if mode == self._mode:
+            return
+        b = self.belief
+        held = b.attachment is not None and b.attachment.pen == self.pen
+        if mode == "hold":
+            b.panda.set_fingers(self.closed_m)
+            for link in GRIPPER_LINKS:
+                p.setCollisionFilterPair(self.robot, self.pen_body, link, -1, 0, physicsClientId=self.client)
+            self._filter_resting_pens(1, [self.pen_body])
+        else:
+            self._filter_resting_pens(0, [self.pen_body])
+            if mode == "free":
+                b.panda.set_fingers(self.open_m)
+            if not held:
+                for link in GRIPPER_LINKS:
+                    p.setCollisionFilterPair(self.robot, self.pen_body, link, -1, 1,
+                                             physicsClientId=self.client)
+            if mode == "free":
+                T = b.pen_estimates[self.pen]
+                p.resetBasePositionAndOrientation(self.pen_body, *(T @ self._T_pen_com).as_tuple(),
+                                                  physicsClientId=self.client)
+        self._mode = mode
+
+    def _reset(self, q: np.ndarray) -> None:
+        p.resetJointStatesMultiDof(self.robot, _JOINTS, [[v] for v in q.tolist()], physicsClientId=self.client)
+
+    def free_hand_ok(self, q: npt.ArrayLike) -> bool:
+        self._set_mode("free")
+        self._reset(np.asarray(q, dtype=float))
+        p.performCollisionDetection(physicsClientId=self.client)
+        self.checks += 1
+        for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+            if cp[2] != self.pen_body and cp[8] < 0.0:
+                return False
+        return True
+
+    def holding_ok(self, q: npt.ArrayLike, T_tcp_pen: Pose, T_world_tcp: np.ndarray | None = None,
+                   touch_m: float = 0.0) -> bool:
+        """``T_world_tcp`` (4, 4) may be passed when already known (saves a link-state query).
+        ``touch_m``: contacts of the held pen with the target up to this depth are the pen
+        touching the surface it draws on, not collisions."""
+        self._set_mode("hold")
+        qa = np.asarray(q, dtype=float)
+        self._reset(qa)
+        T_tcp_com, pos_orn = self._tcp_com(T_tcp_pen)
+        if T_world_tcp is None:
+            s = p.getLinkState(self.robot, TCP_LINK, computeForwardKinematics=True, physicsClientId=self.client)
+            pos, orn = p.multiplyTransforms(s[4], s[5], *pos_orn)
+        else:
+            T_com = T_world_tcp @ T_tcp_com
+            pos, orn = T_com[:3, 3].tolist(), _quat(T_com[:3, :3])
+        p.resetBasePositionAndOrientation(self.pen_body, pos, orn, physicsClientId=self.client)
+        p.performCollisionDetection(physicsClientId=self.client)
+        self.checks += 1
+        for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+            if cp[8] < 0.0:
+                return False
+        for cp in p.getContactPoints(bodyA=self.pen_body, physicsClientId=self.client):
+            if cp[8] < 0.0 and not (cp[2] == self.robot and cp[4] in GRIPPER_LINKS):
+                if cp[2] == self.target and cp[8] > -touch_m:
+                    continue
+                return False
+        return True
+
+    def _tcp_com(self, T_tcp_pen: Pose) -> tuple[np.ndarray, tuple[list[float], list[float]]]:
+        """T_tcp_com of the held pen as a matrix and as (position, quaternion), cached."""
+        hit = self._com_cache.get(id(T_tcp_pen))
+        if hit is None or hit[0] is not T_tcp_pen:
+            T = T_tcp_pen @ self._T_pen_com
+            hit = (T_tcp_pen, T.matrix(), T.as_tuple())
+            self._com_cache[id(T_tcp_pen)] = hit
+        return hit[1], hit[2]
+
+    def free_hand(self, q: npt.ArrayLike) -> str | None:
+        if self.free_hand_ok(q):
+            return None
+        return self._reason(q, ignore=(self.pen,))
+
+    def holding(self, q: npt.ArrayLike, T_tcp_pen: Pose, touch_m: float = 0.0) -> str | None:
+        if self.holding_ok(q, T_tcp_pen, touch_m=touch_m):
+            return None
+        return self._reason(q, ignore=(), touch_m=touch_m)
+
+    def _reason(self, q: npt.ArrayLike, ignore: tuple[str, ...], touch_m: float = 0.0) -> str:
+        b = self.belief
+        hits: list[str] = []
+        for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+            if cp[8] < 0.0 and not any(cp[2] == b.pens[n] for n in ignore):
+                hits.append(f"{b._link_name(self.robot, cp[3])} vs {b._body_name(cp[2], cp[4])}")
+        if self._mode == "hold":
+            for cp in p.getContactPoints(bodyA=self.pen_body, physicsClientId=self.client):
+                if cp[2] == self.target and cp[8] > -touch_m:
+                    continue
+                if cp[8] < 0.0 and not (cp[2] == self.robot and cp[4] in GRIPPER_LINKS):
+                    hits.append(f"held pen '{self.pen}' vs {b._body_name(cp[2], cp[4])}")
+        return sorted(set(hits))[0] if hits else "collision"
+
+
+def _quat(R: np.ndarray) -> list[float]:
+    """Quaternion (x, y, z, w) of a rotation matrix (3, 3), without scipy's overhead."""
+    m00, m01, m02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
+    m10, m11, m12 = float(R[1, 0]), float(R[1, 1]), float(R[1, 2])
+    m20, m21, m22 = float(R[2, 0]), float(R[2, 1]), float(R[2, 2])
+    tr = m00 + m11 + m22
+    if tr > 0.0:
+        s = 2.0 * (tr + 1.0) ** 0.5
+        return [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s]
+    if m00 > m11 and m00 > m22:
+        s = 2.0 * (1.0 + m00 - m11 - m22) ** 0.5
+        return [0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s]
+    if m11 > m22:
+        s = 2.0 * (1.0 + m11 - m00 - m22) ** 0.5
+        return [(m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s]
+    s = 2.0 * (1.0 + m22 - m00 - m11) ** 0.5
+    return [(m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s]
+
+
+def _matrix(position: tuple[float, ...], quat: tuple[float, ...]) -> np.ndarray:
+    """(4, 4) from a position and an (x, y, z, w) quaternion, without scipy's overhead."""
+    x, y, z, w = quat
+    T = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w), position[0]],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w), position[1]],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y), position[2]],
+                  [0.0, 0.0, 0.0, 1.0]])
+    return T

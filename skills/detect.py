@@ -1,0 +1,145 @@
+"""DetectScene: pens in the rack and the drawing target, from one depth capture."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+import py_trees
+
+from drawbot.bt.registry import quantity, register_skill
+from drawbot.errors import MappingError, PerceptionError
+from drawbot.perception.pens import RegistrationConfig
+from drawbot.perception.rack import RackDetectConfig, RackLayout, detect_rack_pens
+from drawbot.perception.segment import fit_plane, valid_points
+from drawbot.perception.target import TargetArea, in_image, register_target, target_segment
+from skills import keys
+from skills.base import Skill, SkillRun
+
+if TYPE_CHECKING:
+    from sim.belief import Belief
+
+log = logging.getLogger(__name__)
+
+
+def rack_layout(belief: Belief) -> RackLayout:
+    """What perception may know about the rack, from the belief's (known) rack."""
+    from sim.rack import RACK_PLATE_MARGIN
+
+    rack = belief.rack
+    spec = rack.spec
+    n = len(rack.slot_poses)
+    outer = spec.slot_inner + 2 * spec.wall
+    half = (0.5 * (n - 1) * spec.slot_spacing + 0.5 * outer + RACK_PLATE_MARGIN,
+            0.5 * outer + RACK_PLATE_MARGIN)
+    pens = tuple(belief.scene.pens)
+    return RackLayout(rack.T_world_rack, half, rack.seat_top + spec.depth, spec.slot_spacing,
+                      tuple(rack.slot_poses[: len(pens)]), pens)
+
+
+def pose_list(T: Any) -> list[list[float]]:
+    """A pose as [position, quaternion xyzw] lists (the blackboard's plain form)."""
+    return [T.position.tolist(), T.quaternion.tolist()]
+
+
+@dataclass(frozen=True)
+class DetectSceneParams:
+    pens: tuple[str, ...] = ()  # empty: every pen of the scene
+    target: bool = True
+    target_model: Literal["mesh", "cloud"] = "mesh"
+    allow_missing: bool = False  # SUCCESS with the missing pens reported, rather than FAILURE
+    template: Literal["uneven", "even"] = "uneven"
+    min_score: float = 0.6
+    target_radius: float = quantity("length", 0.25)
+
+
+@register_skill("DetectScene", params=DetectSceneParams)
+class DetectScene(Skill):
+    """Capture one depth cloud and estimate the pens in the rack and the target.
+
+    Writes ``/pens[pen]`` = {"T_world_pen", "slot", "colour", "fitness", "rmse_mm",
+    "roll_observable", "roll_spread_deg", "seated"}, ``/target`` = {"kind": "mesh",
+    "T_world_object", "fitness", "yaw_observable"} or {"kind": "cloud", "cloud",
+    "surface", "points"}, and ``/perception_failures`` = {pen or "target": reason}; sets
+    each pen estimate and the target pose in the belief. SUCCESS when every requested
+    pen (and the target) was found; FAILURE naming each pen or area that was not
+    (missing, occluded, touching, untrustworthy, out of view) — unless ``allow_missing``,
+    which skips missing pens with the reason on the blackboard.
+    """
+
+    def __init__(self, name: str, params: DetectSceneParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.PENS, keys.TARGET, keys.PERCEPTION_FAILURES):
+            self.bb.register_key(key, access=py_trees.common.Access.WRITE)
+
+    def run(self) -> SkillRun:
+        ctx, prm = self.ctx, self.params
+        belief = ctx.belief
+        unknown = [p for p in prm.pens if p not in belief.pens]
+        if unknown:
+            raise PerceptionError(f"unknown pen '{unknown[0]}' (known: {', '.join(belief.pens)})")
+        self.feedback_message = "capturing"
+        cloud = valid_points(ctx.camera.capture())
+        yield
+        plane = fit_plane(cloud.points, seed=ctx.seed)
+        layout = rack_layout(belief)
+        cfg = RackDetectConfig(registration=RegistrationConfig(template=prm.template, seed=ctx.seed),
+                               min_score=prm.min_score)
+        det = detect_rack_pens(cloud, plane, layout, tuple(prm.pens), cfg)
+        failures = dict(det.failures)
+        pens: dict[str, dict[str, Any]] = {}
+        for name, d in det.pens.items():
+            belief.set_pen_estimate(name, d.T_world_pen)
+            pens[name] = {"T_world_pen": pose_list(d.T_world_pen), "slot": d.slot,
+                          "colour": list(d.colour), "fitness": d.registration.score,
+                          "rmse_mm": d.registration.rmse_m * 1e3,
+                          "roll_observable": d.registration.roll_observable,
+                          "roll_spread_deg": float(np.degrees(d.registration.roll_spread_rad)),
+                          "seated": d.seated}
+        self.bb.set(keys.PENS, pens)
+        if prm.target:
+            yield
+            try:
+                self.bb.set(keys.TARGET, self._target(cloud, plane, layout))
+            except PerceptionError as exc:
+                failures["target"] = str(exc)
+        self.bb.set(keys.PERCEPTION_FAILURES, failures)
+        ctx.log_event("detect_scene", pens=sorted(pens), failures=failures)
+        blocking = {k: v for k, v in failures.items() if k == "target" or not prm.allow_missing}
+        if blocking:
+            raise PerceptionError("; ".join(blocking.values()))
+        skipped = f" ({len(failures)} skipped)" if failures else ""
+        self.feedback_message = f"found {len(pens)} pens{skipped}" + (" and the target" if prm.target else "")
+
+    def _target(self, cloud: Any, plane: Any, layout: RackLayout) -> dict[str, Any]:
+        ctx, prm = self.ctx, self.params
+        belief = ctx.belief
+        T_nominal = belief.target.T_world_object
+        cam = ctx.camera
+        k = cam.intrinsics
+        centre = T_nominal.position
+        if not in_image(centre, cam.T_world_camera, k.fx, k.fy, k.cx, k.cy, k.width, k.height):
+            raise PerceptionError(f"target area around ({centre[0]:.3f}, {centre[1]:.3f}) m is "
+                                  "outside the camera's view")
+        area = TargetArea((float(centre[0]), float(centre[1])), radius_m=prm.target_radius)
+        robot = belief.link_meshes(tuple(range(11)))
+        seg = target_segment(cloud, plane, area, layout, robot)
+        if prm.target_model == "cloud":
+            from drawbot.surfaces.cloud import PointCloudSurface, ball_pivot
+
+            try:
+                surface = ball_pivot(PointCloudSurface(seg.points, viewpoint_m=cam.T_world_camera.position,
+                                                       name="target_scan"))
+            except MappingError as exc:
+                raise PerceptionError(f"target area: cannot reconstruct a surface: {exc}") from exc
+            return {"kind": "cloud", "cloud": seg.points, "surface": surface, "points": len(seg)}
+        reg = register_target(seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane)
+        if reg.score < prm.min_score:
+            raise PerceptionError(f"target: registration not trustworthy (score {reg.score:.2f} < "
+                                  f"{prm.min_score})")
+        belief.set_target_estimate(reg.T_world_obj)
+        return {"kind": "mesh", "T_world_object": pose_list(reg.T_world_obj), "fitness": reg.score,
+                "rmse_mm": reg.rmse_m * 1e3, "yaw_observable": reg.roll_observable, "points": len(seg)}

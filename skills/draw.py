@@ -1,0 +1,323 @@
+"""DrawWithImpedance and RecoverError: drawing a pen's strokes under force control.
+
+Hybrid trajectory following (the paper's section V.C.2): the tip follows the
+stroke in the surface's tangent plane under position control, while an
+admittance loop along the surface normal drives the wrist-measured contact
+force to its target, so the tip stays on a surface that is not quite where the
+belief put it. The commanded and measured TCP are compared at every step;
+force loss, excess force or a deviation beyond the threshold stop the stroke
+with the index reached, and the tree's recovery branch (RecoverError) lifts
+the pen so drawing resumes at the next point — never from the stroke's start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import py_trees
+from scipy.spatial.transform import Rotation, Slerp
+
+from drawbot.bt.registry import quantity, register_skill
+from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
+from drawbot.control.force import ForceFilter, ForceFilterConfig, axial_contact_force
+from drawbot.drawing import LayerPlan, StrokePlan
+from drawbot.errors import ExecutionError, PlanningFailed
+from drawbot.geometry import Pose
+from skills import keys
+from skills.base import Skill, SkillRun
+from skills.execution import follow, hold
+from skills.planning import ik_checked, joint_motion, line_motion
+
+import logging
+
+log = logging.getLogger(__name__)
+
+MAX_IK_RESIDUAL_M = 0.001
+ROLLS_RAD = tuple(np.radians(a) for a in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180))
+
+
+@dataclass(frozen=True)
+class DrawParams:
+    pen: str
+    speed: float = quantity("speed", 0.02)  # tip speed along the stroke
+    force: float = quantity("force", 3.0)  # target contact force
+    band: float = quantity("force", 1.0)  # ± band counted as "in band"
+    gain: float = 0.01  # admittance gain [m/(N s)]
+    approach: float = quantity("length", 0.012)  # approach starts this far above the surface
+    approach_speed: float = quantity("speed", 0.004)
+    lift_speed: float = quantity("speed", 0.02)
+    impedance: bool = True  # False: pure position control onto the believed surface
+    detect_errors: bool = True
+    max_deviation: float = quantity("length", 0.003)  # commanded vs measured TCP, tangential
+    max_force: float = quantity("force", 12.0)
+    loss_time: float = quantity("time", 0.3)  # force below a quarter of the target this long = lost
+
+
+def _progress(bb: Any, pen: str) -> dict[str, Any]:
+    table = dict(bb.get(keys.DRAW_PROGRESS)) if bb.exists(keys.DRAW_PROGRESS) else {}
+    return dict(table.get(pen) or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": ""})
+
+
+def _store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
+    table = dict(bb.get(keys.DRAW_PROGRESS)) if bb.exists(keys.DRAW_PROGRESS) else {}
+    table[pen] = progress
+    bb.set(keys.DRAW_PROGRESS, table)
+
+
+class _PoseTrack:
+    """A pen-pose sequence parameterised by tip arc length."""
+
+    def __init__(self, T_world_pen: np.ndarray) -> None:
+        self.T = T_world_pen
+        tips = T_world_pen[:, :3, 3]
+        self.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
+        self.rot = Rotation.from_matrix(T_world_pen[:, :3, :3])
+
+    def index(self, s: float) -> int:
+        return int(min(len(self.arc) - 1, max(0, np.searchsorted(self.arc, s, side="right") - 1)))
+
+    def at(self, s: float) -> Pose:
+        k = self.index(s)
+        if k >= len(self.arc) - 1:
+            return Pose.from_matrix(self.T[-1])
+        span = self.arc[k + 1] - self.arc[k]
+        u = 0.0 if span <= 0 else (s - self.arc[k]) / span
+        pos = (1 - u) * self.T[k, :3, 3] + u * self.T[k + 1, :3, 3]
+        q = Slerp([0.0, 1.0], self.rot[k:k + 2])([u])[0].as_quat()
+        return Pose(pos, q)
+
+
+@register_skill("DrawWithImpedance", params=DrawParams)
+class DrawWithImpedance(Skill):
+    """Draw the held pen's strokes from ``/drawing`` under admittance control.
+
+    Reads ``/drawing`` (the pen's LayerPlan) and ``/draw_progress`` (where to resume);
+    writes ``/draw_progress`` (stroke, index, done, reason). RUNNING while drawing;
+    SUCCESS when every stroke is drawn; FAILURE with the reason and the index reached
+    on force loss, excess force, TCP deviation or a force never reached — the index
+    already points past the failed point, so a retry resumes there.
+    """
+
+    def __init__(self, name: str, params: DrawParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.DRAWING, access=py_trees.common.Access.READ)
+        self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
+
+    def run(self) -> SkillRun:
+        ctx, prm = self.ctx, self.params
+        att = ctx.belief.attachment
+        if att is None or att.pen != prm.pen:
+            raise ExecutionError(f"cannot draw with '{prm.pen}': it is not in the hand")
+        plans = self.bb.get(keys.DRAWING) if self.bb.exists(keys.DRAWING) else None
+        if not plans or prm.pen not in plans:
+            raise PlanningFailed(f"nothing to draw for pen '{prm.pen}' (no MapStrokes result)")
+        plan: LayerPlan = plans[prm.pen]
+        progress = _progress(self.bb, prm.pen)
+        if progress["done"]:
+            self.feedback_message = "already drawn"
+            return
+        progress["reason"] = ""
+        _store_progress(self.bb, prm.pen, progress)
+        for si in range(progress["stroke"], len(plan.strokes)):
+            start = progress["index"] if si == progress["stroke"] else 0
+            stroke = plan.strokes[si]
+            if start < len(stroke.poses) - 1:
+                yield from self._draw_stroke(si, stroke, start, progress)
+            progress.update(stroke=si + 1, index=0)
+            _store_progress(self.bb, prm.pen, progress)
+        progress.update(done=True, reason="")
+        _store_progress(self.bb, prm.pen, progress)
+        self.feedback_message = f"'{prm.pen}': {len(plan.strokes)} strokes drawn"
+
+    def _choose_roll(self, stroke: StrokePlan, start: int, T_pen_tcp: Pose) -> tuple[np.ndarray, np.ndarray]:
+        """The roll about the pen axis whose poses the arm tracks from ``start`` with the
+        most joint-limit margin, collision-free; returns (T_world_pen (M, 4, 4), q at the first)."""
+        ctx = self.ctx
+        belief = ctx.belief
+        lo, hi = belief.panda.lower, belief.panda.upper
+        q0 = ctx.robot.joint_positions()
+        best: tuple[float, np.ndarray, np.ndarray] | None = None
+        reasons = []
+        for roll in ROLLS_RAD:
+            T_pens = stroke.poses.rolled(roll)[start:]
+            try:
+                q_first = belief.ik(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q0)
+                q, margin = q_first, np.inf
+                for T in T_pens[:: max(1, len(T_pens) // 16)]:
+                    q_next = belief.ik_local(Pose.from_matrix(T) @ T_pen_tcp, q)
+                    if np.max(np.abs(q_next - q)) > 0.6:
+                        raise PlanningFailed("joint jump along the stroke")
+                    hits = belief.collisions(q_next, ignore_pens=(self.params.pen,))
+                    if hits:
+                        raise PlanningFailed(f"collision along the stroke ({hits[0]})")
+                    margin = min(margin, float(np.min(np.minimum(q_next - lo, hi - q_next))))
+                    q = q_next
+                if best is None or margin > best[0]:
+                    best = (margin, T_pens, q_first)
+            except PlanningFailed as exc:
+                reasons.append(f"roll {np.degrees(roll):.0f} deg: {exc.reason}")
+        if best is None:
+            raise PlanningFailed(f"no roll of pen '{self.params.pen}' can follow the stroke from point "
+                                 f"{start}: " + "; ".join(reasons[:2]))
+        return best[1], best[2]
+
+    def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any]) -> SkillRun:
+        ctx, prm = self.ctx, self.params
+        robot, belief = ctx.robot, ctx.belief
+        T_pen_tcp = belief.attachment.T_tcp_pen.inverse()  # type: ignore[union-attr]
+        T_pens, q_first = self._choose_roll(stroke, start, T_pen_tcp)
+        track = _PoseTrack(T_pens)
+        T0 = track.at(0.0)
+        axis0 = T0.R[:, 2]
+        T_pre = Pose(T0.position + prm.approach * axis0, T0.quaternion) @ T_pen_tcp
+        q_now = robot.joint_positions()
+        q_pre = ik_checked(ctx, T_pre, q_first, f"above stroke {si} point {start}")
+        self.feedback_message = f"stroke {si}: transfer to point {start}"
+        yield from follow(ctx, joint_motion(ctx, q_now, q_pre).trajectory, "transfer to the stroke")
+        yield from hold(ctx, 0.15)
+        tare = np.mean([robot.wrist_wrench() for _ in range(24)], axis=0)
+        T_hand_tcp = belief.hand_tcp()
+        axis_hand = (T_hand_tcp @ belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
+        filt = ForceFilter(robot.dt, ForceFilterConfig(measurement_sigma=max(ctx.scene.plant.ft_noise_sigma, 1e-3)))
+        filt.reset(0.0)
+        adm = NormalAdmittance(AdmittanceGains(target_n=prm.force, gain=prm.gain), depth=-prm.approach)
+        yield from self._control_loop(si, start, track, T_pen_tcp, tare, axis_hand, filt, adm, q_pre, progress)
+
+    def _control_loop(self, si: int, start: int, track: _PoseTrack, T_pen_tcp: Pose, tare: np.ndarray,
+                      axis_hand: np.ndarray, filt: ForceFilter, adm: NormalAdmittance, q_cmd: np.ndarray,
+                      progress: dict[str, Any]) -> SkillRun:
+        ctx, prm = self.ctx, self.params
+        robot, belief = ctx.robot, ctx.belief
+        dt = robot.dt
+        s, phase, steps, low_since = 0.0, "approach", 0, None
+        t_contact = 0.0
+        while True:
+            T_nom = track.at(s)
+            n = T_nom.R[:, 2]
+            f = filt.update(axial_contact_force(robot.wrist_wrench(), tare, axis_hand))
+            k = start + track.index(s)
+            if phase == "approach":
+                adm.depth = min(adm.gains.max_depth, adm.depth + prm.approach_speed * dt)
+                if f >= 0.6 * prm.force:
+                    phase, t_contact = "trace", robot.sim_time
+                    self.feedback_message = f"stroke {si}: drawing from point {k}"
+                elif adm.saturated:
+                    self._fail(si, k + 1, progress, f"force never reached at stroke {si} point {k} "
+                               f"({adm.depth * 1e3:.0f} mm past the believed surface)")
+            elif phase == "trace":
+                if prm.impedance:
+                    adm.update(f, dt)
+                else:
+                    adm.depth = 0.0
+                s += prm.speed * dt
+                if s >= track.arc[-1]:
+                    phase = "lift"
+                    self._log_contact(si, t_contact, start, k)
+                elif prm.detect_errors:
+                    low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_pen_tcp, progress, t_contact, start)
+            else:
+                adm.depth -= prm.lift_speed * dt
+                if adm.depth <= -prm.approach:
+                    return
+            T_cmd = Pose(T_nom.position - n * adm.depth, T_nom.quaternion) @ T_pen_tcp
+            q_cmd = belief.ik_track(T_cmd, q_cmd)
+            if phase == "trace" and prm.detect_errors and steps % 12 == 0:
+                residual = belief.fk(q_cmd).distance_to(T_cmd)
+                if residual > MAX_IK_RESIDUAL_M:
+                    self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
+                               f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, start))
+            robot.command_joints(q_cmd)
+            robot.step(1)
+            steps += 1
+            if steps % 240 == 0:
+                log.debug("%s stroke %d point %d: %.2f N, depth %.2f mm", phase, si, k, f, adm.depth * 1e3)
+            if steps % ctx.steps_per_tick == 0:
+                yield
+
+    def _check(self, si: int, k: int, f: float, low_since: float | None, T_nom: Pose, q_cmd: np.ndarray,
+               T_pen_tcp: Pose, progress: dict[str, Any], t_contact: float, start: int) -> float | None:
+        """Error detection while tracing; returns the time force has been low since (or None)."""
+        ctx, prm = self.ctx, self.params
+        robot, belief = ctx.robot, ctx.belief
+        now = robot.sim_time
+        if f > prm.max_force:
+            self._fail(si, k + 1, progress, f"excess force {f:.1f} N at stroke {si} point {k}", (t_contact, start))
+        if f < 0.25 * prm.force:
+            low_since = now if low_since is None else low_since
+            if now - low_since > prm.loss_time:
+                self._fail(si, k + 1, progress, f"contact lost at stroke {si} point {k} ({f:.2f} N)",
+                           (t_contact, start))
+        else:
+            low_since = None
+        T_meas = belief.fk(robot.joint_positions())
+        T_cmd = belief.fk(q_cmd)
+        e = T_meas.position - T_cmd.position
+        n = T_nom.R[:, 2]
+        tangential = float(np.linalg.norm(e - n * float(e @ n)))
+        if tangential > prm.max_deviation:
+            self._fail(si, k + 1, progress, f"TCP deviation {tangential * 1e3:.1f} mm at stroke {si} point {k}",
+                       (t_contact, start))
+        return low_since
+
+    def _log_contact(self, si: int, t0: float, start: int, k: int) -> None:
+        self.ctx.log_event("contact", pen=self.params.pen, stroke=si, t_start=t0,
+                           t_end=self.ctx.robot.sim_time, start_index=start, end_index=k,
+                           target_n=self.params.force, band_n=self.params.band)
+
+    def _fail(self, si: int, next_index: int, progress: dict[str, Any], reason: str,
+              contact: tuple[float, int] | None = None) -> None:
+        """Record where drawing stopped (and the contact up to there), then raise."""
+        if contact is not None:
+            self._log_contact(si, contact[0], contact[1], next_index - 1)
+        progress.update(stroke=si, index=next_index, reason=reason)
+        _store_progress(self.bb, self.params.pen, progress)
+        self.ctx.log_event("draw_error", pen=self.params.pen, stroke=si, index=next_index - 1, reason=reason)
+        raise ExecutionError(reason)
+
+
+@dataclass(frozen=True)
+class RecoverParams:
+    pen: str
+    lift: float = quantity("length", 0.015)
+    max_recoveries: int = 12
+
+
+@register_skill("RecoverError", params=RecoverParams)
+class RecoverError(Skill):
+    """After a drawing error: pause, lift the pen off the surface along its axis, count the
+    recovery. Drawing then resumes at the point after the failed one (``/draw_progress``).
+
+    FAILURE when there is no error to recover from, or after ``max_recoveries`` (the
+    error is not recoverable here: re-estimate the in-hand pose or change the grasp).
+    """
+
+    def __init__(self, name: str, params: RecoverParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
+
+    def run(self) -> SkillRun:
+        ctx, prm = self.ctx, self.params
+        progress = _progress(self.bb, prm.pen)
+        if progress["done"] or not progress["reason"]:
+            raise ExecutionError(f"no drawing error of '{prm.pen}' to recover from")
+        if progress["recoveries"] >= prm.max_recoveries:
+            raise ExecutionError(f"unrecoverable: {progress['recoveries']} recoveries already; "
+                                 f"last error: {progress['reason']}")
+        att = ctx.belief.attachment
+        if att is None or att.pen != prm.pen:
+            raise ExecutionError(f"cannot recover '{prm.pen}': it is not in the hand")
+        q0 = ctx.robot.joint_positions()
+        T_tcp = ctx.belief.fk(q0)
+        axis = (T_tcp @ att.T_tcp_pen).R[:, 2]
+        T_up = Pose(T_tcp.position + prm.lift * axis, T_tcp.quaternion)
+        self.feedback_message = f"lifting after: {progress['reason']}"
+        yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(prm.pen,)).trajectory, "lift off")
+        progress["recoveries"] += 1
+        _store_progress(self.bb, prm.pen, progress)
+        ctx.log_event("recovery", pen=prm.pen, stroke=progress["stroke"], index=progress["index"] - 1,
+                      reason=progress["reason"])
+        self.feedback_message = f"recovered ({progress['recoveries']}): resuming at point {progress['index']}"

@@ -1,0 +1,57 @@
+"""The admittance law and the force filter, against a simulated stiff contact."""
+
+import numpy as np
+
+from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
+from drawbot.control.force import ForceFilter, ForceFilterConfig, axial_contact_force
+
+DT = 1.0 / 240.0
+
+
+def _press(surface_depth_m: float, stiffness_n_per_m: float = 8000.0, seconds: float = 3.0,
+           noise: float = 0.05, seed: int = 0) -> tuple[np.ndarray, NormalAdmittance]:
+    """Commanded depth vs a spring surface at ``surface_depth_m`` (the arm is the spring)."""
+    rng = np.random.default_rng(seed)
+    adm = NormalAdmittance(AdmittanceGains(target_n=3.0, gain=0.01), depth=0.0)
+    filt = ForceFilter(DT, ForceFilterConfig(measurement_sigma=noise))
+    forces = []
+    for _ in range(int(seconds / DT)):
+        true_f = max(0.0, stiffness_n_per_m * (adm.depth - surface_depth_m))
+        f = filt.update(true_f + rng.normal(0.0, noise))
+        adm.update(f, DT)
+        forces.append(true_f)
+    return np.array(forces), adm
+
+
+def test_settles_to_the_target_force_within_a_second() -> None:
+    forces, _ = _press(0.0)
+    settled = forces[int(1.0 / DT):]
+    assert np.all(np.abs(settled - 3.0) < 0.3), (settled.min(), settled.max())
+
+
+def test_finds_a_surface_displaced_by_3mm() -> None:
+    forces, adm = _press(0.003, seconds=3.0)
+    assert abs(forces[-1] - 3.0) < 0.3
+    assert abs(adm.depth - (0.003 + 3.0 / 8000.0)) < 2e-4
+
+
+def test_depth_speed_is_limited() -> None:
+    adm = NormalAdmittance(AdmittanceGains(target_n=3.0, gain=10.0, max_speed=0.01))
+    before = adm.depth
+    adm.update(0.0, DT)
+    assert abs(adm.depth - before) <= 0.01 * DT + 1e-12
+
+
+def test_kalman_filter_cuts_sensor_noise() -> None:
+    rng = np.random.default_rng(1)
+    filt = ForceFilter(DT, ForceFilterConfig(measurement_sigma=0.2))
+    raw = 3.0 + rng.normal(0.0, 0.2, 2000)
+    out = np.array([filt.update(v) for v in raw])[500:]
+    assert out.std() < 0.5 * raw.std()
+    assert abs(out.mean() - 3.0) < 0.05
+
+
+def test_axial_force_sign_convention() -> None:
+    # The sensor reports minus the external load; a push along +axis reads as negative.
+    axis = np.array([0.0, 0.0, 1.0])
+    assert axial_contact_force([0.0, 0.0, -2.5], [0.0, 0.0, 0.0], axis) == 2.5
