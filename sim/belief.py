@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -328,5 +329,5 @@ class Belief:
 def _visual_mesh(path: str, scale: tuple[float, float, float]) -> TriangleMesh:
     import trimesh
 
-    m = trimesh.load(path, force="mesh", process=False)
-    return TriangleMesh(np.asarray(m.vertices, dtype=float) * np.asarray(scale), np.asarray(m.faces))
+    m: Any = trimesh.load(path, force="mesh", process=False)
+    return TriangleMesh(np.asarray(m.vertices, dtype=np.float64) * np.asarray(scale), np.asarray(m.faces))

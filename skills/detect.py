@@ -32,11 +32,19 @@ def rack_layout(belief: Belief) -> RackLayout:
     spec = rack.spec
     n = len(rack.slot_poses)
     outer = spec.slot_inner + 2 * spec.wall
-    half = (0.5 * (n - 1) * spec.slot_spacing + 0.5 * outer + RACK_PLATE_MARGIN,
-            0.5 * outer + RACK_PLATE_MARGIN)
+    half = (
+        0.5 * (n - 1) * spec.slot_spacing + 0.5 * outer + RACK_PLATE_MARGIN,
+        0.5 * outer + RACK_PLATE_MARGIN,
+    )
     pens = tuple(belief.scene.pens)
-    return RackLayout(rack.T_world_rack, half, rack.seat_top + spec.depth, spec.slot_spacing,
-                      tuple(rack.slot_poses[: len(pens)]), pens)
+    return RackLayout(
+        rack.T_world_rack,
+        half,
+        rack.seat_top + spec.depth,
+        spec.slot_spacing,
+        tuple(rack.slot_poses[: len(pens)]),
+        pens,
+    )
 
 
 def pose_list(T: Any) -> list[list[float]]:
@@ -86,19 +94,25 @@ class DetectScene(Skill):
         yield
         plane = fit_plane(cloud.points, seed=ctx.seed)
         layout = rack_layout(belief)
-        cfg = RackDetectConfig(registration=RegistrationConfig(template=prm.template, seed=ctx.seed),
-                               min_score=prm.min_score)
+        cfg = RackDetectConfig(
+            registration=RegistrationConfig(template=prm.template, seed=ctx.seed),
+            min_score=prm.min_score,
+        )
         det = detect_rack_pens(cloud, plane, layout, tuple(prm.pens), cfg)
         failures = dict(det.failures)
         pens: dict[str, dict[str, Any]] = {}
         for name, d in det.pens.items():
             belief.set_pen_estimate(name, d.T_world_pen)
-            pens[name] = {"T_world_pen": pose_list(d.T_world_pen), "slot": d.slot,
-                          "colour": list(d.colour), "fitness": d.registration.score,
-                          "rmse_mm": d.registration.rmse_m * 1e3,
-                          "roll_observable": d.registration.roll_observable,
-                          "roll_spread_deg": float(np.degrees(d.registration.roll_spread_rad)),
-                          "seated": d.seated}
+            pens[name] = {
+                "T_world_pen": pose_list(d.T_world_pen),
+                "slot": d.slot,
+                "colour": list(d.colour),
+                "fitness": d.registration.score,
+                "rmse_mm": d.registration.rmse_m * 1e3,
+                "roll_observable": d.registration.roll_observable,
+                "roll_spread_deg": float(np.degrees(d.registration.roll_spread_rad)),
+                "seated": d.seated,
+            }
         self.bb.set(keys.PENS, pens)
         if prm.target:
             yield
@@ -112,7 +126,9 @@ class DetectScene(Skill):
         if blocking:
             raise PerceptionError("; ".join(blocking.values()))
         skipped = f" ({len(failures)} skipped)" if failures else ""
-        self.feedback_message = f"found {len(pens)} pens{skipped}" + (" and the target" if prm.target else "")
+        self.feedback_message = f"found {len(pens)} pens{skipped}" + (
+            " and the target" if prm.target else ""
+        )
 
     def _target(self, cloud: Any, plane: Any, layout: RackLayout) -> dict[str, Any]:
         ctx, prm = self.ctx, self.params
@@ -122,8 +138,10 @@ class DetectScene(Skill):
         k = cam.intrinsics
         centre = T_nominal.position
         if not in_image(centre, cam.T_world_camera, k.fx, k.fy, k.cx, k.cy, k.width, k.height):
-            raise PerceptionError(f"target area around ({centre[0]:.3f}, {centre[1]:.3f}) m is "
-                                  "outside the camera's view")
+            raise PerceptionError(
+                f"target area around ({centre[0]:.3f}, {centre[1]:.3f}) m is "
+                "outside the camera's view"
+            )
         area = TargetArea((float(centre[0]), float(centre[1])), radius_m=prm.target_radius)
         robot = belief.link_meshes(tuple(range(11)))
         seg = target_segment(cloud, plane, area, layout, robot)
@@ -131,15 +149,27 @@ class DetectScene(Skill):
             from drawbot.surfaces.cloud import PointCloudSurface, ball_pivot
 
             try:
-                surface = ball_pivot(PointCloudSurface(seg.points, viewpoint_m=cam.T_world_camera.position,
-                                                       name="target_scan"))
+                surface = ball_pivot(
+                    PointCloudSurface(
+                        seg.points, viewpoint_m=cam.T_world_camera.position, name="target_scan"
+                    )
+                )
             except MappingError as exc:
                 raise PerceptionError(f"target area: cannot reconstruct a surface: {exc}") from exc
             return {"kind": "cloud", "cloud": seg.points, "surface": surface, "points": len(seg)}
-        reg = register_target(seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane)
+        reg = register_target(
+            seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane
+        )
         if reg.score < prm.min_score:
-            raise PerceptionError(f"target: registration not trustworthy (score {reg.score:.2f} < "
-                                  f"{prm.min_score})")
+            raise PerceptionError(
+                f"target: registration not trustworthy (score {reg.score:.2f} < {prm.min_score})"
+            )
         belief.set_target_estimate(reg.T_world_obj)
-        return {"kind": "mesh", "T_world_object": pose_list(reg.T_world_obj), "fitness": reg.score,
-                "rmse_mm": reg.rmse_m * 1e3, "yaw_observable": reg.roll_observable, "points": len(seg)}
+        return {
+            "kind": "mesh",
+            "T_world_object": pose_list(reg.T_world_obj),
+            "fitness": reg.score,
+            "rmse_mm": reg.rmse_m * 1e3,
+            "yaw_observable": reg.roll_observable,
+            "points": len(seg),
+        }

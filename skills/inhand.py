@@ -78,9 +78,10 @@ class InHandEstimate(Skill):
                 break
             reachable += 1
         if q1 is None:
-            raise PlanningFailed(f"only {reachable} of {len(candidates)} inspection poses are reachable "
-                                 f"with the current grasp (asked for pose {prm.pose}): "
-                                 + "; ".join(reasons[:2]))
+            raise PlanningFailed(
+                f"only {reachable} of {len(candidates)} inspection poses are reachable "
+                f"with the current grasp (asked for pose {prm.pose}): " + "; ".join(reasons[:2])
+            )
         plan = joint_motion(ctx, q0, q1)
         self.feedback_message = f"moving '{prm.pen}' to inspection pose {prm.pose}"
         yield from follow(ctx, plan.trajectory, "move to inspection")
@@ -91,21 +92,34 @@ class InHandEstimate(Skill):
         cloud = ctx.camera.capture()
         yield
         cfg = InHandConfig(min_score=prm.min_score, max_tip_correction_m=prm.max_tip_correction)
-        cfg = replace(cfg, registration=replace(cfg.registration, template=prm.template, seed=ctx.seed))
+        cfg = replace(
+            cfg, registration=replace(cfg.registration, template=prm.template, seed=ctx.seed)
+        )
         est = estimate_in_hand(cloud, spec, T_world_tcp, att.T_tcp_pen, belief.link_meshes(), cfg)
         belief.update_attachment(est.T_tcp_pen)
         found = dict(self.bb.get(keys.IN_HAND)) if self.bb.exists(keys.IN_HAND) else {}
         found[prm.pen] = {
-            "T_tcp_pen": pose_list(est.T_tcp_pen), "T_tcp_pen_assumed": pose_list(est.T_tcp_pen_assumed),
+            "T_tcp_pen": pose_list(est.T_tcp_pen),
+            "T_tcp_pen_assumed": pose_list(est.T_tcp_pen_assumed),
             "tip_correction_mm": est.tip_correction_m * 1e3,
             "axis_correction_deg": float(np.degrees(est.axis_correction_rad)),
-            "fitness": est.registration.score, "rmse_mm": est.registration.rmse_m * 1e3,
-            "roll_observable": est.registration.roll_observable, "pose": prm.pose,
-            "points": est.n_points, "sim_time": ctx.robot.sim_time}
+            "fitness": est.registration.score,
+            "rmse_mm": est.registration.rmse_m * 1e3,
+            "roll_observable": est.registration.roll_observable,
+            "pose": prm.pose,
+            "points": est.n_points,
+            "sim_time": ctx.robot.sim_time,
+        }
         self.bb.set(keys.IN_HAND, found)
-        ctx.log_event("in_hand_estimate", pen=prm.pen, pose=prm.pose,
-                      tip_correction_mm=round(est.tip_correction_m * 1e3, 3),
-                      axis_correction_deg=round(float(np.degrees(est.axis_correction_rad)), 3),
-                      fitness=round(est.registration.score, 3))
-        self.feedback_message = (f"'{prm.pen}': tip corrected by {est.tip_correction_m * 1e3:.1f} mm, "
-                                 f"axis by {np.degrees(est.axis_correction_rad):.1f} deg")
+        ctx.log_event(
+            "in_hand_estimate",
+            pen=prm.pen,
+            pose=prm.pose,
+            tip_correction_mm=round(est.tip_correction_m * 1e3, 3),
+            axis_correction_deg=round(float(np.degrees(est.axis_correction_rad)), 3),
+            fitness=round(est.registration.score, 3),
+        )
+        self.feedback_message = (
+            f"'{prm.pen}': tip corrected by {est.tip_correction_m * 1e3:.1f} mm, "
+            f"axis by {np.degrees(est.axis_correction_rad):.1f} deg"
+        )

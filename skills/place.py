@@ -4,11 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import py_trees
 
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.motion.planner import PlannedMotion
+from sim.panda import HOME_Q
 from skills import keys
 from skills.base import Skill, SkillRun
 from skills.execution import follow, hold, wait_gripper
@@ -36,9 +39,26 @@ class PlacePen(Skill):
 
     def __init__(self, name: str, params: PlacePenParams) -> None:
         super().__init__(name, params)
+        self._rng = np.random.default_rng(0)
         self.bb = self.attach_blackboard_client(name=name)
         for key in (keys.HELD_PEN, keys.PLACED):
             self.bb.register_key(key, access=py_trees.common.Access.WRITE)
+
+    def _plan(self, q0: np.ndarray, T_above: Pose, T_release: Pose) -> tuple[PlannedMotion, PlannedMotion]:
+        """Transfer above the slot and the straight descent, trying a few IK branches above
+        the slot until one descends without a branch flip."""
+        ctx, prm = self.ctx, self.params
+        reasons = []
+        for seed in (q0, np.array(HOME_Q), *(None,) * 3):
+            try:
+                start = seed if seed is not None else ctx.belief.panda.clip(
+                    np.array(HOME_Q) + self._rng.uniform(-0.6, 0.6, 7))
+                q_above = ik_checked(ctx, T_above, start, "above the slot")
+                lower = line_motion(ctx, q_above, T_release, ignore_pens=(prm.pen,))
+                return joint_motion(ctx, q0, q_above), lower
+            except PlanningFailed as exc:
+                reasons.append(exc.reason)
+        raise PlanningFailed(f"no way to lower '{prm.pen}' into its slot: " + "; ".join(reasons[:2]))
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -53,9 +73,7 @@ class PlacePen(Skill):
         T_above = Pose(T_release.position + (0.0, 0.0, prm.above), T_release.quaternion)
         T_retreat = T_release @ Pose((0.0, 0.0, -prm.retreat))
         q0 = ctx.robot.joint_positions()
-        q_above = ik_checked(ctx, T_above, q0, "above the slot")
-        transfer = joint_motion(ctx, q0, q_above)
-        lower = line_motion(ctx, q_above, T_release, ignore_pens=(prm.pen,))
+        transfer, lower = self._plan(q0, T_above, T_release)
         self.feedback_message = f"transfer above slot of '{prm.pen}'"
         yield from follow(ctx, transfer.trajectory, "transfer above the slot")
         self.feedback_message = "lowering into the slot"

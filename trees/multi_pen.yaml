@@ -1,29 +1,31 @@
 name: multi_pen
 description: >
-  The main job: "DRAW" on the cylinder, one pen per letter. What runs today is
-  the pen-handling part of it: for each letter's pen, pick it from the rack,
-  show it to the camera and return it. Detection, mapping and drawing are not
-  part of this tree yet, so it draws nothing.
+  The main job: "DRAW" on the cylinder (mesh model), one pen per letter. Detect
+  the pens and the target, map the text, then for each pen: pick, estimate the
+  pen in the hand, draw its letter under impedance control with recovery, and
+  put it back.
 include:
-  - common/pen_cycle.yaml
+  - common/draw_cycle.yaml
 scene:
   target: {shape: cylinder, radius: 40mm, height: 100mm, position: [0.55, -0.12]}
 faults:
   grasp: {axial: 2mm, tilt: 2deg}
 run:
-  max_sim_time: 300s
+  max_sim_time: 600s
 tree:
   sequence:
-    name: multi-pen job (pen handling only)
+    name: multi-pen drawing
     memory: true
     children:
       - MoveToJoints: {name: home}
-      - subtree: pen_cycle     # letter D
+      - DetectScene: {}
+      - MapStrokes: {artwork: text, text: DRAW, size: 60mm, height: 50mm, pens: [red, green, blue, black]}
+      - subtree: draw_cycle     # D
         with: {pen: red}
-      - subtree: pen_cycle     # letter R
+      - subtree: draw_cycle     # R
         with: {pen: green}
-      - subtree: pen_cycle     # letter A
+      - subtree: draw_cycle     # A
         with: {pen: blue}
-      - subtree: pen_cycle     # letter W
+      - subtree: draw_cycle     # W
         with: {pen: black}
       - MoveToJoints: {name: home}

@@ -36,15 +36,21 @@ SUCCESS = {"rack_pose": (0.001, math.radians(1.0)), "in_hand": (0.0005, math.rad
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--cases", type=int, default=50, help="seeded cases per kind (default: %(default)s)")
+    parser.add_argument(
+        "--cases", type=int, default=50, help="seeded cases per kind (default: %(default)s)"
+    )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--kinds", default="rack_pose,in_hand", help="comma-separated: rack_pose, in_hand")
+    parser.add_argument(
+        "--kinds", default="rack_pose,in_hand", help="comma-separated: rack_pose, in_hand"
+    )
     parser.add_argument("--templates", default=",".join(TEMPLATE_MODES), help="uneven, even")
     parser.add_argument("--noise", type=float, default=0.0005, help="depth noise sigma [m]")
     parser.add_argument("--axial", type=float, default=0.005, help="max in-hand axial shift [m]")
     parser.add_argument("--tilt", type=float, default=5.0, help="max in-hand tilt [deg]")
     parser.add_argument("--rack-tilt", type=float, default=0.5, help="max tilt in the rack [deg]")
-    parser.add_argument("--seat-play", type=float, default=0.0002, help="max apex offset in the seat [m]")
+    parser.add_argument(
+        "--seat-play", type=float, default=0.0002, help="max apex offset in the seat [m]"
+    )
     parser.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
 
 
@@ -55,13 +61,17 @@ class Samples:
     pos_m: list[float] = field(default_factory=list)
     axis_rad: list[float] = field(default_factory=list)
     time_s: list[float] = field(default_factory=list)
+    cpu_s: list[float] = field(default_factory=list)
     before_m: list[float] = field(default_factory=list)
     failures: list[str] = field(default_factory=list)
 
-    def add(self, pos: float, axis: float, t: float, before: float | None = None) -> None:
+    def add(
+        self, pos: float, axis: float, t: float, cpu: float, before: float | None = None
+    ) -> None:
         self.pos_m.append(pos)
         self.axis_rad.append(axis)
         self.time_s.append(t)
+        self.cpu_s.append(cpu)
         if before is not None:
             self.before_m.append(before)
 
@@ -76,22 +86,34 @@ def summarise(case: str, template: str, s: Samples) -> dict[str, Any]:
     n = len(s.pos_m) + len(s.failures)
     ok = sum(1 for p, a in zip(s.pos_m, s.axis_rad) if p <= pos_lim and a <= axis_lim)
     row: dict[str, Any] = {
-        "case": case, "template": template, "n": n, "success_rate": ok / n if n else None,
-        "pos_err_mm_p50": _pct(s.pos_m, 50, 1e3), "pos_err_mm_p95": _pct(s.pos_m, 95, 1e3),
+        "case": case,
+        "template": template,
+        "n": n,
+        "success_rate": ok / n if n else None,
+        "pos_err_mm_p50": _pct(s.pos_m, 50, 1e3),
+        "pos_err_mm_p95": _pct(s.pos_m, 95, 1e3),
         "pos_err_mm_max": _pct(s.pos_m, 100, 1e3),
         "axis_err_deg_p50": _pct(s.axis_rad, 50, 180 / math.pi),
         "axis_err_deg_p95": _pct(s.axis_rad, 95, 180 / math.pi),
         "axis_err_deg_max": _pct(s.axis_rad, 100, 180 / math.pi),
-        "time_s_p50": _pct(s.time_s, 50, 1.0), "failures": len(s.failures),
+        "time_s_p50": _pct(s.time_s, 50, 1.0),
+        "cpu_s_p50": _pct(s.cpu_s, 50, 1.0),
+        "failures": len(s.failures),
     }
     if s.before_m:
-        row.update({"before_pos_err_mm_p50": _pct(s.before_m, 50, 1e3),
-                    "before_pos_err_mm_p95": _pct(s.before_m, 95, 1e3),
-                    "before_pos_err_mm_max": _pct(s.before_m, 100, 1e3)})
+        row.update(
+            {
+                "before_pos_err_mm_p50": _pct(s.before_m, 50, 1e3),
+                "before_pos_err_mm_p95": _pct(s.before_m, 95, 1e3),
+                "before_pos_err_mm_max": _pct(s.before_m, 100, 1e3),
+            }
+        )
     return row
 
 
-def _tilt_about(T: Pose, pivot_local: np.ndarray, rotvec: np.ndarray, shift_local: np.ndarray) -> Pose:
+def _tilt_about(
+    T: Pose, pivot_local: np.ndarray, rotvec: np.ndarray, shift_local: np.ndarray
+) -> Pose:
     """T turned by ``rotvec`` (its own frame) about ``pivot_local``, then shifted by ``shift_local``."""
     R = Rotation.from_rotvec(rotvec)
     local = Pose(pivot_local + R.apply(-pivot_local) + R.apply(shift_local), R.as_quat())
@@ -103,7 +125,12 @@ def _random_tilt(rng: np.random.Generator, max_rad: float) -> np.ndarray:
     return np.array([np.cos(phi), np.sin(phi), 0.0]) * rng.uniform(0.0, max_rad)
 
 
-def run_rack(session: Any, args: argparse.Namespace, modes: list[str], results: dict[tuple[str, str], Samples]) -> None:
+def run_rack(
+    session: Any,
+    args: argparse.Namespace,
+    modes: list[str],
+    results: dict[tuple[str, str], Samples],
+) -> None:
     from sim import bodies
     from skills.detect import rack_layout
 
@@ -120,27 +147,40 @@ def run_rack(session: Any, args: argparse.Namespace, modes: list[str], results: 
             T = layout.slots[i] @ Pose((0, 0, 0), Rotation.from_euler("z", roll).as_quat())
             play = rng.uniform(-1, 1, 2) * args.seat_play
             T = Pose(T.position + np.array([play[0], play[1], 0.0]), T.quaternion)
-            T = _tilt_about(T, np.zeros(3), _random_tilt(rng, math.radians(args.rack_tilt)), np.zeros(3))
+            T = _tilt_about(
+                T, np.zeros(3), _random_tilt(rng, math.radians(args.rack_tilt)), np.zeros(3)
+            )
             bodies.set_pen_pose(plant.client, plant.pens[spec.name], spec, T)
             truth[spec.name] = plant.true_pen_pose(spec.name)
         cloud = valid_points(session.camera.capture())
         plane = fit_plane(cloud.points, seed=case)
         for mode in modes:
             cfg = RackDetectConfig(registration=RegistrationConfig(template=mode, seed=case))  # type: ignore[arg-type]
+            cpu0 = time.process_time()
             det = detect_rack_pens(cloud, plane, layout, config=cfg)
+            cpu = (time.process_time() - cpu0) / max(len(det.pens), 1)
             s = results.setdefault(("rack_pose", mode), Samples())
             for name, why in det.failures.items():
                 s.failures.append(f"case {case}: {why}")
             for name, d in det.pens.items():
                 T_true = truth[name]
-                s.add(d.T_world_pen.distance_to(T_true), axis_angle_between(d.T_world_pen, T_true), d.time_s)
+                s.add(
+                    d.T_world_pen.distance_to(T_true),
+                    axis_angle_between(d.T_world_pen, T_true),
+                    d.time_s,
+                    cpu,
+                )
         _log.info("rack case %d done", case)
     for i, spec in enumerate(layout.pens):
         bodies.set_pen_pose(plant.client, plant.pens[spec.name], spec, layout.slots[i])
 
 
-def run_in_hand(session: Any, args: argparse.Namespace, modes: list[str],
-                results: dict[tuple[str, str], Samples]) -> None:
+def run_in_hand(
+    session: Any,
+    args: argparse.Namespace,
+    modes: list[str],
+    results: dict[tuple[str, str], Samples],
+) -> None:
     from sim import bodies
 
     from drawbot.grasps import rank_grasps_for_pick, small_grasp_set
@@ -170,14 +210,22 @@ def run_in_hand(session: Any, args: argparse.Namespace, modes: list[str],
                 break
             q = None
         if q is None:
-            raise PerceptionError(f"in-hand case {case}: no inspection pose reachable with {g.describe()}")
+            raise PerceptionError(
+                f"in-hand case {case}: no inspection pose reachable with {g.describe()}"
+            )
         pivot = np.array([0.0, 0.0, g.height_m])
         axial = rng.uniform(-args.axial, args.axial)
-        T_tcp_pen_true = _tilt_about(T_tcp_pen, pivot, _random_tilt(rng, math.radians(args.tilt)),
-                                     np.array([0.0, 0.0, axial]))
+        T_tcp_pen_true = _tilt_about(
+            T_tcp_pen,
+            pivot,
+            _random_tilt(rng, math.radians(args.tilt)),
+            np.array([0.0, 0.0, axial]),
+        )
         plant.panda.set_q(q)
         plant.panda.set_fingers(spec.barrel_radius)
-        bodies.set_pen_pose(plant.client, plant.pens[spec.name], spec, plant.panda.tcp_pose() @ T_tcp_pen_true)
+        bodies.set_pen_pose(
+            plant.client, plant.pens[spec.name], spec, plant.panda.tcp_pose() @ T_tcp_pen_true
+        )
         T_true = plant.true_pen_pose(spec.name)
         cloud = session.camera.capture()
         belief.set_q(q)
@@ -188,13 +236,20 @@ def run_in_hand(session: Any, args: argparse.Namespace, modes: list[str],
             cfg = InHandConfig()
             cfg = replace(cfg, registration=replace(cfg.registration, template=mode, seed=case))  # type: ignore[arg-type]
             s = results.setdefault(("in_hand", mode), Samples())
+            cpu0 = time.process_time()
             try:
                 est = estimate_in_hand(cloud, spec, T_world_tcp, T_tcp_pen, meshes, cfg)
             except PerceptionError as exc:
                 s.failures.append(f"case {case}: {exc}")
                 continue
             T_est = T_world_tcp @ est.T_tcp_pen
-            s.add(T_est.distance_to(T_true), axis_angle_between(T_est, T_true), est.time_s, before)
+            s.add(
+                T_est.distance_to(T_true),
+                axis_angle_between(T_est, T_true),
+                est.time_s,
+                time.process_time() - cpu0,
+                before,
+            )
         bodies.set_pen_pose(plant.client, plant.pens[spec.name], spec, T_slot)
         _log.info("in-hand case %d done", case)
     plant.panda.set_q(q_home)
@@ -206,20 +261,29 @@ def _fmt(x: float | None, nd: int = 2) -> str:
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
-    head = (f"{'case':10s} {'template':8s} {'n':>4s} {'success':>8s} {'fail':>4s} "
-            f"{'pos p50':>8s} {'p95':>6s} {'max':>6s} {'axis p50':>8s} {'p95':>6s} {'max':>6s} "
-            f"{'time p50':>8s} {'before p50':>10s} {'p95':>6s} {'max':>6s}")
+    head = (
+        f"{'case':10s} {'template':8s} {'n':>4s} {'success':>8s} {'fail':>4s} "
+        f"{'pos p50':>8s} {'p95':>6s} {'max':>6s} {'axis p50':>8s} {'p95':>6s} {'max':>6s} "
+        f"{'time p50':>8s} {'cpu p50':>7s} {'before p50':>10s} {'p95':>6s} {'max':>6s}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['case']:10s} {r['template']:8s} {r['n']:4d} {_fmt(r['success_rate'] and r['success_rate'] * 100, 1):>7s}% "
-              f"{r['failures']:4d} {_fmt(r['pos_err_mm_p50']):>8s} {_fmt(r['pos_err_mm_p95']):>6s} "
-              f"{_fmt(r['pos_err_mm_max']):>6s} {_fmt(r['axis_err_deg_p50']):>8s} "
-              f"{_fmt(r['axis_err_deg_p95']):>6s} {_fmt(r['axis_err_deg_max']):>6s} "
-              f"{_fmt(r['time_s_p50'], 3):>8s} {_fmt(r.get('before_pos_err_mm_p50')):>10s} "
-              f"{_fmt(r.get('before_pos_err_mm_p95')):>6s} {_fmt(r.get('before_pos_err_mm_max')):>6s}")
-    print("position [mm] (rack: apex; in hand: tip after correction, 'before' = uncorrected), "
-          "axis [deg], time [s] per estimate; success = pos <= 1 mm (in hand 0.5 mm) and axis <= 1 deg")
+        rate = None if r["success_rate"] is None else 100.0 * r["success_rate"]
+        print(
+            f"{r['case']:10s} {r['template']:8s} {r['n']:4d} {_fmt(rate, 1):>7s}% "
+            f"{r['failures']:4d} {_fmt(r['pos_err_mm_p50']):>8s} {_fmt(r['pos_err_mm_p95']):>6s} "
+            f"{_fmt(r['pos_err_mm_max']):>6s} {_fmt(r['axis_err_deg_p50']):>8s} "
+            f"{_fmt(r['axis_err_deg_p95']):>6s} {_fmt(r['axis_err_deg_max']):>6s} "
+            f"{_fmt(r['time_s_p50'], 3):>8s} {_fmt(r['cpu_s_p50'], 3):>7s} "
+            f"{_fmt(r.get('before_pos_err_mm_p50')):>10s} "
+            f"{_fmt(r.get('before_pos_err_mm_p95')):>6s} {_fmt(r.get('before_pos_err_mm_max')):>6s}"
+        )
+    print(
+        "position [mm] (rack: apex; in hand: tip after correction, 'before' = uncorrected), "
+        "axis [deg], wall and CPU time [s] per estimate; success = pos <= 1 mm (in hand 0.5 mm) "
+        "and axis <= 1 deg"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -230,21 +294,29 @@ def run(args: argparse.Namespace) -> int:
     modes = [m.strip() for m in args.templates.split(",") if m.strip()]
     bad = [k for k in kinds if k not in SUCCESS] + [m for m in modes if m not in TEMPLATE_MODES]
     if bad:
-        raise DrawbotError(f"unknown kind or template {bad[0]!r} (kinds: {', '.join(SUCCESS)}; "
-                           f"templates: {', '.join(TEMPLATE_MODES)})")
+        raise DrawbotError(
+            f"unknown kind or template {bad[0]!r} (kinds: {', '.join(SUCCESS)}; "
+            f"templates: {', '.join(TEMPLATE_MODES)})"
+        )
     if args.cases < 1:
         raise DrawbotError(f"--cases must be positive, got {args.cases}")
     scene = SceneConfig()
     scene = replace(scene, camera=replace(scene.camera, depth_noise_sigma=args.noise))
     results: dict[tuple[str, str], Samples] = {}
     t0 = time.perf_counter()
-    with Session(scene, FaultsConfig(grasp=GraspFault(axial=0.0, tilt=0.0)), seed=args.seed) as session:
+    with Session(
+        scene, FaultsConfig(grasp=GraspFault(axial=0.0, tilt=0.0)), seed=args.seed
+    ) as session:
         if "rack_pose" in kinds:
             run_rack(session, args, modes, results)
         if "in_hand" in kinds:
             run_in_hand(session, args, modes, results)
-    rows = [summarise(case, mode, results[(case, mode)]) for case in kinds for mode in modes
-            if (case, mode) in results]
+    rows = [
+        summarise(case, mode, results[(case, mode)])
+        for case in kinds
+        for mode in modes
+        if (case, mode) in results
+    ]
     print_table(rows)
     for (case, mode), s in results.items():
         for f in s.failures[:3]:

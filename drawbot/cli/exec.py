@@ -116,6 +116,8 @@ def _setup_logging(out: Path) -> logging.Handler:
     root = logging.getLogger()
     root.setLevel(logging.INFO)
     root.addHandler(handler)
+    for noisy in ("toppra", "matplotlib", "PIL"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
     return handler
 
 

@@ -20,6 +20,16 @@ def print_summary(metrics: dict[str, Any], out: Path) -> None:
                       "-" if row["inspection_points"] is None else str(row["inspection_points"]),
                       f"{row['slot_pos_err_mm']:.2f}", f"{row['tilt_deg']:.2f}")
     console.print(table)
+    if metrics.get("layers"):
+        drawn = Table(title="drawing (ground truth)")
+        for col in ("pen", "strokes", "planned mm", "coverage %", "mean dev mm", "max dev mm",
+                    "spurious mm", "force in band %", "recoveries"):
+            drawn.add_column(col, justify="right" if col != "pen" else "left")
+        for row in metrics["layers"]:
+            drawn.add_row(row["pen"], str(row["strokes"]), f"{row['planned_mm']:.0f}",
+                          f"{100 * row['coverage']:.1f}", f"{row['mean_dev_mm']:.2f}", f"{row['max_dev_mm']:.2f}",
+                          f"{row['spurious_mm']:.1f}", f"{100 * row['force_in_band']:.1f}", str(row["recoveries"]))
+        console.print(drawn)
     style = "bold green" if metrics["success"] else "bold red"
     console.print(f"[{style}]{metrics['status']}[/]  sim {metrics['sim_time_s']:.1f} s, "
                   f"wall {metrics['wall_time_s']:.1f} s, {metrics['ticks']} ticks, "

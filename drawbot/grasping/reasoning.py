@@ -439,7 +439,7 @@ class GraspReasoner:
                     roll[i, k] = r_try[j]
                     accepted.append(i)
                 pending = np.setdiff1d(pending, accepted)
-            for i in pending:
+            for i in (int(x) for x in pending):
                 r = rows[i]
                 why = last_fail.get(i, "ik")
                 prog = base + width * k / N

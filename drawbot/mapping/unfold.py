@@ -20,7 +20,8 @@ from scipy.spatial import cKDTree
 from drawbot.errors import MappingError
 from drawbot.mapping.base import TangentFrame
 from drawbot.surfaces.base import Surface
-from drawbot.surfaces.cloud import PointCloudSurface, smooth_mesh
+from drawbot.surfaces.cloud import PointCloudSurface
+from drawbot.surfaces.reconstruct import smooth_mesh
 from drawbot.surfaces.mesh import MeshSurface
 
 

@@ -16,6 +16,7 @@ import logging
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -43,12 +44,14 @@ class RobotGeometry:
     def __init__(self, meshes: Sequence[TriangleMesh]) -> None:
         import open3d as o3d
 
-        self._o3d = o3d
+        self._o3d: Any = o3d
         self.empty = len(meshes) == 0
         self._scene = o3d.t.geometry.RaycastingScene()
+        tensor = self._o3d.core.Tensor
         for m in meshes:
-            self._scene.add_triangles(o3d.core.Tensor(m.vertices.astype(np.float32)),
-                                      o3d.core.Tensor(m.faces.astype(np.uint32)))
+            self._scene.add_triangles(
+                tensor(m.vertices.astype(np.float32)), tensor(m.faces.astype(np.uint32))
+            )
 
     def distance(self, points: npt.ArrayLike) -> np.ndarray:
         """Unsigned distance (N,) [m] of each point to the nearest surface (inf if none)."""
@@ -58,7 +61,9 @@ class RobotGeometry:
         t = self._o3d.core.Tensor(pts.astype(np.float32))
         return self._scene.compute_distance(t).numpy().astype(float)
 
-    def unoccluded(self, points: npt.ArrayLike, eye_world: npt.ArrayLike, margin_m: float) -> np.ndarray:
+    def unoccluded(
+        self, points: npt.ArrayLike, eye_world: npt.ArrayLike, margin_m: float
+    ) -> np.ndarray:
         """Mask (N,): points whose ray to the eye (from ``margin_m`` along it) misses the robot."""
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         if self.empty or len(pts) == 0:
@@ -79,8 +84,11 @@ def distance_to_meshes(points: npt.ArrayLike, meshes: Sequence[TriangleMesh]) ->
 class InHandConfig:
     """Settings of :func:`estimate_in_hand`; lengths [m], angles [rad]."""
 
-    registration: RegistrationConfig = field(default_factory=lambda: RegistrationConfig(
-        roll_hypotheses=8, axial_offsets_m=(-0.004, 0.0, 0.004), global_search=False))
+    registration: RegistrationConfig = field(
+        default_factory=lambda: RegistrationConfig(
+            roll_hypotheses=8, axial_offsets_m=(-0.004, 0.0, 0.004), global_search=False
+        )
+    )
     crop_radius_m: float = 0.02
     crop_margin_m: float = 0.015
     robot_margin_m: float = 0.003
@@ -112,18 +120,26 @@ class InHandEstimate:
     time_s: float
 
 
-def crop_near_pen(cloud: PointCloud, spec: PenSpec, T_world_pen: Pose, radius_m: float,
-                  margin_m: float) -> PointCloud:
+def crop_near_pen(
+    cloud: PointCloud, spec: PenSpec, T_world_pen: Pose, radius_m: float, margin_m: float
+) -> PointCloud:
     """The points within ``radius_m`` of the pen axis, from ``margin_m`` below the apex to above the cap."""
     local = T_world_pen.inverse().apply(cloud.points)
     radial = np.linalg.norm(local[:, :2], axis=1)
-    inside = (radial < radius_m) & (local[:, 2] > -margin_m) & (local[:, 2] < spec.length + margin_m)
+    inside = (
+        (radial < radius_m) & (local[:, 2] > -margin_m) & (local[:, 2] < spec.length + margin_m)
+    )
     return cloud.select(inside)
 
 
-def estimate_in_hand(cloud: PointCloud, spec: PenSpec, T_world_tcp: Pose, T_tcp_pen_assumed: Pose,
-                     robot_meshes: Sequence[TriangleMesh], config: InHandConfig = InHandConfig()
-                     ) -> InHandEstimate:
+def estimate_in_hand(
+    cloud: PointCloud,
+    spec: PenSpec,
+    T_world_tcp: Pose,
+    T_tcp_pen_assumed: Pose,
+    robot_meshes: Sequence[TriangleMesh],
+    config: InHandConfig = InHandConfig(),
+) -> InHandEstimate:
     """Estimate the held pen's pose from ``cloud`` and correct the grasp (eq. 2).
 
     ``T_world_tcp`` comes from the encoders and forward kinematics;
@@ -141,8 +157,10 @@ def estimate_in_hand(cloud: PointCloud, spec: PenSpec, T_world_tcp: Pose, T_tcp_
     pts = near.points[~robot]
     n_robot = int(robot.sum())
     if len(pts) < config.min_points:
-        raise PerceptionError(f"{what}: not visible — {len(pts)} points near its assumed pose after "
-                              f"removing {n_robot} of the gripper (need {config.min_points})")
+        raise PerceptionError(
+            f"{what}: not visible — {len(pts)} points near its assumed pose after "
+            f"removing {n_robot} of the gripper (need {config.min_points})"
+        )
     eye = cloud.T_world_camera.position
     margin = config.robot_margin_m
 
@@ -160,21 +178,39 @@ def estimate_in_hand(cloud: PointCloud, spec: PenSpec, T_world_tcp: Pose, T_tcp_
     if reg.rmse_m > config.max_rmse_m:
         problems.append(f"rmse {reg.rmse_m * 1e3:.2f} mm > {config.max_rmse_m * 1e3:.2f} mm")
     if tip_shift > config.max_tip_correction_m:
-        problems.append(f"tip moved {tip_shift * 1e3:.1f} mm > {config.max_tip_correction_m * 1e3:.0f} mm")
+        problems.append(
+            f"tip moved {tip_shift * 1e3:.1f} mm > {config.max_tip_correction_m * 1e3:.0f} mm"
+        )
     if axis_shift > config.max_axis_correction_rad:
-        problems.append(f"axis turned {np.degrees(axis_shift):.1f} deg > "
-                        f"{np.degrees(config.max_axis_correction_rad):.0f} deg")
+        problems.append(
+            f"axis turned {np.degrees(axis_shift):.1f} deg > "
+            f"{np.degrees(config.max_axis_correction_rad):.0f} deg"
+        )
     if problems:
         raise PerceptionError(f"{what}: registration not trustworthy ({'; '.join(problems)})")
     T_pen_tcp = corrected_grasp(T_real, T_sim, T_tcp_pen_assumed.inverse())
-    return InHandEstimate(spec.name, T_real, T_tcp_pen_assumed, T_pen_tcp.inverse(), tip_shift,
-                          axis_shift, reg, len(pts), n_robot, time.perf_counter() - t0)
+    return InHandEstimate(
+        spec.name,
+        T_real,
+        T_tcp_pen_assumed,
+        T_pen_tcp.inverse(),
+        tip_shift,
+        axis_shift,
+        reg,
+        len(pts),
+        n_robot,
+        time.perf_counter() - t0,
+    )
 
 
-def inspection_poses(centre_world: npt.ArrayLike, eye_world: npt.ArrayLike,
-                     T_tcp_pen: Pose, pen_length_m: float, elevations_rad: Sequence[float] = tuple(np.radians([35.0, 15.0, 55.0])),
-                     azimuths_rad: Sequence[float] = tuple(np.radians([0.0, 30.0, -30.0]))
-                     ) -> list[Pose]:
+def inspection_poses(
+    centre_world: npt.ArrayLike,
+    eye_world: npt.ArrayLike,
+    T_tcp_pen: Pose,
+    pen_length_m: float,
+    elevations_rad: Sequence[float] = tuple(np.radians([35.0, 15.0, 55.0])),
+    azimuths_rad: Sequence[float] = tuple(np.radians([0.0, 30.0, -30.0])),
+) -> list[Pose]:
     """Candidate T_world_tcp for showing the held pen to the camera, best first.
 
     The pen axis (TCP ±x) lies horizontal, turned by each azimuth about world

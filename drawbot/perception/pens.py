@@ -25,13 +25,23 @@ from drawbot.config.scene import PenSpec
 from drawbot.errors import PerceptionError
 from drawbot.geometry.pose import Pose
 from drawbot.pen_model import TriangleMesh, pen_mesh
-from drawbot.perception.register import (ROLL_OBSERVABLE_RAD, Fit, ModelCloud, PositionPrior,
-                                         Registration, SceneCloud, axis_angle_between, evaluate_fit,
-                                         icp, ransac_hypothesis, roll_profile, with_roll_of)
+from drawbot.perception.register import (
+    ROLL_OBSERVABLE_RAD,
+    Fit,
+    ModelCloud,
+    PositionPrior,
+    Registration,
+    SceneCloud,
+    axis_angle_between,
+    evaluate_fit,
+    icp,
+    ransac_hypothesis,
+    roll_profile,
+    with_roll_of,
+)
 from drawbot.perception.templates import Template, TemplateMode, view_template
 
 log = logging.getLogger(__name__)
-
 
 
 @functools.lru_cache(maxsize=16)
@@ -49,7 +59,8 @@ class RegistrationConfig:
     ``axial_offsets_m``: starting poses around the prior; ``global_search``
     adds the FPFH + RANSAC estimate (``ransac_iterations``) when it lands
     within ``global_gate_m`` / ``global_gate_rad`` of the prior; the coarse ICP
-    runs on at most ``coarse_points`` scene points, the fine ICP on the
+    runs on at most ``coarse_points`` scene points, its first stage from every
+    start, the later ones from the ``prune_to`` best; the fine ICP from the
     ``keep_best`` best; ``inlier_m`` scores; ``noise_sigma_m`` weighs the
     point terms against a position prior.
     """
@@ -64,7 +75,8 @@ class RegistrationConfig:
     template_points: int = 1500
     template_weight: float = 1.0
     keep_best: int = 3
-    coarse_points: int = 600
+    prune_to: int = 5
+    coarse_points: int = 300
     min_points: int = 60
     coarse_schedule_m: tuple[float, ...] = (0.008, 0.004)
     fine_schedule_m: tuple[float, ...] = (0.002, 0.0012)
@@ -73,11 +85,16 @@ class RegistrationConfig:
     seed: int = 0
 
 
-def register_pen(points: npt.ArrayLike, spec: PenSpec, eye_world: npt.ArrayLike, T_prior: Pose,
-                 config: RegistrationConfig = RegistrationConfig(),
-                 position_prior: PositionPrior | None = None,
-                 visible: Callable[[np.ndarray], np.ndarray] | None = None,
-                 what: str | None = None) -> Registration:
+def register_pen(
+    points: npt.ArrayLike,
+    spec: PenSpec,
+    eye_world: npt.ArrayLike,
+    T_prior: Pose,
+    config: RegistrationConfig = RegistrationConfig(),
+    position_prior: PositionPrior | None = None,
+    visible: Callable[[np.ndarray], np.ndarray] | None = None,
+    what: str | None = None,
+) -> Registration:
     """Register pen ``spec`` to ``points`` (N, 3) [m], world frame, seen from ``eye_world``.
 
     ``T_prior`` is the expected T_world_pen (the rack slot, the assumed grasp);
@@ -87,16 +104,30 @@ def register_pen(points: npt.ArrayLike, spec: PenSpec, eye_world: npt.ArrayLike,
     are too few points.
     """
     mesh, model = pen_model(spec)
-    return register_model(points, mesh, model, eye_world, T_prior, config, position_prior, visible,
-                          what or f"pen '{spec.name}'")
+    return register_model(
+        points,
+        mesh,
+        model,
+        eye_world,
+        T_prior,
+        config,
+        position_prior,
+        visible,
+        what or f"pen '{spec.name}'",
+    )
 
 
-def register_model(points: npt.ArrayLike, mesh: TriangleMesh, model: ModelCloud,
-                   eye_world: npt.ArrayLike, T_prior: Pose,
-                   config: RegistrationConfig = RegistrationConfig(),
-                   position_prior: PositionPrior | None = None,
-                   visible: Callable[[np.ndarray], np.ndarray] | None = None,
-                   what: str = "model") -> Registration:
+def register_model(
+    points: npt.ArrayLike,
+    mesh: TriangleMesh,
+    model: ModelCloud,
+    eye_world: npt.ArrayLike,
+    T_prior: Pose,
+    config: RegistrationConfig = RegistrationConfig(),
+    position_prior: PositionPrior | None = None,
+    visible: Callable[[np.ndarray], np.ndarray] | None = None,
+    what: str = "model",
+) -> Registration:
     """Register ``mesh`` (dense samples ``model``) to ``points``; see :func:`register_pen`.
 
     Hypotheses turn ``T_prior`` about its own z axis, so the model's z axis
@@ -109,72 +140,143 @@ def register_model(points: npt.ArrayLike, mesh: TriangleMesh, model: ModelCloud,
     if len(pts) < config.min_points:
         raise PerceptionError(f"{what}: {len(pts)} points, need {config.min_points} to register")
     t0 = time.perf_counter()
-    search = _Search(mesh, model, np.asarray(eye_world, dtype=float).reshape(3), pts, config,
-                     position_prior, visible)
-    coarse = sorted((search.coarse(T, source) for T, source in search.starts(T_prior)),
-                    key=lambda c: c[0].cost)
+    search = _Search(
+        mesh,
+        model,
+        np.asarray(eye_world, dtype=float).reshape(3),
+        pts,
+        config,
+        position_prior,
+        visible,
+    )
+    first, rest = config.coarse_schedule_m[:1], config.coarse_schedule_m[1:]
+    coarse = sorted(
+        (search.coarse(T, source, first) for T, source in search.starts(T_prior)),
+        key=lambda c: c[0].cost,
+    )
+    n_starts = len(coarse)
+    if rest:
+        coarse = sorted(
+            (search.coarse(T, source, rest) for _, T, source in coarse[: config.prune_to]),
+            key=lambda c: c[0].cost,
+        )
     log.debug("%s: coarse costs %s", what, [round(c[0].cost, 3) for c in coarse])
-    fine = sorted((search.fine(T, source) for _, T, source in coarse[: config.keep_best]),
-                  key=lambda f: f[0].cost)
+    fine = sorted(
+        (search.fine(T, source) for _, T, source in coarse[: config.keep_best]),
+        key=lambda f: f[0].cost,
+    )
     fit, T_best, source = fine[0]
     profile = roll_profile(search.scene, model, T_best, config.inlier_m)
     observable = profile.spread_rad <= ROLL_OBSERVABLE_RAD
     if not observable:
         T_best = with_roll_of(T_best, T_prior)
-    log.debug("%s: score %.3f (fit %.3f, cov %.3f), rmse %.2f mm, roll spread %.0f deg, %.3f s",
-              what, fit.score, fit.fitness, fit.coverage, fit.rmse_m * 1e3,
-              np.degrees(profile.spread_rad), time.perf_counter() - t0)
-    return Registration(T_best, fit.fitness, fit.coverage, fit.rmse_m, fit.score, fit.cost, len(pts),
-                        profile.spread_rad, observable, len(coarse), source)
+    log.debug(
+        "%s: score %.3f (fit %.3f, cov %.3f), rmse %.2f mm, roll spread %.0f deg, %.3f s",
+        what,
+        fit.score,
+        fit.fitness,
+        fit.coverage,
+        fit.rmse_m * 1e3,
+        np.degrees(profile.spread_rad),
+        time.perf_counter() - t0,
+    )
+    return Registration(
+        T_best,
+        fit.fitness,
+        fit.coverage,
+        fit.rmse_m,
+        fit.score,
+        fit.cost,
+        len(pts),
+        profile.spread_rad,
+        observable,
+        n_starts,
+        source,
+    )
 
 
 class _Search:
     """One registration's scene, model and settings: hypotheses, coarse and fine refinement."""
 
-    def __init__(self, mesh: TriangleMesh, model: ModelCloud, eye: np.ndarray, pts: np.ndarray,
-                 config: RegistrationConfig, prior: PositionPrior | None,
-                 visible: Callable[[np.ndarray], np.ndarray] | None) -> None:
+    def __init__(
+        self,
+        mesh: TriangleMesh,
+        model: ModelCloud,
+        eye: np.ndarray,
+        pts: np.ndarray,
+        config: RegistrationConfig,
+        prior: PositionPrior | None,
+        visible: Callable[[np.ndarray], np.ndarray] | None,
+    ) -> None:
         self.mesh, self.model, self.eye, self.config = mesh, model, eye, config
         self.prior, self.visible = prior, visible
         self.scene = SceneCloud.build(pts, eye)
         self.rng = np.random.default_rng(config.seed)
         if len(pts) > config.coarse_points:
             sub = np.sort(self.rng.choice(len(pts), config.coarse_points, replace=False))
-            self.coarse_scene = SceneCloud(self.scene.points[sub], self.scene.normals[sub],
-                                           cKDTree(self.scene.points[sub]))
+            self.coarse_scene = SceneCloud(
+                self.scene.points[sub], self.scene.normals[sub], cKDTree(self.scene.points[sub])
+            )
         else:
             self.coarse_scene = self.scene
         self.n_template = int(np.clip(len(pts), 300, config.template_points))
 
     def template(self, T: Pose) -> Template:
-        return view_template(self.mesh, T, self.eye, self.n_template, self.config.template,
-                             self.rng, self.visible)
+        return view_template(
+            self.mesh, T, self.eye, self.n_template, self.config.template, self.rng, self.visible
+        )
 
     def starts(self, T_prior: Pose) -> list[tuple[Pose, str]]:
         """The prior turned about and shifted along its z axis, and the gated RANSAC estimate."""
         cfg = self.config
         n = max(1, cfg.roll_hypotheses)
-        starts = [(T_prior @ Pose((0.0, 0.0, dz), _rz(2 * np.pi * k / n)), "prior")
-                  for dz in cfg.axial_offsets_m for k in range(n)]
+        starts = [
+            (T_prior @ Pose((0.0, 0.0, dz), _rz(2 * np.pi * k / n)), "prior")
+            for dz in cfg.axial_offsets_m
+            for k in range(n)
+        ]
         if cfg.global_search:
-            T_g = ransac_hypothesis(self.template(T_prior), self.scene,
-                                    iterations=cfg.ransac_iterations, seed=cfg.seed)
-            if T_g is not None and (T_g.distance_to(T_prior) < cfg.global_gate_m
-                                    and axis_angle_between(T_g, T_prior) < cfg.global_gate_rad):
+            T_g = ransac_hypothesis(
+                self.template(T_prior), self.scene, iterations=cfg.ransac_iterations, seed=cfg.seed
+            )
+            if T_g is not None and (
+                T_g.distance_to(T_prior) < cfg.global_gate_m
+                and axis_angle_between(T_g, T_prior) < cfg.global_gate_rad
+            ):
                 starts.append((T_g, "ransac"))
         return starts
 
-    def coarse(self, T_start: Pose, source: str) -> tuple[Fit, Pose, str]:
+    def coarse(
+        self, T_start: Pose, source: str, schedule_m: tuple[float, ...]
+    ) -> tuple[Fit, Pose, str]:
         cfg = self.config
         tpl = self.template(T_start)
-        T = icp(self.coarse_scene, self.model, tpl, T_start, cfg.coarse_schedule_m, 5, self.prior,
-                cfg.template_weight, cfg.noise_sigma_m)
+        T = icp(
+            self.coarse_scene,
+            self.model,
+            tpl,
+            T_start,
+            schedule_m,
+            5,
+            self.prior,
+            cfg.template_weight,
+            cfg.noise_sigma_m,
+        )
         return evaluate_fit(self.coarse_scene, self.model, tpl, T, cfg.inlier_m), T, source
 
     def fine(self, T_coarse: Pose, source: str) -> tuple[Fit, Pose, str]:
         cfg = self.config
-        T = icp(self.scene, self.model, self.template(T_coarse), T_coarse, cfg.fine_schedule_m, 8,
-                self.prior, cfg.template_weight, cfg.noise_sigma_m)
+        T = icp(
+            self.scene,
+            self.model,
+            self.template(T_coarse),
+            T_coarse,
+            cfg.fine_schedule_m,
+            8,
+            self.prior,
+            cfg.template_weight,
+            cfg.noise_sigma_m,
+        )
         return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
 
 

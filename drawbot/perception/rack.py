@@ -113,7 +113,9 @@ def nearest_colour(rgb: npt.ArrayLike, pens: tuple[PenSpec, ...]) -> tuple[str, 
     return pens[i].name, d[i]
 
 
-def _occluder(cloud: PointCloud, eye: np.ndarray, target: np.ndarray, radius_m: float = 0.01) -> float | None:
+def _occluder(
+    cloud: PointCloud, eye: np.ndarray, target: np.ndarray, radius_m: float = 0.01
+) -> float | None:
     """Distance [m] from ``target`` toward the eye of the nearest cloud point on that ray, if any."""
     ray = eye - target
     length = float(np.linalg.norm(ray))
@@ -125,9 +127,13 @@ def _occluder(cloud: PointCloud, eye: np.ndarray, target: np.ndarray, radius_m: 
     return float(along[hit].min()) if hit.any() else None
 
 
-def detect_rack_pens(cloud: PointCloud, plane: Plane, layout: RackLayout,
-                     wanted: tuple[str, ...] = (), config: RackDetectConfig = RackDetectConfig()
-                     ) -> RackDetection:
+def detect_rack_pens(
+    cloud: PointCloud,
+    plane: Plane,
+    layout: RackLayout,
+    wanted: tuple[str, ...] = (),
+    config: RackDetectConfig = RackDetectConfig(),
+) -> RackDetection:
     """Find and register the pens of ``layout`` (or only ``wanted``) in ``cloud`` (world frame).
 
     ``plane`` is the table. Returns every pen found and a reason for each pen
@@ -138,8 +144,9 @@ def detect_rack_pens(cloud: PointCloud, plane: Plane, layout: RackLayout,
     wanted = wanted or tuple(names)
     h = plane.height(cloud.points)
     ceiling = layout.pens_top_z_m + ABOVE_PENS_M
-    area = cloud.select((h > layout.top_z_m + ABOVE_RACK_M) & (h < ceiling)
-                        & layout.in_footprint(cloud.points))
+    area = cloud.select(
+        (h > layout.top_z_m + ABOVE_RACK_M) & (h < ceiling) & layout.in_footprint(cloud.points)
+    )
     segs = clusters(area, min_size=10) if len(area) else []
     by_slot: dict[int, list[Segment]] = {}
     failures: dict[str, str] = {}
@@ -155,13 +162,15 @@ def detect_rack_pens(cloud: PointCloud, plane: Plane, layout: RackLayout,
         if len(big) > 1:
             pens = " and ".join(f"'{names[i]}'" for i in big)
             for i in big:
-                failures[names[i]] = (f"pens {pens} touch: one cluster of {len(seg)} points spans "
-                                      f"slots {', '.join(str(j) for j in big)}")
+                failures[names[i]] = (
+                    f"pens {pens} touch: one cluster of {len(seg)} points spans "
+                    f"slots {', '.join(str(j) for j in big)}"
+                )
             continue
         if len(big) == 1:
             by_slot.setdefault(int(big[0]), []).append(seg)
     by_colour = _distinct_colours(layout.pens, config.colour_margin)
-    found: dict[str, PenDetection] = {}
+    found: dict[str, PenDetection | None] = {}
     for slot, spec in enumerate(layout.pens):
         segs_here = by_slot.get(slot, [])
         pts = np.concatenate([s.points for s in segs_here]) if segs_here else np.zeros((0, 3))
@@ -171,10 +180,16 @@ def detect_rack_pens(cloud: PointCloud, plane: Plane, layout: RackLayout,
         if len(pts) < config.min_points:
             top = layout.slots[slot].apply([0.0, 0.0, spec.length])
             occ = _occluder(cloud, eye, top)
-            why = (f"occluded: something {occ * 1e3:.0f} mm above its top on the camera ray" if occ
-                   else "missing")
-            failures.setdefault(spec.name, f"pen '{spec.name}' in slot {slot}: {why} "
-                                f"({len(pts)} points above the rack, need {config.min_points})")
+            why = (
+                f"occluded: something {occ * 1e3:.0f} mm above its top on the camera ray"
+                if occ
+                else "missing"
+            )
+            failures.setdefault(
+                spec.name,
+                f"pen '{spec.name}' in slot {slot}: {why} "
+                f"({len(pts)} points above the rack, need {config.min_points})",
+            )
             continue
         name = spec.name
         if by_colour:
@@ -184,19 +199,30 @@ def detect_rack_pens(cloud: PointCloud, plane: Plane, layout: RackLayout,
         if name not in wanted:
             continue
         if name in found:
-            failures[name] = f"pen '{name}': seen in slots {found[name].slot} and {slot}"
+            first = found[name]
+            where = f"slots {first.slot} and {slot}" if first is not None else f"slot {slot} too"
+            failures[name] = f"pen '{name}': seen in {where}"
             continue
         found[name] = _register_in_slot(name, slot, pts, cols, layout, config, eye, failures)
-    detections = {k: v for k, v in found.items() if v is not None and k not in failures}
+    detections: dict[str, PenDetection] = {
+        k: v for k, v in found.items() if v is not None and k not in failures
+    }
     for name in wanted:
         if name not in detections and name not in failures:
             failures[name] = f"pen '{name}': not found in the rack"
     return RackDetection(detections, {k: v for k, v in failures.items() if k in wanted})
 
 
-def _register_in_slot(name: str, slot: int, pts: np.ndarray, cols: np.ndarray, layout: RackLayout,
-                      config: RackDetectConfig, eye: np.ndarray,
-                      failures: dict[str, str]) -> PenDetection | None:
+def _register_in_slot(
+    name: str,
+    slot: int,
+    pts: np.ndarray,
+    cols: np.ndarray,
+    layout: RackLayout,
+    config: RackDetectConfig,
+    eye: np.ndarray,
+    failures: dict[str, str],
+) -> PenDetection | None:
     t0 = time.perf_counter()
     spec = next(p for p in layout.pens if p.name == name)
     T_slot = layout.slots[slot]
@@ -206,16 +232,34 @@ def _register_in_slot(name: str, slot: int, pts: np.ndarray, cols: np.ndarray, l
     def visible(pw: np.ndarray) -> np.ndarray:
         return pw[:, 2] > top
 
-    reg = register_pen(pts, spec, eye, T_slot, config.registration, prior, visible,
-                       f"pen '{name}' in slot {slot}")
+    reg = register_pen(
+        pts, spec, eye, T_slot, config.registration, prior, visible, f"pen '{name}' in slot {slot}"
+    )
     seated = reg.T_world_obj.distance_to(T_slot) < SEAT_GATE_M
     if not seated:
-        reg = register_pen(pts, spec, eye, T_slot, config.registration, None, visible,
-                           f"pen '{name}' in slot {slot}")
+        reg = register_pen(
+            pts,
+            spec,
+            eye,
+            T_slot,
+            config.registration,
+            None,
+            visible,
+            f"pen '{name}' in slot {slot}",
+        )
     if reg.score < config.min_score or reg.rmse_m > config.max_rmse_m:
-        failures[name] = (f"pen '{name}' in slot {slot}: registration not trustworthy (score "
-                          f"{reg.score:.2f}, need {config.min_score}; rmse {reg.rmse_m * 1e3:.2f} mm)")
+        failures[name] = (
+            f"pen '{name}' in slot {slot}: registration not trustworthy (score "
+            f"{reg.score:.2f}, need {config.min_score}; rmse {reg.rmse_m * 1e3:.2f} mm)"
+        )
         return None
     c = cols.mean(axis=0)
-    return PenDetection(name, slot, reg.T_world_obj, (float(c[0]), float(c[1]), float(c[2])), reg,
-                        seated, time.perf_counter() - t0)
+    return PenDetection(
+        name,
+        slot,
+        reg.T_world_obj,
+        (float(c[0]), float(c[1]), float(c[2])),
+        reg,
+        seated,
+        time.perf_counter() - t0,
+    )

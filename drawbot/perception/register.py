@@ -82,7 +82,7 @@ class Registration:
     roll_observable: bool
     n_hypotheses: int
     source: str
-    
+
 
 def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -123,8 +123,9 @@ class _Pairs:
         return J, r
 
 
-def _model_pairs(scene: np.ndarray, model: ModelCloud, R: np.ndarray, t: np.ndarray,
-                 d_max: float) -> tuple[_Pairs, np.ndarray]:
+def _model_pairs(
+    scene: np.ndarray, model: ModelCloud, R: np.ndarray, t: np.ndarray, d_max: float
+) -> tuple[_Pairs, np.ndarray]:
     """Scene → model nearest pairs within ``d_max``; also every scene point's distance (inf beyond)."""
     local = (scene - t) @ R
     dist, idx = model.tree.query(local, distance_upper_bound=d_max)
@@ -132,9 +133,15 @@ def _model_pairs(scene: np.ndarray, model: ModelCloud, R: np.ndarray, t: np.ndar
     return _Pairs(model.points[idx[ok]] @ R.T + t, scene[ok], model.normals[idx[ok]] @ R.T), dist
 
 
-def _template_pairs(template: Template, scene: np.ndarray, scene_normals: np.ndarray,
-                    scene_tree: cKDTree, R: np.ndarray, t: np.ndarray,
-                    d_max: float) -> tuple[_Pairs, np.ndarray]:
+def _template_pairs(
+    template: Template,
+    scene: np.ndarray,
+    scene_normals: np.ndarray,
+    scene_tree: cKDTree,
+    R: np.ndarray,
+    t: np.ndarray,
+    d_max: float,
+) -> tuple[_Pairs, np.ndarray]:
     pw = template.points @ R.T + t
     dist, idx = scene_tree.query(pw, distance_upper_bound=d_max)
     ok = np.isfinite(dist)
@@ -167,10 +174,17 @@ class SceneCloud:
         return SceneCloud(pts, nrm, tree)
 
 
-def icp(scene: SceneCloud, model: ModelCloud, template: Template | None, T0: Pose,
-        schedule_m: tuple[float, ...] = (0.006, 0.003, 0.0015), iterations: int = 8,
-        prior: PositionPrior | None = None, template_weight: float = 1.0,
-        noise_sigma_m: float = 0.0005) -> Pose:
+def icp(
+    scene: SceneCloud,
+    model: ModelCloud,
+    template: Template | None,
+    T0: Pose,
+    schedule_m: tuple[float, ...] = (0.006, 0.003, 0.0015),
+    iterations: int = 8,
+    prior: PositionPrior | None = None,
+    template_weight: float = 1.0,
+    noise_sigma_m: float = 0.0005,
+) -> Pose:
     """Gauss-Newton point-to-plane ICP from ``T0``; returns the refined T_world_obj.
 
     Each stage of ``schedule_m`` rejects pairs farther apart than its distance
@@ -192,7 +206,9 @@ def icp(scene: SceneCloud, model: ModelCloud, template: Template | None, T0: Pos
             terms = [(scene_pairs, 1.0)]
             if use_template:
                 assert template is not None
-                tp = _template_pairs(template, scene.points, scene.normals, scene.tree, R, t, d_max)[0]
+                tp = _template_pairs(
+                    template, scene.points, scene.normals, scene.tree, R, t, d_max
+                )[0]
                 terms.append((tp, template_weight * len(scene_pairs.p) / max(len(tp.p), 1)))
             for pr, w in terms:
                 if len(pr.p) < 6:
@@ -240,8 +256,9 @@ class Fit:
         return 0.5 * (self.fitness + self.coverage)
 
 
-def evaluate_fit(scene: SceneCloud, model: ModelCloud, template: Template | None, T: Pose,
-                 inlier_m: float) -> Fit:
+def evaluate_fit(
+    scene: SceneCloud, model: ModelCloud, template: Template | None, T: Pose, inlier_m: float
+) -> Fit:
     """Fitness (template explained), coverage (scene explained), inlier RMSE and cost of ``T``."""
     R, t = _as_rt(T)
     pr, dist_s = _model_pairs(scene.points, model, R, t, inlier_m)
@@ -277,8 +294,14 @@ class RollProfile:
     spread_rad: float
 
 
-def roll_profile(scene: SceneCloud, model: ModelCloud, T: Pose, inlier_m: float,
-                 step_rad: float = float(np.radians(5.0)), min_margin: float = 0.004) -> RollProfile:
+def roll_profile(
+    scene: SceneCloud,
+    model: ModelCloud,
+    T: Pose,
+    inlier_m: float,
+    step_rad: float = float(np.radians(7.5)),
+    min_margin: float = 0.004,
+) -> RollProfile:
     """Scene → model truncated cost over turns of ``T`` about its own z axis.
 
     The margin is three standard errors of the mean per-point cost at ``T``
@@ -332,8 +355,13 @@ def _o3d() -> object:
     return o3d
 
 
-def ransac_hypothesis(template: Template, scene: SceneCloud, voxel_m: float = 0.0015,
-                      iterations: int = 20000, seed: int = 0) -> Pose | None:
+def ransac_hypothesis(
+    template: Template,
+    scene: SceneCloud,
+    voxel_m: float = 0.0015,
+    iterations: int = 20000,
+    seed: int = 0,
+) -> Pose | None:
     """FPFH + RANSAC global registration of the template onto the scene (Open3D).
 
     Returns T_world_obj, or None when RANSAC finds no correspondence set.
@@ -346,7 +374,8 @@ def ransac_hypothesis(template: Template, scene: SceneCloud, voxel_m: float = 0.
         pc.normals = o3d.utility.Vector3dVector(normals)  # type: ignore[attr-defined]
         pc = pc.voxel_down_sample(voxel_m)
         feat = reg.compute_fpfh_feature(
-            pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_m, max_nn=60))  # type: ignore[attr-defined]
+            pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_m, max_nn=60)
+        )  # type: ignore[attr-defined]
         return pc, feat
 
     if len(template) < 10 or len(scene.points) < 10:
@@ -356,9 +385,20 @@ def ransac_hypothesis(template: Template, scene: SceneCloud, voxel_m: float = 0.
     o3d.utility.random.seed(int(seed))  # type: ignore[attr-defined]
     dist = 2.0 * voxel_m
     result = reg.registration_ransac_based_on_feature_matching(
-        src, dst, f_src, f_dst, True, dist, reg.TransformationEstimationPointToPoint(False), 3,
-        [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(dist)],
-        reg.RANSACConvergenceCriteria(iterations, 0.999))
+        src,
+        dst,
+        f_src,
+        f_dst,
+        True,
+        dist,
+        reg.TransformationEstimationPointToPoint(False),
+        3,
+        [
+            reg.CorrespondenceCheckerBasedOnEdgeLength(0.9),
+            reg.CorrespondenceCheckerBasedOnDistance(dist),
+        ],
+        reg.RANSACConvergenceCriteria(iterations, 0.999),
+    )
     if len(result.correspondence_set) < 3:
         return None
     M = np.array(result.transformation)

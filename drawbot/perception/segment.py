@@ -62,9 +62,15 @@ def valid_points(cloud: PointCloud, what: str = "scene") -> PointCloud:
     return cloud if ok.all() else cloud.select(ok)
 
 
-def fit_plane(points: npt.ArrayLike, distance_m: float = 0.003, iterations: int = 300,
-              sample: int = 30000, up: npt.ArrayLike = (0.0, 0.0, 1.0), max_tilt_rad: float = 0.35,
-              seed: int = 0) -> Plane:
+def fit_plane(
+    points: npt.ArrayLike,
+    distance_m: float = 0.003,
+    iterations: int = 300,
+    sample: int = 30000,
+    up: npt.ArrayLike = (0.0, 0.0, 1.0),
+    max_tilt_rad: float = 0.35,
+    seed: int = 0,
+) -> Plane:
     """RANSAC plane of the dominant surface (the table) near-perpendicular to ``up``.
 
     Runs on a random subsample of ``sample`` points, then least-squares on the
@@ -102,8 +108,9 @@ def fit_plane(points: npt.ArrayLike, distance_m: float = 0.003, iterations: int 
     return Plane(n, float(n @ c))
 
 
-def dbscan(points: npt.ArrayLike, voxel_m: float = 0.003, eps_m: float = 0.0075,
-           min_points: int = 4) -> np.ndarray:
+def dbscan(
+    points: npt.ArrayLike, voxel_m: float = 0.003, eps_m: float = 0.0075, min_points: int = 4
+) -> np.ndarray:
     """Cluster labels (N,) of ``points`` (-1 = noise), DBSCAN on a ``voxel_m`` grid (Open3D)."""
     import open3d as o3d
 
@@ -120,8 +127,13 @@ def dbscan(points: npt.ArrayLike, voxel_m: float = 0.003, eps_m: float = 0.0075,
     return labels[inverse.reshape(-1)]
 
 
-def clusters(cloud: PointCloud, voxel_m: float = 0.003, eps_m: float = 0.0075,
-             min_points: int = 4, min_size: int = 20) -> list[Segment]:
+def clusters(
+    cloud: PointCloud,
+    voxel_m: float = 0.003,
+    eps_m: float = 0.0075,
+    min_points: int = 4,
+    min_size: int = 20,
+) -> list[Segment]:
     """The DBSCAN clusters of ``cloud`` with at least ``min_size`` points, largest first."""
     labels = dbscan(cloud.points, voxel_m, eps_m, min_points)
     out = []

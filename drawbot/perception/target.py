@@ -29,8 +29,14 @@ from drawbot.perception.segment import Plane, Segment, clusters
 
 #: Registration settings for a target: wide first ICP stage (the cloud centroid is a rough start).
 TARGET_REGISTRATION = RegistrationConfig(
-    roll_hypotheses=8, global_search=False, inlier_m=0.002, template_points=4000, min_points=200,
-    coarse_schedule_m=(0.03, 0.015, 0.006), fine_schedule_m=(0.003, 0.0015))
+    roll_hypotheses=8,
+    global_search=False,
+    inlier_m=0.002,
+    template_points=4000,
+    min_points=200,
+    coarse_schedule_m=(0.03, 0.015, 0.006),
+    fine_schedule_m=(0.003, 0.0015),
+)
 
 
 @dataclass(frozen=True)
@@ -45,24 +51,36 @@ class TargetArea:
     rack_margin_m: float = 0.02
 
 
-def target_segment(cloud: PointCloud, plane: Plane, area: TargetArea, layout: RackLayout | None = None,
-                   robot_meshes: Sequence[TriangleMesh] = (), robot_margin_m: float = 0.005,
-                   min_points: int = 200) -> Segment:
+def target_segment(
+    cloud: PointCloud,
+    plane: Plane,
+    area: TargetArea,
+    layout: RackLayout | None = None,
+    robot_meshes: Sequence[TriangleMesh] = (),
+    robot_margin_m: float = 0.005,
+    min_points: int = 200,
+) -> Segment:
     """The largest cluster of the target area; PerceptionError naming the area when empty."""
     h = plane.height(cloud.points)
     keep = (h > area.min_height_m) & (h < area.max_height_m)
-    keep &= np.linalg.norm(cloud.points[:, :2] - np.asarray(area.centre_xy_m), axis=1) < area.radius_m
+    keep &= (
+        np.linalg.norm(cloud.points[:, :2] - np.asarray(area.centre_xy_m), axis=1) < area.radius_m
+    )
     if layout is not None:
         keep &= ~layout.in_footprint(cloud.points, area.rack_margin_m)
     sub = cloud.select(keep)
     if len(sub) and robot_meshes:
         sub = sub.select(distance_to_meshes(sub.points, robot_meshes) >= robot_margin_m)
-    where = (f"target area (within {area.radius_m * 1e3:.0f} mm of "
-             f"({area.centre_xy_m[0]:.3f}, {area.centre_xy_m[1]:.3f}) m)")
+    where = (
+        f"target area (within {area.radius_m * 1e3:.0f} mm of "
+        f"({area.centre_xy_m[0]:.3f}, {area.centre_xy_m[1]:.3f}) m)"
+    )
     segs = clusters(sub, min_size=min_points) if len(sub) >= min_points else []
     if not segs:
-        raise PerceptionError(f"{where}: no object seen ({len(sub)} points above the table) — "
-                              "is the target outside the camera's view?")
+        raise PerceptionError(
+            f"{where}: no object seen ({len(sub)} points above the table) — "
+            "is the target outside the camera's view?"
+        )
     return segs[0]
 
 
@@ -71,8 +89,14 @@ def _model(mesh: TriangleMesh) -> ModelCloud:
     return ModelCloud.from_mesh(mesh, n=40000, seed=0)
 
 
-def register_target(segment: Segment, mesh: TriangleMesh, eye_world: npt.ArrayLike, T_nominal: Pose,
-                    plane: Plane, config: RegistrationConfig = TARGET_REGISTRATION) -> Registration:
+def register_target(
+    segment: Segment,
+    mesh: TriangleMesh,
+    eye_world: npt.ArrayLike,
+    T_nominal: Pose,
+    plane: Plane,
+    config: RegistrationConfig = TARGET_REGISTRATION,
+) -> Registration:
     """The pose T_world_object of ``mesh`` (object frame: footprint centre, z up) in ``segment``.
 
     Starts at the nominal orientation over the segment's centroid, on the table
@@ -82,12 +106,21 @@ def register_target(segment: Segment, mesh: TriangleMesh, eye_world: npt.ArrayLi
     z0 = float(plane.d / plane.normal[2])
     start = Pose((c[0], c[1], z0), T_nominal.quaternion)
     prior = PositionPrior((float(c[0]), float(c[1]), z0), (1.0, 1.0, 0.001))
-    return register_model(segment.points, mesh, _model(mesh), eye_world, start, config, prior,
-                          None, "target")
+    return register_model(
+        segment.points, mesh, _model(mesh), eye_world, start, config, prior, None, "target"
+    )
 
 
-def in_image(point_world: npt.ArrayLike, T_world_camera: Pose, fx: float, fy: float, cx: float,
-             cy: float, width: int, height: int) -> bool:
+def in_image(
+    point_world: npt.ArrayLike,
+    T_world_camera: Pose,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    width: int,
+    height: int,
+) -> bool:
     """Whether a world point projects inside the image (and lies in front of the camera)."""
     pc = T_world_camera.inverse().apply(np.asarray(point_world, dtype=float).reshape(3))
     if pc[2] <= 0:

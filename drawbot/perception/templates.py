@@ -54,9 +54,15 @@ class Template:
         return len(self.points)
 
 
-def view_template(mesh: TriangleMesh, T_world_obj: Pose, eye_world: npt.ArrayLike, n: int,
-                  mode: TemplateMode = "uneven", rng: np.random.Generator | None = None,
-                  visible: Callable[[np.ndarray], np.ndarray] | None = None) -> Template:
+def view_template(
+    mesh: TriangleMesh,
+    T_world_obj: Pose,
+    eye_world: npt.ArrayLike,
+    n: int,
+    mode: TemplateMode = "uneven",
+    rng: np.random.Generator | None = None,
+    visible: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> Template:
     """A partial-view template of ``mesh`` posed at ``T_world_obj`` seen from ``eye_world``.
 
     ``n`` points are drawn over the front faces, with probability ∝ area × ρ(θ)

@@ -29,9 +29,10 @@ from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
 from drawbot.motion.limits import JointLimits
-from drawbot.motion.planner import PlannedMotion, plan_cartesian_motion
+from drawbot.motion.planner import PlannedMotion
 from drawbot.planning.drawing import time_drawing
 from drawbot.planning.kinematics import SerialChain, solve_ik
+from drawbot.planning.lines import plan_line
 from drawbot.planning.transfer import plan_transfer
 
 log = logging.getLogger(__name__)
@@ -63,7 +64,7 @@ class TaskMotion:
 @dataclass(frozen=True)
 class MotionOptions:
     tip_speed_mps: float = 0.02
-    line_step_m: float = 0.004
+    line_step_m: float = 0.005
     rrt_timeout_s: float = 1.0
     seed: int = 0
     touch_m: float = 0.002
@@ -103,10 +104,6 @@ def _ik_fn(chain: SerialChain) -> Callable[[Pose, np.ndarray], np.ndarray]:
     return ik
 
 
-def _fk_fn(chain: SerialChain) -> Callable[[np.ndarray], Pose]:
-    return lambda q: Pose.from_matrix(chain.fk(np.asarray(q, float)))
-
-
 def plan_task_motion(chain: SerialChain, checks: SceneChecks, problem: ReasoningProblem,
                      verdict: GraspVerdict, limits: JointLimits,
                      options: MotionOptions = MotionOptions()) -> TaskMotion:
@@ -119,7 +116,6 @@ def plan_task_motion(chain: SerialChain, checks: SceneChecks, problem: Reasoning
     T_tcp_pen = g.T_pen_tcp.inverse()
     free, held = _Checker(checks, None), _Checker(checks, T_tcp_pen)
     touch = _Checker(checks, T_tcp_pen, options.touch_m)
-    ik, fk = _ik_fn(chain), _fk_fn(chain)
     lo, hi = chain.lower, chain.upper
     q = verdict.q
     segs: list[MotionSegment] = []
@@ -134,8 +130,8 @@ def plan_task_motion(chain: SerialChain, checks: SceneChecks, problem: Reasoning
 
     def line(name: str, a: np.ndarray, b: np.ndarray, chk: _Checker, is_held: bool) -> None:
         try:
-            m = plan_cartesian_motion(a, fk(b), limits.scaled(0.5, 0.5, 0.5), ik, fk, chk.first_collision,
-                                      step_m=options.line_step_m)
+            m = plan_line(chain, a, b, limits.scaled(0.5, 0.5, 0.5), chk.first_collision,
+                          step_m=options.line_step_m)
         except PlanningFailed as exc:
             raise PlanningFailed(f"grasp {g.index}: line {name}: {exc.reason}") from exc
         segs.append(MotionSegment(name, "line", m, is_held))

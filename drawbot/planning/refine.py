@@ -21,10 +21,11 @@ from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
 from drawbot.motion.limits import JointLimits
-from drawbot.motion.planner import PlannedMotion, plan_cartesian_motion
+from drawbot.motion.planner import PlannedMotion
 from drawbot.planning.drawing import time_drawing
 from drawbot.planning.kinematics import SerialChain, solve_ik
-from drawbot.planning.motion import MotionOptions, MotionSegment, _Checker, _fk_fn, _ik_fn
+from drawbot.planning.lines import plan_line
+from drawbot.planning.motion import MotionOptions, MotionSegment, _Checker, _ik_fn
 from drawbot.planning.penposes import offset_along_axis
 from drawbot.planning.transfer import plan_transfer
 
@@ -95,7 +96,7 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
     change = max(float(np.max(np.abs(a - b))) for a, b in zip(q_strokes, verdict.q_strokes, strict=True))
     held = _Checker(checks, T_tcp_pen)
     touch = _Checker(checks, T_tcp_pen, options.touch_m)
-    ik, fk = _ik_fn(chain), _fk_fn(chain)
+    ik = _ik_fn(chain)
     T_pen_tcp = T_tcp_pen.inverse().matrix()
     segs: list[MotionSegment] = []
     prev = np.asarray(q_now, dtype=float)
@@ -107,8 +108,8 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
             m = plan_transfer(prev, q_hover, limits, held.first_collision, held.is_valid, chain.lower,
                               chain.upper, seed=options.seed, timeout_s=options.rrt_timeout_s)
             segs.append(MotionSegment(f"→ hover start {s}", "transfer", m, True))
-            m = plan_cartesian_motion(q_hover, fk(q_path[0]), limits.scaled(0.5, 0.5, 0.5), ik, fk,
-                                      touch.first_collision, step_m=options.line_step_m)
+            m = plan_line(chain, q_hover, q_path[0], limits.scaled(0.5, 0.5, 0.5), touch.first_collision,
+                          step_m=options.line_step_m)
             segs.append(MotionSegment(f"pen down {s}", "line", m, True))
             tip = T_tcp_pen.position
 
@@ -119,8 +120,9 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
             traj = time_drawing(q_path, limits, tips, options.tip_speed_mps)
             segs.append(MotionSegment(f"stroke {s}", "draw", PlannedMotion(traj, q_path, "drawing"), True))
             T_up = offset_along_axis(seq.T_world_pen[-1], problem.hover_m) @ _rz(rolls[-1:])[0] @ T_pen_tcp
-            m = plan_cartesian_motion(q_path[-1], Pose.from_matrix(T_up), limits.scaled(0.5, 0.5, 0.5), ik, fk,
-                                      touch.first_collision, step_m=options.line_step_m)
+            q_up = ik(Pose.from_matrix(T_up), q_path[-1])
+            m = plan_line(chain, q_path[-1], q_up, limits.scaled(0.5, 0.5, 0.5), touch.first_collision,
+                          step_m=options.line_step_m)
             segs.append(MotionSegment(f"pen up {s}", "line", m, True))
         except PlanningFailed as exc:
             raise PlanningFailed(f"replan: grasp {g}: stroke {s}: {exc.reason}") from exc

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 import os
 from functools import cached_property
 
@@ -14,8 +13,6 @@ from drawbot.errors import MappingError
 from drawbot.surfaces.base import Projection, Surface, as_points_3d, fit_planes
 from drawbot.surfaces.mesh import MeshSurface
 from drawbot.surfaces.reconstruct import ball_pivot, smooth_mesh
-
-_log = logging.getLogger(__name__)
 
 MIN_POINTS = 100
 

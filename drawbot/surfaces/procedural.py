@@ -18,7 +18,11 @@ runs along object x.
 
 The scans are taken on a regular pixel grid seen from above (so slopes get
 sparser), with Gaussian depth noise along the view axis and depth
-quantisation, like a structured-light scanner.
+quantisation, like a structured-light scanner. The 0.1 mm noise is of the
+order of such a scanner's depth noise at this range, and is kept: it is
+what a plane through 10 raw points (the paper's EI) cannot average out
+(0.4 deg of tilt, local error 1e-3); the cloud surface therefore fits its
+quadrics over 5 point spacings and EI samples the smoothed mesh.
 """
 
 from __future__ import annotations

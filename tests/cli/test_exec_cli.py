@@ -139,3 +139,20 @@ def test_same_seed_same_run(tmp_path: Path) -> None:
                  for s in timeline["snapshots"]]
         results.append((snaps, metrics["pens"], metrics["sim_time_s"]))
     assert results[0] == results[1]
+
+
+def test_circle_on_the_cylinder_end_to_end(tmp_path: Path) -> None:
+    """One pen draws a circle on the cylinder; coverage from the plant's ground truth."""
+    run = tmp_path / "run"
+    out = exec_("trees/circle_cylinder.yaml", "--out", str(run), "--quiet", "--no-svg")
+    assert out.returncode == 0, out.stdout + out.stderr
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["drawing"] is True and metrics["success"] is True
+    (layer,) = metrics["layers"]
+    assert layer["pen"] == "black"
+    assert layer["coverage"] >= 0.98 and layer["mean_dev_mm"] <= 0.5, layer
+    assert layer["force_in_band"] >= 0.95 and layer["spurious_mm"] < 2.0, layer
+    for name in ("final_drawing_left.png", "final_drawing_right.png", "ink.json", "ink.ply"):
+        assert (run / name).is_file(), name
+    ink = json.loads((run / "ink.json").read_text())
+    assert len(ink["pens"]["black"]["points_obj_m"]) == layer["ink_points"] > 100

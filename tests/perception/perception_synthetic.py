@@ -9,14 +9,23 @@ from drawbot.geometry.pose import Pose
 from drawbot.pen_model import TriangleMesh
 
 
-def depth_view(mesh: TriangleMesh, T_world_obj: Pose, eye: np.ndarray, spacing_m: float = 0.0006,
-               noise_m: float = 0.0005, seed: int = 0, half_extent_m: float = 0.09) -> np.ndarray:
+def depth_view(
+    mesh: TriangleMesh,
+    T_world_obj: Pose,
+    eye: np.ndarray,
+    spacing_m: float = 0.0006,
+    noise_m: float = 0.0005,
+    seed: int = 0,
+    half_extent_m: float = 0.09,
+) -> np.ndarray:
     """World points (N, 3) of ``mesh`` at ``T_world_obj`` seen from ``eye``: a square grid of rays
     through the object's centre with ``spacing_m`` at its distance, Gaussian depth noise."""
     scene = o3d.t.geometry.RaycastingScene()
     world = mesh.transformed(T_world_obj)
-    scene.add_triangles(o3d.core.Tensor(world.vertices.astype(np.float32)),
-                        o3d.core.Tensor(world.faces.astype(np.uint32)))
+    scene.add_triangles(
+        o3d.core.Tensor(world.vertices.astype(np.float32)),
+        o3d.core.Tensor(world.faces.astype(np.uint32)),
+    )
     lo, hi = world.bounds
     centre = 0.5 * (lo + hi)
     z = centre - eye

@@ -21,14 +21,21 @@ EYE = np.array([0.45, 0.05, 1.0])
 
 def _lying(roll_deg: float, centre=(0.45, 0.05, 0.40)) -> Pose:  # type: ignore[no-untyped-def]
     """A pen lying along world y, its clip turned ``roll_deg`` from straight up."""
-    R = Rotation.align_vectors([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])[0]
+    R = Rotation.align_vectors(
+        [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]
+    )[0]
     R = R * Rotation.from_euler("z", roll_deg, degrees=True)
     return Pose(np.asarray(centre) - R.apply([0.0, 0.0, 0.07]), R.as_quat())
 
 
 def _perturbed(T: Pose, axial_m: float, tilt_deg: float, roll_deg: float) -> Pose:
-    d = Pose((0.0, 0.0, axial_m), (Rotation.from_euler("x", tilt_deg, degrees=True)
-                                   * Rotation.from_euler("z", roll_deg, degrees=True)).as_quat())
+    d = Pose(
+        (0.0, 0.0, axial_m),
+        (
+            Rotation.from_euler("x", tilt_deg, degrees=True)
+            * Rotation.from_euler("z", roll_deg, degrees=True)
+        ).as_quat(),
+    )
     return T @ d
 
 
@@ -37,8 +44,16 @@ def test_a_lying_pen_is_registered_to_a_tenth_of_a_millimetre(template: str) -> 
     T_true = _lying(roll_deg=20.0)
     pts = depth_view(pen_mesh(SPEC), T_true, EYE, noise_m=0.0005, seed=1)
     prior = _perturbed(T_true, 0.004, 3.0, 25.0)
-    reg = register_pen(pts, SPEC, EYE, prior, RegistrationConfig(template=template,  # type: ignore[arg-type]
-                                                               axial_offsets_m=(-0.004, 0.0, 0.004)))
+    reg = register_pen(
+        pts,
+        SPEC,
+        EYE,
+        prior,
+        RegistrationConfig(
+            template=template,  # type: ignore[arg-type]
+            axial_offsets_m=(-0.004, 0.0, 0.004),
+        ),
+    )
     assert reg.T_world_obj.distance_to(T_true) < 0.15e-3  # the apex
     assert axis_angle_between(reg.T_world_obj, T_true) < np.radians(0.1)
     # The clip is in view: the roll is measured, within the interval the data leave open.
@@ -64,8 +79,14 @@ def test_an_upright_pen_seen_from_above_keeps_its_cap_up() -> None:
     pts = depth_view(pen_mesh(SPEC), T_true, np.array([0.5, 0.05, 1.0]), noise_m=0.0005, seed=3)
     pts = pts[pts[:, 2] > 0.08]  # the part above a rack's sleeves
     prior = Pose((0.40, 0.32, 0.01), Rotation.from_euler("z", -90, degrees=True).as_quat())
-    reg = register_pen(pts, SPEC, np.array([0.5, 0.05, 1.0]), prior, RegistrationConfig(),
-                       visible=lambda pw: pw[:, 2] > 0.08)
+    reg = register_pen(
+        pts,
+        SPEC,
+        np.array([0.5, 0.05, 1.0]),
+        prior,
+        RegistrationConfig(),
+        visible=lambda pw: pw[:, 2] > 0.08,
+    )
     assert reg.T_world_obj.distance_to(T_true) < 1e-3
     assert axis_angle_between(reg.T_world_obj, T_true) < np.radians(1.0)
 
@@ -83,8 +104,11 @@ def test_eq2_maps_the_assumed_grasp_to_the_measured_one() -> None:
     rng = np.random.default_rng(0)
     T_world_tcp = Pose(rng.normal(size=3), Rotation.random(random_state=1).as_quat())
     T_tcp_pen_sim = Pose((0.0, 0.0, -0.08), Rotation.random(random_state=2).as_quat())
-    T_tcp_pen_real = T_tcp_pen_sim @ Pose((0.0, 0.0, 0.003), Rotation.from_euler("x", 2, degrees=True).as_quat())
-    T_pen_tcp = corrected_grasp(T_world_tcp @ T_tcp_pen_real, T_world_tcp @ T_tcp_pen_sim,
-                                T_tcp_pen_sim.inverse())
+    T_tcp_pen_real = T_tcp_pen_sim @ Pose(
+        (0.0, 0.0, 0.003), Rotation.from_euler("x", 2, degrees=True).as_quat()
+    )
+    T_pen_tcp = corrected_grasp(
+        T_world_tcp @ T_tcp_pen_real, T_world_tcp @ T_tcp_pen_sim, T_tcp_pen_sim.inverse()
+    )
     assert T_pen_tcp.inverse().distance_to(T_tcp_pen_real) < 1e-12
     assert T_pen_tcp.inverse().angle_to(T_tcp_pen_real) < 1e-9

@@ -55,14 +55,19 @@ def test_empty_or_nan_clouds_raise_naming_the_area() -> None:
 def test_an_empty_rack_reports_every_pen_missing_and_an_empty_area_no_target() -> None:
     cloud, _ = _scene()
     plane = fit_plane(cloud.points)
-    pens = (PenSpec(name="red", colour=(0.9, 0.1, 0.1, 1.0)), PenSpec(name="blue", colour=(0.1, 0.1, 0.9, 1.0)))
+    pens = (
+        PenSpec(name="red", colour=(0.9, 0.1, 0.1, 1.0)),
+        PenSpec(name="blue", colour=(0.1, 0.1, 0.9, 1.0)),
+    )
     slots = (Pose((0.35, 0.45, 0.01)), Pose((0.41, 0.45, 0.01)))
     layout = RackLayout(Pose((0.38, 0.45, 0.0)), (0.06, 0.02), 0.07, 0.06, slots, pens)
     det = detect_rack_pens(cloud, plane, layout)
     assert det.pens == {}
     assert det.failures["red"].startswith("pen 'red' in slot 0: missing")
     assert det.failures["blue"].startswith("pen 'blue' in slot 1: missing")
-    with pytest.raises(PerceptionError, match=r"target area \(within 50 mm of \(0.350, 0.450\) m\): no object"):
+    with pytest.raises(
+        PerceptionError, match=r"target area \(within 50 mm of \(0.350, 0.450\) m\): no object"
+    ):
         target_segment(cloud, plane, TargetArea((0.35, 0.45), radius_m=0.05), layout)
 
 

@@ -42,7 +42,10 @@ def test_a_cube_seen_at_an_angle_is_sampled_by_face_angle() -> None:
     theta = face_view_angles(cube, eye)
     assert np.degrees(theta).min() == pytest.approx(20.0, abs=1e-6)
     assert share(uneven, 2, 1) == pytest.approx(
-        uneven_density(np.radians(20)) / (uneven_density(np.radians(20)) + uneven_density(np.radians(70))), abs=0.02)
+        uneven_density(np.radians(20))
+        / (uneven_density(np.radians(20)) + uneven_density(np.radians(70))),
+        abs=0.02,
+    )
     assert share(even, 2, 1) == pytest.approx(0.5, abs=0.02)  # the same area, evenly
     for t in (uneven, even):
         assert share(t, 2, -1) == 0.0 and share(t, 0, -1) == 0.0  # back faces dropped
@@ -53,8 +56,9 @@ def test_pen_template_follows_the_pose_and_the_visibility_mask() -> None:
     mesh = pen_mesh(PenSpec(name="p"))
     T = Pose((0.4, 0.3, 0.01))
     eye = np.array([0.5, 0.05, 1.0])
-    tpl = view_template(mesh, T, eye, 3000, "uneven", np.random.default_rng(1),
-                        visible=lambda pw: pw[:, 2] > 0.08)
+    tpl = view_template(
+        mesh, T, eye, 3000, "uneven", np.random.default_rng(1), visible=lambda pw: pw[:, 2] > 0.08
+    )
     world = T.apply(tpl.points)
     assert 0 < len(tpl) < 3000 and np.all(world[:, 2] > 0.08)
     to_eye = eye - world

@@ -42,7 +42,9 @@ def _tree(params: DetectSceneParams) -> tuple[py_trees.behaviour.Behaviour, Dete
     before = Scripted("before", [Status.SUCCESS])
     detect = DetectScene("detect", params)
     after = Scripted("after", [Status.SUCCESS])
-    return py_trees.composites.Sequence("seq", memory=True, children=[before, detect, after]), detect
+    return py_trees.composites.Sequence(
+        "seq", memory=True, children=[before, detect, after]
+    ), detect
 
 
 def _move_pen(session: Session, pen: str, T: Pose) -> None:
@@ -68,7 +70,9 @@ def test_detects_every_pen_and_the_target_within_tolerance(session: Session) -> 
         T_true = session.plant.true_pen_pose(name)
         assert T_est.distance_to(T_true) < 1e-3, name  # the apex within 1 mm
         assert axis_angle_between(T_est, T_true) < np.radians(1.0), name
-        assert entry["fitness"] > 0.8 and entry["slot"] == [p.name for p in session.scene.pens].index(name)
+        assert entry["fitness"] > 0.8 and entry["slot"] == [
+            p.name for p in session.scene.pens
+        ].index(name)
         assert session.belief.pen_estimates[name].distance_to(T_est) < 1e-9
     target = blackboard(keys.TARGET)
     assert isinstance(target, dict) and target["kind"] == "mesh"
@@ -147,15 +151,19 @@ def test_a_target_outside_the_view_fails_naming_the_target_area(session: Session
 
     plant = session.plant
     T = plant.target.T_world_object
-    p.resetBasePositionAndOrientation(plant.target.body_id, [3.0, 3.0, 0.0], [0, 0, 0, 1],
-                                      physicsClientId=plant.client)
+    p.resetBasePositionAndOrientation(
+        plant.target.body_id, [3.0, 3.0, 0.0], [0, 0, 0, 1], physicsClientId=plant.client
+    )
     try:
         root, detect = _tree(DetectSceneParams(pens=("red",)))
         history = tick_tree(root, context(session))
         assert history[-1]["detect"] == Status.FAILURE
-        assert detect.feedback_message.startswith("target area (within 250 mm of (0.550, -0.120) m): "
-                                                  "no object seen")
+        assert detect.feedback_message.startswith(
+            "target area (within 250 mm of (0.550, -0.120) m): no object seen"
+        )
         assert "outside the camera's view" in detect.feedback_message
         assert list(blackboard(keys.PENS)) == ["red"]  # type: ignore[arg-type]
     finally:
-        p.resetBasePositionAndOrientation(plant.target.body_id, *T.as_tuple(), physicsClientId=plant.client)
+        p.resetBasePositionAndOrientation(
+            plant.target.body_id, *T.as_tuple(), physicsClientId=plant.client
+        )

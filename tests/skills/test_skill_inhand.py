@@ -70,7 +70,8 @@ def test_pick_then_estimate_corrects_the_attachment_to_the_true_grasp(session: S
 def test_a_pen_that_is_not_held_fails_with_the_reason(session: Session) -> None:
     held = session.belief.attachment.pen if session.belief.attachment else None
     estimate = InHandEstimate("estimate", InHandEstimateParams(pen="blue"))
-    history = tick_tree(py_trees.composites.Sequence("seq", memory=True, children=[estimate]),
-                        context(session))
+    history = tick_tree(
+        py_trees.composites.Sequence("seq", memory=True, children=[estimate]), context(session)
+    )
     assert [h["estimate"] for h in history] == [Status.FAILURE]
     assert f"the robot holds '{held}'" in estimate.feedback_message

@@ -4,7 +4,7 @@ import pytest
 from drawbot.errors import MappingError
 from drawbot.surfaces import MeshSurface, PointCloudSurface
 from drawbot.surfaces import procedural as P
-from drawbot.surfaces.cloud import smooth_mesh
+from drawbot.surfaces.reconstruct import smooth_mesh
 
 
 @pytest.fixture(scope="module")
