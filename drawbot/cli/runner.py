@@ -174,6 +174,7 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
                       for e in events if e["kind"] == "recovery" and e["pen"] == pen]
         rows.append({"pen": pen, "coverage": round(m.coverage, 4), "mean_dev_mm": round(m.mean_dev_mm, 3),
                      "max_dev_mm": round(m.max_dev_mm, 3), "spurious_mm": round(m.spurious_mm, 2),
+                     "spurious_points": m.spurious_points,
                      "force_in_band": round(in_band, 4), "recoveries": len(recoveries),
                      "recovery_events": recoveries, "gaps_mm": list(m.gaps_mm),
                      "planned_mm": round(m.planned_mm, 1), "ink_points": m.ink_points,

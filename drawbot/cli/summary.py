@@ -31,7 +31,10 @@ def print_summary(metrics: dict[str, Any], out: Path) -> None:
                           f"{row['spurious_mm']:.1f}", f"{100 * row['force_in_band']:.1f}", str(row["recoveries"]))
         console.print(drawn)
     style = "bold green" if metrics["success"] else "bold red"
-    console.print(f"[{style}]{metrics['status']}[/]  sim {metrics['sim_time_s']:.1f} s, "
+    verdict = "SUCCESS" if metrics["success"] else (
+        "FAILED" if metrics["status"] == "SUCCESS" else metrics["status"])
+    tree_note = "" if verdict == metrics["status"] else f" (tree {metrics['status']}, checks failed)"
+    console.print(f"[{style}]{verdict}[/]{tree_note}  sim {metrics['sim_time_s']:.1f} s, "
                   f"wall {metrics['wall_time_s']:.1f} s, {metrics['ticks']} ticks, "
                   f"{metrics['snapshots']} snapshots  →  {out}")
     bad = [c for c in metrics.get("checks", []) if not c["ok"]]

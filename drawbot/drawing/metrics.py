@@ -29,6 +29,7 @@ class InkMetrics:
     max_dev_mm: float
     gaps_mm: tuple[float, ...]
     spurious_mm: float
+    spurious_points: int
     planned_mm: float
     ink_points: int
 
@@ -48,11 +49,11 @@ def ink_metrics(planned: list[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetrics:
     pts = np.asarray(ink, dtype=float).reshape(-1, 3)
     planned_len = float(sum(np.sum(np.linalg.norm(np.diff(s, axis=0), axis=1)) for s in strokes))
     if not strokes:
-        return InkMetrics(0.0, 0.0, 0.0, (), 0.0, 0.0, len(pts))
+        return InkMetrics(0.0, 0.0, 0.0, (), 0.0, len(pts), 0.0, len(pts))
     dense = [_densify(s, SAMPLE_STEP_M) for s in strokes]
     samples = np.concatenate(dense)
     if len(pts) == 0:
-        return InkMetrics(0.0, 0.0, 0.0, (planned_len * 1e3,), 0.0, planned_len * 1e3, 0)
+        return InkMetrics(0.0, 0.0, 0.0, (planned_len * 1e3,), 0.0, 0, planned_len * 1e3, 0)
     ink_tree = cKDTree(pts)
     covered_len, gaps = 0.0, []
     for d in dense:
@@ -83,6 +84,7 @@ def ink_metrics(planned: list[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetrics:
         max_dev_mm=float(np.max(dev) * 1e3) if len(dev) else 0.0,
         gaps_mm=tuple(round(g, 2) for g in gaps),
         spurious_mm=spurious * 1e3,
+        spurious_points=int(np.count_nonzero(~on)),
         planned_mm=planned_len * 1e3,
         ink_points=len(pts),
     )

@@ -40,7 +40,7 @@ def test_ink_far_from_the_plan_is_spurious() -> None:
     stray = _line(51, 0.01) + [0.0, 0.01, 0.0]  # 10 mm of ink 10 mm away
     m = ink_metrics([plan], np.concatenate([plan, stray]))
     assert m.coverage == pytest.approx(1.0)
-    assert m.spurious_mm == pytest.approx(10.0, rel=0.1)
+    assert m.spurious_mm == pytest.approx(10.0, rel=0.1) and m.spurious_points == 51
     assert m.max_dev_mm < 1e-6  # deviation counts only ink near the plan
 
 
