@@ -35,6 +35,7 @@ import logging
 log = logging.getLogger(__name__)
 
 MAX_IK_RESIDUAL_M = 0.001
+MAX_JOINT_STEP_RAD = 0.35  # between the roll check's samples (about 1/60 of the stroke)
 ROLLS_RAD = tuple(np.radians(a) for a in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180))
 
 
@@ -50,7 +51,8 @@ class DrawParams:
     lift_speed: float = quantity("speed", 0.02)
     impedance: bool = True  # False: pure position control onto the believed surface
     detect_errors: bool = True
-    max_deviation: float = quantity("length", 0.003)  # commanded vs measured TCP, tangential
+    max_deviation: float = quantity("length", 0.003)  # commanded vs measured tip, tangential
+    max_turn_rate: float = quantity("angle", 0.5)  # pen rotation per second while drawing [rad/s]
     max_force: float = quantity("force", 12.0)
     loss_time: float = quantity("time", 0.3)  # force below a quarter of the target this long = lost
 
@@ -74,6 +76,15 @@ class _PoseTrack:
         tips = T_world_pen[:, :3, 3]
         self.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
         self.rot = Rotation.from_matrix(T_world_pen[:, :3, :3])
+
+    def advance(self, s: float, ds: float, max_turn_rad: float) -> float:
+        """``s + ds``, shortened so the pen turns by at most ``max_turn_rad`` (at a box edge
+        the tip barely moves while the pen swings round)."""
+        for _ in range(8):
+            if self.at(s).angle_to(self.at(s + ds)) <= max_turn_rad:
+                break
+            ds *= 0.5
+        return s + ds
 
     def index(self, s: float) -> int:
         return int(min(len(self.arc) - 1, max(0, np.searchsorted(self.arc, s, side="right") - 1)))
@@ -146,10 +157,11 @@ class DrawWithImpedance(Skill):
             try:
                 q_first = belief.ik(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q0)
                 q, margin = q_first, np.inf
-                for T in T_pens[:: max(1, len(T_pens) // 16)]:
+                for j, T in enumerate(T_pens[:: max(1, len(T_pens) // 60)]):
                     q_next = belief.ik_local(Pose.from_matrix(T) @ T_pen_tcp, q)
-                    if np.max(np.abs(q_next - q)) > 0.6:
-                        raise PlanningFailed("joint jump along the stroke")
+                    jump = float(np.max(np.abs(q_next - q)))
+                    if jump > MAX_JOINT_STEP_RAD:
+                        raise PlanningFailed(f"joint jump of {jump:.2f} rad along the stroke (sample {j})")
                     hits = belief.collisions(q_next, ignore_pens=(self.params.pen,))
                     if hits:
                         raise PlanningFailed(f"collision along the stroke ({hits[0]})")
@@ -161,7 +173,7 @@ class DrawWithImpedance(Skill):
                 reasons.append(f"roll {np.degrees(roll):.0f} deg: {exc.reason}")
         if best is None:
             raise PlanningFailed(f"no roll of pen '{self.params.pen}' can follow the stroke from point "
-                                 f"{start}: " + "; ".join(reasons[:2]))
+                                 f"{start}: " + "; ".join(reasons[:12]))
         return best[1], best[2]
 
     def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any]) -> SkillRun:
@@ -212,7 +224,7 @@ class DrawWithImpedance(Skill):
                     adm.update(f, dt)
                 else:
                     adm.depth = 0.0
-                s += prm.speed * dt
+                s = track.advance(s, prm.speed * dt, prm.max_turn_rate * dt)
                 if s >= track.arc[-1]:
                     phase = "lift"
                     self._log_contact(si, t_contact, start, k)
@@ -252,9 +264,12 @@ class DrawWithImpedance(Skill):
                            (t_contact, start))
         else:
             low_since = None
-        T_meas = belief.fk(robot.joint_positions())
-        T_cmd = belief.fk(q_cmd)
-        e = T_meas.position - T_cmd.position
+        # Deviation at the pen tip (the TCP that draws), measured through the encoders and
+        # the in-hand pose the belief holds, against the commanded one.
+        T_tcp_pen = T_pen_tcp.inverse()
+        tip_meas = (belief.fk(robot.joint_positions()) @ T_tcp_pen).position
+        tip_cmd = (belief.fk(q_cmd) @ T_tcp_pen).position
+        e = tip_meas - tip_cmd
         n = T_nom.R[:, 2]
         tangential = float(np.linalg.norm(e - n * float(e @ n)))
         if tangential > prm.max_deviation:

@@ -61,6 +61,12 @@ class MapStrokes(Skill):
     """
 
     def __init__(self, name: str, params: MapStrokesParams) -> None:
+        from pathlib import Path
+
+        if params.artwork == "svg" and params.svg and not Path(params.svg).is_file():
+            raise ValueError(f"svg file '{params.svg}' not found (paths are relative to the working directory)")
+        if params.size <= 0:
+            raise ValueError(f"size must be positive, got {params.size} m")
         super().__init__(name, params)
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.DRAWING, access=py_trees.common.Access.WRITE)

@@ -8,7 +8,8 @@ the first and all of each. Times: reasoning from scratch until the first
 stopping, planning each common grasp as it comes - until the first motion is
 complete; reasoning all and planning every common grasp. World set-up
 (mapping, camera capture, belief) is timed apart. Also measures collision
-checks and IK per second on the belief.
+checks and IK per second on the belief. Exit status 1 when a task has no
+solvable motion, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -256,8 +257,8 @@ def print_table(rows: list[TaskRow]) -> None:
             print(f"({r.task}) first failure: {r.first_failure}")
 
 
-def _warm_up() -> None:
-    """Import the planners' libraries once, outside the timed sections."""
+def _warm_up(seed: int) -> None:
+    """Import the planners' libraries once, outside the timed sections, and seed OMPL."""
     import ompl.geometric  # noqa: F401
     import ruckig  # noqa: F401
     import toppra  # noqa: F401
@@ -265,7 +266,7 @@ def _warm_up() -> None:
 
     from drawbot.motion.rrt import seed_ompl
 
-    seed_ompl(0)
+    seed_ompl(seed)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -273,7 +274,7 @@ def run(args: argparse.Namespace) -> int:
     bad = [t for t in tasks if t not in PAPER]
     if bad or not tasks:
         raise DrawbotError(f"unknown task(s) {', '.join(bad) or '(none)'}; known: a, b, c, d")
-    _warm_up()
+    _warm_up(args.seed)
     rows = []
     for t in tasks:
         _log.info("task %s", t)

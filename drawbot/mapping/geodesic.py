@@ -27,7 +27,7 @@ a doubly curved surface, lengths across the radial direction change by
 sin(r/R)/(r/R) on a sphere of radius R (-6% at r/R = 0.6); the change is
 spread over all stroke directions instead of concentrated on the diagonals.
 
-Set-up (per surface, cached): the tracer (0.1 s for 64k faces). The heat-
+Set-up (per surface, cached): the tracer (0.1-0.4 s on the Table I meshes). The heat-
 method log map (potpourri3d ``MeshVectorHeatSolver``, ``AffineLocal``) is
 equally accurate but needs a mesh vertex at the anchor and 1.9-7.3 s of
 per-mesh set-up on the Table I meshes, so it is not used.

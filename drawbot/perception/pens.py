@@ -31,11 +31,13 @@ from drawbot.perception.register import (
     ModelCloud,
     PositionPrior,
     Registration,
+    RollProfile,
     SceneCloud,
     axis_angle_between,
     evaluate_fit,
     icp,
     ransac_hypothesis,
+    roll_about_z,
     roll_profile,
     with_roll_of,
 )
@@ -169,7 +171,7 @@ def register_model(
     profile = roll_profile(search.scene, model, T_best, config.inlier_m)
     observable = profile.spread_rad <= ROLL_OBSERVABLE_RAD
     if not observable:
-        T_best = with_roll_of(T_best, T_prior)
+        T_best = _resolve_roll(search, profile, T_best, T_prior)
     log.debug(
         "%s: score %.3f (fit %.3f, cov %.3f), rmse %.2f mm, roll spread %.0f deg, %.3f s",
         what,
@@ -278,6 +280,22 @@ class _Search:
             cfg.noise_sigma_m,
         )
         return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
+
+
+def _resolve_roll(search: _Search, profile: RollProfile, T_best: Pose, T_prior: Pose) -> Pose:
+    """The pose to report when the roll is not observable.
+
+    A (near) body of revolution — most turns fit as well — keeps the prior's
+    roll. A discrete symmetry — a few equally good turns, like a box's
+    quarter turns — takes the good turn nearest the prior's roll, refined.
+    """
+    close = profile.costs <= profile.costs.min() + profile.margin
+    if close.mean() > 0.5:
+        return with_roll_of(T_best, T_prior)
+    want = roll_about_z(T_best, T_prior)
+    turns = profile.offsets_rad[close]
+    turn = float(turns[np.argmin(np.abs(np.angle(np.exp(1j * (turns - want)))))])
+    return search.fine(T_best @ Pose((0.0, 0.0, 0.0), _rz(turn)), "")[1]
 
 
 def _rz(angle: float) -> np.ndarray:

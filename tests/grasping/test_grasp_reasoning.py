@@ -161,3 +161,24 @@ def test_a_start_in_collision_is_refused(world: dict[str, Any]) -> None:
         pb = dataclasses.replace(world["problem"], q_home=q_bad)
         with pytest.raises(PlanningFailed, match="start configuration is in collision"):
             plan_task_motion(world["chain"], checks, pb, world["result"].common[0], LIMITS)
+
+
+def test_two_strokes_get_a_pen_up_transition_between_them(world: dict[str, Any]) -> None:
+    seq = world["problem"].strokes[0]
+    half = len(seq) // 2
+    parts = tuple(PenPoseSequence(seq.T_world_pen[a:b], seq.source_index[a:b], seq.slerped[a:b])
+                  for a, b in ((0, half), (half + 3, len(seq))))
+    pb = dataclasses.replace(world["problem"], strokes=parts)
+    checks = world["checks"]
+    with checks.restored():
+        res = GraspReasoner(world["chain"], checks).reason(pb, world["grasps"], stop_after=1)
+        v = res.common[0]
+        motion = plan_task_motion(world["chain"], checks, pb, v, LIMITS)
+    assert len(v.q_strokes) == 2 and {"hover end 1", "hover start 2", "hover end 2"} <= set(v.q)
+    names = [s.name for s in motion.segments]
+    i = names.index("pen up 1")
+    assert names[i:i + 4] == ["pen up 1", "→ hover start 2", "pen down 2", "stroke 2"]
+    up = motion.segments[i].motion.waypoints
+    T0, T1 = world["chain"].fk(up[0]), world["chain"].fk(up[-1])
+    axis = parts[0].rolled(v.rolls[0])[-1][:3, 2]
+    np.testing.assert_allclose(T1[:3, 3] - T0[:3, 3], pb.hover_m * axis, atol=1e-4)  # lifted along the axis

@@ -77,7 +77,7 @@ def test_detects_every_pen_and_the_target_within_tolerance(session: Session) -> 
     target = blackboard(keys.TARGET)
     assert isinstance(target, dict) and target["kind"] == "mesh"
     T_target = Pose(*target["T_world_object"])
-    T_true = session.plant.target.T_world_object
+    T_true = session.plant.T_world_target
     assert T_target.distance_to(T_true) < 2e-3
     assert target["yaw_observable"] is False  # a cylinder's yaw is not a measurement
     assert session.belief.target_pose().distance_to(T_target) < 1e-9
@@ -167,3 +167,23 @@ def test_a_target_outside_the_view_fails_naming_the_target_area(session: Session
         p.resetBasePositionAndOrientation(
             plant.target.body_id, *T.as_tuple(), physicsClientId=plant.client
         )
+
+
+def test_a_point_cloud_target_is_cropped_and_reconstructed(session: Session) -> None:
+    root, detect = _tree(DetectSceneParams(pens=("red",), target_model="cloud"))
+    history = tick_tree(root, context(session))
+    assert history[-1]["detect"] == Status.SUCCESS
+    target = blackboard(keys.TARGET)
+    assert isinstance(target, dict) and target["kind"] == "cloud"
+    pts = target["cloud"]
+    spec = session.scene.target
+    T_true = session.plant.T_world_target
+    local = T_true.inverse().apply(pts)
+    radial = np.linalg.norm(local[:, :2], axis=1)
+    # Every point of the crop lies on the cylinder (side or top) within 2 mm: no table, no rack.
+    on_side = np.abs(radial - spec.radius) < 2e-3
+    on_top = (np.abs(local[:, 2] - spec.height) < 2e-3) & (radial < spec.radius + 2e-3)
+    assert np.all(on_side | on_top) and len(pts) > 1000
+    surface = target["surface"]
+    lo, hi = surface.bounds_m
+    assert hi[2] == pytest.approx(spec.height, abs=2e-3)

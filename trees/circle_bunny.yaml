@@ -1,0 +1,22 @@
+name: circle_bunny
+description: >
+  A circle on the Stanford bunny (mesh model).
+include:
+  - common/draw_cycle.yaml
+scene:
+  target: {shape: bunny, scale: 1.0, position: [0.55, -0.12]}
+faults:
+  grasp: {axial: 2mm, tilt: 2deg}
+run:
+  max_sim_time: 400s
+tree:
+  sequence:
+    name: circle_bunny
+    memory: true
+    children:
+      - MoveToJoints: {name: home}
+      - DetectScene: {}
+      - MapStrokes: {artwork: circle, size: 25mm, height: 85mm, pens: [red]}
+      - subtree: draw_cycle
+        with: {pen: red}
+      - MoveToJoints: {name: home}
