@@ -25,7 +25,7 @@ class MapStrokesParams:
     size: float = quantity("length", 0.03)  # the artwork's larger side on the page
     height: float = quantity("length", 0.05)  # anchor height above the table
     azimuth: float | None = quantity("angle", None)  # side of the target (world yaw); None: facing the robot
-    method: str = "chebyshev"
+    method: str = ""  # a drawbot.mapping method name; empty: the library's default
     pens: tuple[str, ...] = ("black",)  # layer i is drawn by pens[i % len(pens)]
     spacing: float = quantity("length", 0.001)  # point spacing along strokes
 
@@ -63,6 +63,10 @@ class MapStrokes(Skill):
     def __init__(self, name: str, params: MapStrokesParams) -> None:
         from pathlib import Path
 
+        from drawbot.mapping import MAPPERS
+
+        if params.method and params.method not in MAPPERS:
+            raise ValueError(f"unknown mapping method '{params.method}' (known: {', '.join(sorted(MAPPERS))})")
         if params.artwork == "svg" and params.svg and not Path(params.svg).is_file():
             raise ValueError(f"svg file '{params.svg}' not found (paths are relative to the working directory)")
         if params.size <= 0:
@@ -96,13 +100,16 @@ class MapStrokes(Skill):
         if np.linalg.norm(page_x) < 1e-6:  # a horizontal face: page x along the world yaw tangent
             page_x = np.cross(normal, d_obj)
         drawing = build_artwork(prm)
-        mapped = map_drawing(drawing, surface, anchor, page_x, method=prm.method)
+        from drawbot.mapping import DEFAULT_METHOD
+
+        method = prm.method or DEFAULT_METHOD
+        mapped = map_drawing(drawing, surface, anchor, page_x, method=method)
         plans = layer_plans(mapped, prm.pens, T)
         self.bb.set(keys.DRAWING, plans)
         total = sum(p.length_m for p in plans.values())
-        self.ctx.log_event("mapped", method=prm.method, pens=list(plans), length_mm=round(total * 1e3, 1),
+        self.ctx.log_event("mapped", method=method, pens=list(plans), length_mm=round(total * 1e3, 1),
                            time_s=round(mapped.time_s, 4))
-        self.feedback_message = (f"{prm.artwork} mapped with {prm.method}: "
+        self.feedback_message = (f"{prm.artwork} mapped with {method}: "
                                  f"{sum(len(p.strokes) for p in plans.values())} strokes, {total * 1e3:.0f} mm")
         return
         yield

@@ -112,3 +112,25 @@ def test_eq2_maps_the_assumed_grasp_to_the_measured_one() -> None:
     )
     assert T_pen_tcp.inverse().distance_to(T_tcp_pen_real) < 1e-12
     assert T_pen_tcp.inverse().angle_to(T_tcp_pen_real) < 1e-9
+
+
+def test_a_box_yaw_is_found_modulo_its_quarter_turns_nearest_the_prior() -> None:
+    import trimesh
+
+    from drawbot.pen_model import TriangleMesh
+    from drawbot.perception.pens import register_model
+    from drawbot.perception.register import ModelCloud
+
+    box = trimesh.creation.box(extents=(0.06, 0.06, 0.04))
+    mesh = TriangleMesh(np.asarray(box.vertices) + (0.0, 0.0, 0.02), np.asarray(box.faces))
+    T_true = Pose((0.55, -0.1, 0.0), Rotation.from_euler("z", 10, degrees=True).as_quat())
+    eye = np.array([0.5, 0.05, 1.0])
+    pts = depth_view(mesh, T_true, eye, spacing_m=0.001, noise_m=0.0005, seed=4)
+    pts = pts[pts[:, 2] > 0.002]  # no table here, but keep to the object
+    cfg = RegistrationConfig(roll_hypotheses=8, global_search=False, inlier_m=0.002,
+                             coarse_schedule_m=(0.02, 0.01, 0.005), fine_schedule_m=(0.003, 0.0015))
+    prior = Pose((0.553, -0.104, 0.0))  # the nominal pose: 10 deg and a few mm off
+    reg = register_model(pts, mesh, ModelCloud.from_mesh(mesh), eye, prior, cfg, what="box")
+    assert not reg.roll_observable  # four equally good quarter turns
+    assert abs(np.degrees(roll_about_z(T_true, reg.T_world_obj))) < 1.0  # the one nearest the prior
+    assert reg.T_world_obj.distance_to(T_true) < 1e-3
