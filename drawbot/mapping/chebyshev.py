@@ -36,7 +36,6 @@ import numpy as np
 from drawbot.mapping.base import Mapper, TangentFrame, concat_pages, split
 from drawbot.strokes.model import Stroke
 from drawbot.surfaces.base import Surface
-from drawbot.surfaces.vec import cross, dot, norm
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,86 +51,149 @@ class Net:
     spacing_m: float
 
 
+@dataclass(frozen=True, eq=False)
+class _Level:
+    """The nodes of one level |i| + |j| = L of a net, as flat indices into its (I * J) nodes:
+    ``nodes`` (K,) with the ``n_axis`` generator nodes first; ``pred`` (3K,) their
+    predecessors A (along i, or along j on the j axis), B (along j) and C (diagonal), which
+    are all A on the axes; ``behind`` (n_axis,) the node before A on the axis (level >= 2);
+    ``steps`` (n_axis, 2) the signs (si, sj) of the axis nodes."""
+
+    level: int
+    nodes: np.ndarray
+    pred: np.ndarray
+    n_axis: int
+    behind: np.ndarray
+    steps: np.ndarray
+
+
 @lru_cache(maxsize=32)
-def _levels(i_lo: int, i_hi: int, j_lo: int, j_hi: int) -> list[tuple[np.ndarray, ...]]:
-    """Per level L >= 1: (i, j, si, sj) arrays of the nodes with |i| + |j| = L."""
+def _levels(i_lo: int, i_hi: int, j_lo: int, j_hi: int) -> tuple[_Level, ...]:
+    """The levels L >= 1 of the net over i_lo..i_hi x j_lo..j_hi (flat index (i - i_lo) * J
+    + (j - j_lo)), in order."""
+    n_j = j_hi - j_lo + 1
     ii, jj = np.meshgrid(np.arange(i_lo, i_hi + 1), np.arange(j_lo, j_hi + 1), indexing="ij")
     ii, jj = ii.ravel(), jj.ravel()
+    si, sj = np.sign(ii), np.sign(jj)
     level = np.abs(ii) + np.abs(jj)
+    interior = (si != 0) & (sj != 0)
+    order = np.lexsort((interior, level))
+    order = order[level[order] > 0]
+    ii, jj, si, sj, level, interior = (v[order] for v in (ii, jj, si, sj, level, interior))
+
+    def flat(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        return (i - i_lo) * n_j + (j - j_lo)
+
+    # on the axes A = B = C is the previous axis node
+    a = flat(ii - si, jj - np.where(si == 0, sj, 0))
+    b = np.where(interior, flat(ii, jj - sj), a)
+    c = np.where(interior, flat(ii - si, jj - sj), a)
+    behind = flat(ii - 2 * si, jj - 2 * np.where(si == 0, sj, 0))
+    ends = np.searchsorted(level, np.arange(1, int(level[-1]) + 2 if len(level) else 1))
     out = []
-    for lv in range(1, int(level.max()) + 1 if len(level) else 1):
-        sel = level == lv
-        i, j = ii[sel], jj[sel]
-        out.append((i, j, np.sign(i), np.sign(j)))
-    return out
+    for lv, (start, stop) in enumerate(zip(ends[:-1], ends[1:], strict=True), start=1):
+        sel = slice(start, stop)
+        n_axis = int(np.count_nonzero(~interior[sel]))
+        ax = slice(start, start + n_axis)
+        out.append(_Level(lv, flat(ii[sel], jj[sel]), np.concatenate([a[sel], b[sel], c[sel]]),
+                          n_axis, behind[ax], np.column_stack([si[ax], sj[ax]]).astype(float)))
+    return tuple(out)
 
 
-def _solve(n1: np.ndarray, p1: np.ndarray, m: np.ndarray, p2: np.ndarray, centre: np.ndarray,
-           radius: float, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points on the planes (n1, p1) and (m, p2) at ``radius`` from ``centre``, the root
-    nearer ``ref``; returns (points (K, 3), solvable (K,))."""
-    w = cross(n1, m)
-    wn = norm(w)
-    w = w / np.maximum(wn, 1e-300)[:, None]
-    c = dot(n1, m)
-    d1 = dot(n1, p1)
-    d2 = dot(m, p2)
+_ONES = np.ones((3, 1))
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of (K, 3) arrays as a (K, 1) column."""
+    return (a * b) @ _ONES
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products (K, 3)."""
+    return (a.take(_NEXT, axis=1) * b.take(_PREV, axis=1)
+            - a.take(_PREV, axis=1) * b.take(_NEXT, axis=1))
+
+
+def _solve(n1: np.ndarray, p1: np.ndarray, m: np.ndarray, d2: np.ndarray, ref: np.ndarray,
+           radius2: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the planes n1 . x = n1 . p1 and m . x = d2 at distance sqrt(radius2) from
+    the origin, the root on the side of ``ref`` (all relative to the sphere's centre; n1
+    and m unit, d2 (K, 1)); returns (points (K, 3), solvable (K, 1))."""
+    d1 = _dot(n1, p1)
+    c = _dot(n1, m)
     det = np.maximum(1.0 - c * c, 1e-300)
-    x0 = ((d1 - c * d2) / det)[:, None] * n1 + ((d2 - c * d1) / det)[:, None] * m
-    r = x0 - centre
-    wr = dot(w, r)
-    disc = wr * wr - dot(r, r) + radius * radius
-    root = np.sqrt(np.maximum(disc, 0.0))
-    xa = x0 + (-wr + root)[:, None] * w
-    xb = x0 + (-wr - root)[:, None] * w
-    pick_a = norm(xa - ref) <= norm(xb - ref)
-    return np.where(pick_a[:, None], xa, xb), (disc >= 0) & (wn > 1e-9)
+    x0 = ((d1 - c * d2) / det) * n1 + ((d2 - c * d1) / det) * m  # nearest point of the line
+    w = _cross(n1, m)  # the line's direction
+    wn2 = _dot(w, w)
+    disc = radius2 - _dot(x0, x0)
+    # the root nearer ref: x0 + t w with t of the sign of w . ref (+ on a tie)
+    t = np.copysign(np.sqrt(np.maximum(disc, 0.0)), _dot(w, ref) + 0.0)
+    t /= np.sqrt(np.maximum(wn2, 1e-300))
+    return x0 + t * w, (disc >= 0) & (wn2 > 1e-18)
 
 
 def build_net(surface: Surface, frame: TangentFrame, spacing_m: float, i_range: tuple[int, int],
               j_range: tuple[int, int], refinements: int = 1) -> Net:
     """Compass-construct the Chebyshev net over node indices i_range x j_range (both
-    including 0, the anchor)."""
+    including 0, the anchor).
+
+    Per level, every node is solved relative to its predecessor A: the point on the
+    plane of the surface (tangent at the guess, then at its closest surface point -
+    ``refinements`` times) and on the plane m . (x - A) = d2 at one spacing from A. Off the
+    axes m is along A -> B and d2 = |AB| / 2 (the bisector plane of A and B, so the node is
+    one spacing from both); the guess is the parallelogram A + B - C with the blended normal
+    of A, B, C. On an axis m is normal to the previous chord and to the surface at A
+    (d2 = 0) and the guess one chord further.
+    """
     (i_lo, i_hi), (j_lo, j_hi) = i_range, j_range
     shape = (i_hi - i_lo + 1, j_hi - j_lo + 1)
-    x = np.zeros(shape + (3,))
-    nrm = np.zeros(shape + (3,))
-    ok = np.zeros(shape, dtype=bool)
-    x[-i_lo, -j_lo], nrm[-i_lo, -j_lo], ok[-i_lo, -j_lo] = frame.origin_m, frame.normal, True
     h = spacing_m
-    for i, j, si, sj in _levels(i_lo, i_hi, j_lo, j_hi):
-        gi, gj = i - i_lo, j - j_lo
-        axis = (si == 0) | (sj == 0)
-        # predecessor A along i (or along j on the j axis), B along j, C diagonal
-        ai, aj = gi - si, gj - np.where(si == 0, sj, 0)
-        bi, bj = gi - np.where(sj == 0, si, 0), gj - sj
-        a, na, oka = x[ai, aj], nrm[ai, aj], ok[ai, aj]
-        b, nb, okb = x[bi, bj], nrm[bi, bj], ok[bi, bj]
-        c_, nc = x[gi - si, gj - sj], nrm[gi - si, gj - sj]
-        # axis nodes: previous chord direction (the frame axis at the anchor)
-        step_dir = si[:, None] * frame.x + sj[:, None] * frame.y
-        far = (np.abs(i) + np.abs(j)) >= 2
-        pi_, pj_ = ai - si, aj - np.where(si == 0, sj, 0)
-        pi_, pj_ = np.clip(pi_, 0, shape[0] - 1), np.clip(pj_, 0, shape[1] - 1)
-        chord = np.where(far[:, None], a - x[pi_, pj_], step_dir * h)
-        chord /= norm(chord)[:, None]
-        m_axis = cross(chord, na)
-        m_axis /= np.maximum(norm(m_axis)[:, None], 1e-300)
+    h2 = h * h
+    # node positions and normals side by side, so one gather fetches both
+    xn = np.zeros((shape[0] * shape[1], 6))
+    ok = np.zeros(shape[0] * shape[1], dtype=bool)
+    anchor = -i_lo * shape[1] - j_lo
+    xn[anchor, :3], xn[anchor, 3:], ok[anchor] = frame.origin_m, frame.normal, True
+    page_axes = np.array([frame.x, frame.y])
+    for lv in _levels(i_lo, i_hi, j_lo, j_hi):
+        k, n_axis = len(lv.nodes), lv.n_axis
+        pred = xn.take(lv.pred, axis=0)
+        a, na = pred[:k, :3], pred[:k, 3:]
+        b, nb = pred[k:2 * k, :3], pred[k:2 * k, 3:]
+        c, nc = pred[2 * k:, :3], pred[2 * k:, 3:]
         e = b - a
-        m_int = e / np.maximum(norm(e)[:, None], 1e-300)
-        m = np.where(axis[:, None], m_axis, m_int)
-        p2 = np.where(axis[:, None], a, 0.5 * (a + b))
-        guess = np.where(axis[:, None], a + h * chord, a + b - c_)
-        n_guess = np.where(axis[:, None], na, na + nb - nc)
-        n_guess /= norm(n_guess)[:, None]
-        pts, solvable = _solve(n_guess, guess, m, p2, a, h, guess)
+        en = np.sqrt(_dot(e, e))
+        m = e / np.maximum(en, 1e-300)
+        d2 = 0.5 * en
+        guess = b - c  # A + B - C, relative to A
+        n_guess = na + nb - nc
+        n_guess /= np.sqrt(_dot(n_guess, n_guess))
+        if n_axis:
+            # on the axes A = B = C: m, d2 = 0, n_guess = the normal at A are right so far
+            if lv.level == 1:
+                chord = lv.steps @ page_axes
+            else:
+                chord = a[:n_axis] - xn.take(lv.behind, axis=0)[:, :3]
+                chord /= np.sqrt(_dot(chord, chord))
+            m_axis = _cross(chord, na[:n_axis])
+            m_axis /= np.maximum(np.sqrt(_dot(m_axis, m_axis)), 1e-300)
+            m[:n_axis] = m_axis
+            guess[:n_axis] = h * chord
+        rel, good = _solve(n_guess, guess, m, d2, guess, h2)
+        normals = n_guess
         for _ in range(refinements):
-            proj = surface.project(pts)
-            pts, solvable2 = _solve(proj.normals, proj.points_m, m, p2, a, h, pts)
-            solvable = solvable & solvable2 & proj.on_surface
-        x[gi, gj], nrm[gi, gj] = pts, proj.normals
-        ok[gi, gj] = oka & okb & solvable
-    return Net(x, nrm, ok, i_lo, j_lo, h)
+            proj = surface.project(a + rel)
+            rel, good2 = _solve(proj.normals, proj.points_m - a, m, d2, rel, h2)
+            good &= good2 & proj.on_surface[:, None]
+            normals = proj.normals
+        xn[lv.nodes, :3] = a + rel
+        xn[lv.nodes, 3:] = normals
+        ok_pred = ok.take(lv.pred[:2 * k])
+        ok[lv.nodes] = ok_pred[:k] & ok_pred[k:] & good[:, 0]
+    return Net(xn[:, :3].reshape(shape + (3,)), xn[:, 3:].reshape(shape + (3,)),
+               ok.reshape(shape), i_lo, j_lo, h)
 
 
 class ChebyshevNet(Mapper):

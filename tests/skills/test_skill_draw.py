@@ -122,4 +122,4 @@ def test_an_error_lifts_skips_the_point_and_continues() -> None:
         assert contacts[0]["start_index"] == 0 and contacts[1]["start_index"] == failed_at + 1
         assert blackboard(keys.DRAW_PROGRESS)["blue"]["recoveries"] == 1  # type: ignore[index]
         coverage, _, _ = _layer_quality(session, ctx, "blue")
-        assert 0.9 < coverage < 1.0  # the skipped point leaves a small gap, nothing more
+        assert coverage > 0.95  # skipping one 1 mm point costs at most that point
