@@ -108,9 +108,14 @@ class Intrinsics:
         W, H = self.width, self.height
         P = np.zeros((4, 4))
         P[0, 0] = 2 * self.fx / W
-        P[0, 2] = 1 - (2 * self.cx + 1) / W
+        # PyBullet's rasteriser puts NDC x = -1 at the left edge of pixel column 0 and
+        # NDC y = +1 at the top edge of row 0 but reads pixel centres half a pixel
+        # toward +u/-v from the OpenGL convention (measured: +0.5 px, -0.5 px with both
+        # EGL and TinyRenderer); these terms cancel that, so pixel (u, v) is exactly where
+        # the intrinsics project a point.
+        P[0, 2] = 1 - 2 * self.cx / W
         P[1, 1] = 2 * self.fy / H
-        P[1, 2] = (2 * self.cy + 1) / H - 1
+        P[1, 2] = (2 * self.cy + 2) / H - 1
         P[2, 2] = -(far + near) / (far - near)
         P[2, 3] = -2 * far * near / (far - near)
         P[3, 2] = -1.0

@@ -54,6 +54,14 @@ class Surface(ABC):
     def project(self, points_m: npt.ArrayLike) -> Projection:
         """Closest surface points and normals of (N, 3) [m] query points (batched)."""
 
+    def project_points(self, points_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray,
+                                                             np.ndarray]:
+        """``project`` without the distances: (points (N, 3) [m], normals (N, 3), on_surface
+        (N,)). Equal to ``project`` to rounding; surfaces override it with a leaner path for
+        loops that query many small batches."""
+        proj = self.project(points_m)
+        return proj.points_m, proj.normals, proj.on_surface
+
     @abstractmethod
     def samples(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Points (M, 3) [m] and normals (M, 3) spread over the surface (M >= n)."""

@@ -95,7 +95,7 @@ class PointCloudSurface(Surface):
                                   self.k, self.smoothing_spacings)
 
     def prepare(self) -> None:
-        _ = self.patches
+        _ = self.patches, self.patches.affine_maps
 
     def project(self, points_m: npt.ArrayLike) -> Projection:
         q = as_points_3d(points_m)
@@ -105,6 +105,14 @@ class PointCloudSurface(Surface):
         p, n, gap = self.patches.project(q)
         on = gap <= self.max_gap_factor * self.spacing_m
         return Projection(p, n, np.linalg.norm(q - p, axis=1), on)
+
+    def project_points(self, points_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray,
+                                                             np.ndarray]:
+        q = as_points_3d(points_m)
+        if len(q) == 0:
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=bool)
+        p, n, gap = self.patches.project_affine(q)
+        return p, n, gap <= self.max_gap_factor * self.spacing_m
 
     def samples(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """The vertices and ``n`` samples of ``smooth_mesh`` (the ball-pivoting mesh on the
@@ -176,6 +184,54 @@ class QuadricPatches:
         p = np.einsum("nb,nbi->ni", w, pts)
         n = np.einsum("nb,nbi->ni", w, nrm)
         return p, n / np.linalg.norm(n, axis=1, keepdims=True), d[:, 0]
+
+
+    @cached_property
+    def affine_maps(self) -> np.ndarray:
+        """(M, 12, 4) per patch, rows of affine functions of [q, 1] (q a query point [m]):
+        the local u, v, w of q (0-2), g = Q [1, u, v] (3-5) with h = [1, u, v] . g for the
+        symmetric Q of the height field (so dh/du, dh/dv = 2 g[1], 2 g[2]), the patch's
+        unnormalised normal n - dh/du t1 - dh/dv t2 at (u, v) (6-8), and n (9-11)."""
+        fr, c, s = self.frames, self.coeffs, self.scale_m
+        m = len(self.origins_m)
+        local = np.zeros((m, 3, 4))
+        local[:, :, :3] = fr / s
+        local[:, :, 3] = -np.einsum("mij,mj->mi", fr, self.origins_m) / s
+        zeta = np.zeros((m, 3, 4))
+        zeta[:, 0, 3] = 1.0
+        zeta[:, 1:] = local[:, :2]
+        quad = np.empty((m, 3, 3))
+        quad[:, 0, 0], quad[:, 1, 1], quad[:, 2, 2] = c[:, 0], c[:, 3], c[:, 5]
+        quad[:, 0, 1] = quad[:, 1, 0] = 0.5 * c[:, 1]
+        quad[:, 0, 2] = quad[:, 2, 0] = 0.5 * c[:, 2]
+        quad[:, 1, 2] = quad[:, 2, 1] = 0.5 * c[:, 4]
+        g = quad @ zeta
+        out = np.zeros((m, 12, 4))
+        out[:, :3], out[:, 3:6] = local, g
+        out[:, 6:9] = -2.0 * (fr[:, 0, :, None] * g[:, 1, None, :]
+                              + fr[:, 1, :, None] * g[:, 2, None, :])
+        out[:, 6:9, 3] += fr[:, 2]
+        out[:, 9:12, 3] = fr[:, 2]
+        return out
+
+    def project_affine(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``project`` evaluated through ``affine_maps``: the same blend of the same patches,
+        equal to rounding, in a handful of array operations (for many small batches)."""
+        d, idx = self.tree.query(q, k=self.BLEND + 1)
+        r = d[:, :-1] / np.maximum(d[:, -1:], 1e-300)
+        w = np.clip(1.0 - r * r, 0.0, None) ** 2 + 1e-12
+        w /= w.sum(axis=1, keepdims=True)
+        q1 = np.empty((len(q), 4, 1))
+        q1[:, :3, 0], q1[:, 3] = q, 1.0
+        maps = self.affine_maps.take(idx[:, :-1], axis=0)  # (N, B, 12, 4)
+        val = (maps.reshape(len(q), -1, 4) @ q1).reshape(len(q), self.BLEND, 12)
+        u, v, g = val[..., 0], val[..., 1], val[..., 3:6]
+        # the patch point above q: q + (h - w) n, h = [1, u, v] . g
+        rise = g[..., 0] + u * g[..., 1] + v * g[..., 2] - val[..., 2]
+        p = q + self.scale_m * np.einsum("nb,nbi->ni", w * rise, val[..., 9:])
+        nrm = val[..., 6:9]
+        n = np.einsum("nb,nbi->ni", w / np.sqrt(np.einsum("nbi,nbi->nb", nrm, nrm)), nrm)
+        return p, n / np.sqrt(np.einsum("ni,ni->n", n, n))[:, None], d[:, 0]
 
 
 def _fit_chunk(points_m: np.ndarray, normals: np.ndarray, tree: cKDTree, centres_m: np.ndarray,

@@ -126,12 +126,17 @@ class MeshSurface(Surface):
     def prepare(self) -> None:
         """Build the closest-point structure and normals now (set-up cost)."""
         _ = self._scene, self.corner_normals, self.boundary_edges, self.face_normals
-        _ = self._triangles_m
+        _ = self._triangles_m, self._first_corners_m
 
     # ---- queries ---------------------------------------------------------
     @cached_property
     def _triangles_m(self) -> np.ndarray:
         return self.vertices_m[self.faces]
+
+    @cached_property
+    def _first_corners_m(self) -> np.ndarray:
+        """(F, 3) [m] the first vertex of every face."""
+        return np.ascontiguousarray(self._triangles_m[:, 0])
 
     def closest_faces(self, points_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray,
                                                                np.ndarray]:
@@ -144,19 +149,21 @@ class MeshSurface(Surface):
 
         q = as_points_3d(points_m)
         res = self._scene.compute_closest_points(  # type: ignore[attr-defined]
-            o3d.core.Tensor(q.astype(np.float32)), nthreads=QUERY_THREADS)
+            o3d.core.Tensor.from_numpy(q.astype(np.float32)), nthreads=QUERY_THREADS)
         fid = res["primitive_ids"].numpy().astype(np.int64)
         uv = res["primitive_uvs"].numpy().astype(float)
         bary = np.empty((len(q), 3))
         bary[:, 1:] = uv
-        bary[:, 0] = 1.0 - uv[:, 0] - uv[:, 1]
+        u, v = bary[:, 1], bary[:, 2]
+        bary[:, 0] = 1.0 - u - v
         pts = res["points"].numpy().astype(float)
-        interior = bary.min(axis=1) > 1e-5
+        interior = np.minimum(np.minimum(bary[:, 0], u), v) > 1e-5
         if interior.any():
-            qi, fi = q[interior], fid[interior]
-            n = self.face_normals[fi]
-            a = self._triangles_m[fi, 0]
-            pts[interior] = qi - ((qi - a) * n).sum(axis=1)[:, None] * n
+            # every row at once (cheaper than selecting), kept where interior
+            n = self.face_normals.take(fid, axis=0, mode="clip")
+            a = self._first_corners_m.take(fid, axis=0, mode="clip")
+            on_plane = q - ((q - a) * n).sum(axis=1)[:, None] * n
+            pts = np.where(interior[:, None], on_plane, pts)
         return fid, bary, pts
 
     def project(self, points_m: npt.ArrayLike) -> Projection:
@@ -165,10 +172,10 @@ class MeshSurface(Surface):
             empty = np.zeros((0, 3))
             return Projection(empty, empty, np.zeros(0), np.zeros(0, dtype=bool))
         fid, bary, pts = self.closest_faces(q)
-        nrm = normalize(np.einsum("nk,nki->ni", bary, self.corner_normals[fid]))
+        nrm = normalize(np.einsum("nk,nki->ni", bary, self.corner_normals.take(fid, axis=0)))
         dist = norm(q - pts)
-        off = ((bary < 1e-6) & self.boundary_edges[fid]).any(axis=1) & (
-            dist > self.edge_tolerance_m)
+        on_edge = (bary < 1e-6) & self.boundary_edges.take(fid, axis=0)
+        off = (on_edge[:, 0] | on_edge[:, 1] | on_edge[:, 2]) & (dist > self.edge_tolerance_m)
         return Projection(pts, nrm, dist, ~off)
 
     def samples(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -159,3 +159,32 @@ def test_egl_state_follows_the_server_not_the_reused_client_id() -> None:
         assert len(cam.capture()) > 0.5 * CAMERA.width * CAMERA.height
     finally:
         p.disconnect(second)
+
+
+@pytest.mark.parametrize("renderer", ["egl", "tiny"])
+def test_pixels_land_where_the_intrinsics_project(renderer: str) -> None:
+    """No sub-pixel offset: a small sphere on the optical axis renders centred on its
+    projection, and its cloud is centred on it (a half-pixel offset was 0.5 mm here)."""
+    import pybullet as p
+
+    from sim.camera import load_egl_renderer
+    from sim.world import World
+
+    with World("optics") as w:
+        c = w.client
+        if renderer == "egl" and not load_egl_renderer(c):
+            pytest.skip("EGL renderer not available")
+        cam = DepthCamera(c, CameraSpec(renderer=renderer, depth_noise_sigma=0.0), np.random.default_rng(0))
+        centre = np.array([0.5, 0.05, 0.1])
+        shape = p.createCollisionShape(p.GEOM_SPHERE, radius=0.02, physicsClientId=c)
+        look = p.createVisualShape(p.GEOM_SPHERE, radius=0.02, physicsClientId=c)
+        body = p.createMultiBody(0, shape, look, basePosition=centre.tolist(), physicsClientId=c)
+        _, _, seg = cam.render()
+        vs, us = np.nonzero(seg == body)
+        X = cam.T_world_camera.inverse().apply(centre)
+        k = cam.intrinsics
+        assert abs(us.mean() - (k.fx * X[0] / X[2] + k.cx)) < 0.05
+        assert abs(vs.mean() - (k.fy * X[1] / X[2] + k.cy)) < 0.05
+        cloud = cam.capture()
+        cap = cloud.points[np.linalg.norm(cloud.points - centre, axis=1) < 0.03]
+        np.testing.assert_allclose(cap[:, :2].mean(axis=0), centre[:2], atol=5e-5)
