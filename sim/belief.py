@@ -306,6 +306,23 @@ class Belief:
         p.resetBasePositionAndOrientation(self.target.body_id, *T_world_object.as_tuple(),
                                           physicsClientId=self.world.client)
 
+    def set_target_surface(self, vertices_world: npt.ArrayLike, faces: npt.ArrayLike) -> None:
+        """Replace the believed target by a scanned surface (world-frame triangle mesh): it
+        becomes the obstacle collision checks see and the surface drawings are mapped onto."""
+        from drawbot.pen_model import TriangleMesh
+
+        c = self.world.client
+        mesh = TriangleMesh(np.asarray(vertices_world, dtype=float), np.asarray(faces, dtype=int))
+        col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
+                                     indices=mesh.faces.reshape(-1).tolist(),
+                                     flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
+        body = p.createMultiBody(0.0, col, -1, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], physicsClientId=c)
+        old = self.target.body_id
+        p.removeBody(old, physicsClientId=c)
+        self.target = bodies.Target(body_id=body, mesh=mesh, T_world_object=Pose())
+        self.obstacles = [b if b != old else body for b in self.obstacles]
+        self._target_estimate = Pose()
+
     def target_pose(self) -> Pose:
         """T_world_object of the target: the last estimate, else the scene's nominal pose."""
         estimate: Pose | None = getattr(self, "_target_estimate", None)

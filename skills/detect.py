@@ -156,6 +156,7 @@ class DetectScene(Skill):
                 )
             except MappingError as exc:
                 raise PerceptionError(f"target area: cannot reconstruct a surface: {exc}") from exc
+            belief.set_target_surface(surface.vertices_m, surface.faces)
             return {"kind": "cloud", "cloud": seg.points, "surface": surface, "points": len(seg)}
         reg = register_target(
             seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane

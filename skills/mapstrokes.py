@@ -88,7 +88,14 @@ class MapStrokes(Skill):
             yaw = float(np.arctan2(-T.position[1], -T.position[0]))
         d_world = np.array([np.cos(yaw), np.sin(yaw), 0.0])
         d_obj = T.rotation.inv().apply(d_world)
-        origin = np.array([0.0, 0.0, prm.height]) + 0.5 * d_obj
+        # The target's vertical axis: the footprint centre (the origin of a modelled target,
+        # the middle of a scanned surface's bounds).
+        lo, hi = target.mesh.bounds
+        base = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2] + prm.height])
+        if not (lo[2] <= base[2] <= hi[2]):
+            raise MappingError(f"anchor height {prm.height * 1e3:.0f} mm is outside the target "
+                               f"(it is {(hi[2] - lo[2]) * 1e3:.0f} mm tall)")
+        origin = base + 0.5 * d_obj
         hit = surface.cast_rays(origin[None], -d_obj[None])[0]
         if not np.isfinite(hit):
             raise MappingError(f"no target surface at height {prm.height * 1e3:.0f} mm facing yaw "

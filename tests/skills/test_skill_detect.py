@@ -180,10 +180,15 @@ def test_a_point_cloud_target_is_cropped_and_reconstructed(session: Session) -> 
     T_true = session.plant.T_world_target
     local = T_true.inverse().apply(pts)
     radial = np.linalg.norm(local[:, :2], axis=1)
-    # Every point of the crop lies on the cylinder (side or top) within 2 mm: no table, no rack.
+    # The crop lies on the cylinder (side or top) within 2 mm = 4 sigma of the depth noise
+    # (so a few in ten thousand may fall outside): no table, no rack.
     on_side = np.abs(radial - spec.radius) < 2e-3
     on_top = (np.abs(local[:, 2] - spec.height) < 2e-3) & (radial < spec.radius + 2e-3)
-    assert np.all(on_side | on_top) and len(pts) > 1000
+    assert np.mean(on_side | on_top) > 0.999 and len(pts) > 1000
     surface = target["surface"]
     lo, hi = surface.bounds_m
     assert hi[2] == pytest.approx(spec.height, abs=2e-3)
+    # The belief now plans against the scan: its target is the reconstructed surface.
+    belief_target = session.belief.target
+    assert belief_target.mesh.vertices.shape == surface.vertices_m.shape
+    assert session.belief.target_pose().distance_to(Pose()) == 0.0
