@@ -19,7 +19,7 @@ rather than on the axis-aligned lattice alone:
   (5.9e-2 vs 4.6e-2: the exponential map keeps radii, so circles shrink by
   sin(r/R)/(r/R)).
 * ``geodesic`` maps a lattice in 23-42 ms of processor time on one core on
-  every Table I surface (the 50 ms target), ``chebyshev`` in 50-84 ms. ``ii``
+  every Table I surface (the 50 ms target), ``chebyshev`` in 28-46 ms. ``ii``
   (LSCM, area-scaled) is the most accurate decal on the noisy cylinder cloud
   (1.4e-4 to 1.6e-4) and on circles, but needs 0.2-0.7 s.
 * ``geodesic`` keeps distances from the anchor and angles at it exactly and

@@ -14,8 +14,11 @@ shear. Built here with the discrete compass construction on a grid of
 
 The nodes of one anti-diagonal |i| + |j| = L depend only on level L - 1, so a
 level is solved for all four quadrants at once with one batched closest-point
-query. Page points between nodes are interpolated bilinearly in their cell
-and snapped to the surface.
+query (``Surface.project_points``) and a fixed number of small array operations
+on precomputed index arrays; each node is solved relative to its predecessor,
+which keeps the edge lengths at the spacing to ~1e-15 relative. Page points
+between nodes are interpolated bilinearly in their cell and snapped to the
+surface.
 
 Properties: on a developable surface (cylinder, box face) the net is the
 isometric unrolling. On any surface the lengths along page x and page y lines
@@ -54,16 +57,15 @@ class Net:
 @dataclass(frozen=True, eq=False)
 class _Level:
     """The nodes of one level |i| + |j| = L of a net, as flat indices into its (I * J) nodes:
-    ``nodes`` (K,) with the ``n_axis`` generator nodes first; ``pred`` (3K,) their
-    predecessors A (along i, or along j on the j axis), B (along j) and C (diagonal), which
-    are all A on the axes; ``behind`` (n_axis,) the node before A on the axis (level >= 2);
-    ``steps`` (n_axis, 2) the signs (si, sj) of the axis nodes."""
+    ``nodes`` (K,) with the ``n_axis`` generator nodes first; ``pred`` their predecessors
+    A (along i, or along j on the j axis), B (along j) and C (diagonal) (3K; all A on the
+    axes), then from level 2 on the node before A of each axis node (n_axis); ``steps``
+    (n_axis, 2) the signs (si, sj) of the axis nodes."""
 
     level: int
     nodes: np.ndarray
     pred: np.ndarray
     n_axis: int
-    behind: np.ndarray
     steps: np.ndarray
 
 
@@ -72,8 +74,8 @@ def _levels(i_lo: int, i_hi: int, j_lo: int, j_hi: int) -> tuple[_Level, ...]:
     """The levels L >= 1 of the net over i_lo..i_hi x j_lo..j_hi (flat index (i - i_lo) * J
     + (j - j_lo)), in order."""
     n_j = j_hi - j_lo + 1
-    ii, jj = np.meshgrid(np.arange(i_lo, i_hi + 1), np.arange(j_lo, j_hi + 1), indexing="ij")
-    ii, jj = ii.ravel(), jj.ravel()
+    ii, jj = (g.ravel() for g in np.meshgrid(np.arange(i_lo, i_hi + 1),
+                                             np.arange(j_lo, j_hi + 1), indexing="ij"))
     si, sj = np.sign(ii), np.sign(jj)
     level = np.abs(ii) + np.abs(jj)
     interior = (si != 0) & (sj != 0)
@@ -95,18 +97,21 @@ def _levels(i_lo: int, i_hi: int, j_lo: int, j_hi: int) -> tuple[_Level, ...]:
         sel = slice(start, stop)
         n_axis = int(np.count_nonzero(~interior[sel]))
         ax = slice(start, start + n_axis)
-        out.append(_Level(lv, flat(ii[sel], jj[sel]), np.concatenate([a[sel], b[sel], c[sel]]),
-                          n_axis, behind[ax], np.column_stack([si[ax], sj[ax]]).astype(float)))
+        pred = [a[sel], b[sel], c[sel]] + ([behind[ax]] if lv > 1 else [])
+        out.append(_Level(lv, flat(ii[sel], jj[sel]), np.concatenate(pred), n_axis,
+                          np.column_stack([si[ax], sj[ax]]).astype(float)))
     return tuple(out)
 
 
-_ONES = np.ones((3, 1))
+# dot products come out repeated in all three columns, so that "scalars" combine with
+# vectors element by element (cheaper than broadcasting a column on small arrays)
+_ONES = np.ones((3, 3))
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot products of (K, 3) arrays as a (K, 1) column."""
+    """Row-wise dot products of (K, 3) arrays, each repeated across its row (K, 3)."""
     return (a * b) @ _ONES
 
 
@@ -116,22 +121,25 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             - a.take(_PREV, axis=1) * b.take(_NEXT, axis=1))
 
 
-def _solve(n1: np.ndarray, p1: np.ndarray, m: np.ndarray, d2: np.ndarray, ref: np.ndarray,
-           radius2: float) -> tuple[np.ndarray, np.ndarray]:
+def _solve(n1: np.ndarray, p1: np.ndarray, m: np.ndarray, m_rolled: tuple[np.ndarray, np.ndarray],
+           d2: np.ndarray, ref: np.ndarray, radius2: float
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points on the planes n1 . x = n1 . p1 and m . x = d2 at distance sqrt(radius2) from
     the origin, the root on the side of ``ref`` (all relative to the sphere's centre; n1
-    and m unit, d2 (K, 1)); returns (points (K, 3), solvable (K, 1))."""
+    and m unit, d2 (K, 3) repeated, ``m_rolled`` the columns of m rolled by one and two).
+
+    Returns (points (K, 3), disc (K, 3), w2 (K, 3)), the last two repeated across their
+    rows: the line meets the sphere where disc >= 0; the planes meet at an angle (their
+    normals' cross product is longer than 1e-9) where w2 > 1e-18."""
+    w = n1.take(_NEXT, axis=1) * m_rolled[1] - n1.take(_PREV, axis=1) * m_rolled[0]  # n1 x m
+    w2 = np.maximum(_dot(w, w), 1e-300)  # = 1 - (n1 . m)^2, the Gram determinant
     d1 = _dot(n1, p1)
     c = _dot(n1, m)
-    det = np.maximum(1.0 - c * c, 1e-300)
-    x0 = ((d1 - c * d2) / det) * n1 + ((d2 - c * d1) / det) * m  # nearest point of the line
-    w = _cross(n1, m)  # the line's direction
-    wn2 = _dot(w, w)
+    x0 = ((d1 - c * d2) / w2) * n1 + ((d2 - c * d1) / w2) * m  # the line's point nearest 0
     disc = radius2 - _dot(x0, x0)
-    # the root nearer ref: x0 + t w with t of the sign of w . ref (+ on a tie)
-    t = np.copysign(np.sqrt(np.maximum(disc, 0.0)), _dot(w, ref) + 0.0)
-    t /= np.sqrt(np.maximum(wn2, 1e-300))
-    return x0 + t * w, (disc >= 0) & (wn2 > 1e-18)
+    # along the line w to the sphere, on the side of ref (+ on a tie)
+    t = np.copysign(np.sqrt(np.maximum(disc, 0.0) / w2), _dot(w, ref) + 0.0)
+    return x0 + t * w, disc, w2
 
 
 def build_net(surface: Surface, frame: TangentFrame, spacing_m: float, i_range: tuple[int, int],
@@ -151,18 +159,21 @@ def build_net(surface: Surface, frame: TangentFrame, spacing_m: float, i_range: 
     shape = (i_hi - i_lo + 1, j_hi - j_lo + 1)
     h = spacing_m
     h2 = h * h
-    # node positions and normals side by side, so one gather fetches both
-    xn = np.zeros((shape[0] * shape[1], 6))
-    ok = np.zeros(shape[0] * shape[1], dtype=bool)
+    n_nodes = shape[0] * shape[1]
+    x = np.zeros((n_nodes, 3))
+    nrm = np.zeros((n_nodes, 3))
+    # per node: disc and w2 of the first solve (see _solve), then per refinement whether
+    # the surface point is on the surface (1.0 or 0.0) and disc and w2 of its solve
+    flags = np.zeros((n_nodes, 3 * refinements + 2))
     anchor = -i_lo * shape[1] - j_lo
-    xn[anchor, :3], xn[anchor, 3:], ok[anchor] = frame.origin_m, frame.normal, True
+    x[anchor], nrm[anchor], flags[anchor] = frame.origin_m, frame.normal, 1.0
     page_axes = np.array([frame.x, frame.y])
     for lv in _levels(i_lo, i_hi, j_lo, j_hi):
         k, n_axis = len(lv.nodes), lv.n_axis
-        pred = xn.take(lv.pred, axis=0)
-        a, na = pred[:k, :3], pred[:k, 3:]
-        b, nb = pred[k:2 * k, :3], pred[k:2 * k, 3:]
-        c, nc = pred[2 * k:, :3], pred[2 * k:, 3:]
+        pos = x.take(lv.pred, axis=0)
+        a, b, c = pos[:k], pos[k:2 * k], pos[2 * k:3 * k]
+        nor = nrm.take(lv.pred[:3 * k], axis=0)
+        na, nb, nc = nor[:k], nor[k:2 * k], nor[2 * k:]
         e = b - a
         en = np.sqrt(_dot(e, e))
         m = e / np.maximum(en, 1e-300)
@@ -171,29 +182,36 @@ def build_net(surface: Surface, frame: TangentFrame, spacing_m: float, i_range: 
         n_guess = na + nb - nc
         n_guess /= np.sqrt(_dot(n_guess, n_guess))
         if n_axis:
-            # on the axes A = B = C: m, d2 = 0, n_guess = the normal at A are right so far
-            if lv.level == 1:
-                chord = lv.steps @ page_axes
-            else:
-                chord = a[:n_axis] - xn.take(lv.behind, axis=0)[:, :3]
-                chord /= np.sqrt(_dot(chord, chord))
+            # on the axes A = B = C: d2 = 0 and n_guess = the normal at A are right already
+            chord = lv.steps @ page_axes if lv.level == 1 else a[:n_axis] - pos[3 * k:]
             m_axis = _cross(chord, na[:n_axis])
-            m_axis /= np.maximum(np.sqrt(_dot(m_axis, m_axis)), 1e-300)
-            m[:n_axis] = m_axis
-            guess[:n_axis] = h * chord
-        rel, good = _solve(n_guess, guess, m, d2, guess, h2)
-        normals = n_guess
+            m[:n_axis] = m_axis / np.maximum(np.sqrt(_dot(m_axis, m_axis)), 1e-300)
+            guess[:n_axis] = chord * (h / np.sqrt(_dot(chord, chord)))
+        m_rolled = (m.take(_NEXT, axis=1), m.take(_PREV, axis=1))
+        rel, disc, w2 = _solve(n_guess, guess, m, m_rolled, d2, guess, h2)
+        normals, checks = n_guess, [disc[:, :1], w2[:, :1]]
         for _ in range(refinements):
-            proj = surface.project(a + rel)
-            rel, good2 = _solve(proj.normals, proj.points_m - a, m, d2, rel, h2)
-            good &= good2 & proj.on_surface[:, None]
-            normals = proj.normals
-        xn[lv.nodes, :3] = a + rel
-        xn[lv.nodes, 3:] = normals
-        ok_pred = ok.take(lv.pred[:2 * k])
-        ok[lv.nodes] = ok_pred[:k] & ok_pred[k:] & good[:, 0]
-    return Net(xn[:, :3].reshape(shape + (3,)), xn[:, 3:].reshape(shape + (3,)),
-               ok.reshape(shape), i_lo, j_lo, h)
+            points, normals, on_surface = surface.project_points(a + rel)
+            rel, disc, w2 = _solve(normals, points - a, m, m_rolled, d2, rel, h2)
+            checks += [on_surface[:, None], disc[:, :1], w2[:, :1]]
+        x[lv.nodes] = a + rel
+        nrm[lv.nodes] = normals
+        flags[lv.nodes] = np.concatenate(checks, axis=1)
+    good = np.all(flags[:, 0::3] >= 0, axis=1) & np.all(flags[:, 1::3] > 1e-18, axis=1)
+    good &= np.all(flags[:, 2::3] > 0.5, axis=1)
+    return Net(x.reshape(shape + (3,)), nrm.reshape(shape + (3,)),
+               _cone_and(good.reshape(shape), -i_lo, -j_lo), i_lo, j_lo, h)
+
+
+def _cone_and(good: np.ndarray, i0: int, j0: int) -> np.ndarray:
+    """ok (I, J): a node is good and so are both its predecessors (toward the anchor at
+    (i0, j0)) - i.e. every node of the rectangle between it and the anchor is good."""
+    ok = np.empty_like(good)
+    for rows in (slice(i0, None), slice(i0, None, -1)):
+        for cols in (slice(j0, None), slice(j0, None, -1)):
+            quadrant = np.logical_and.accumulate(good[rows, cols], axis=0)
+            ok[rows, cols] = np.logical_and.accumulate(quadrant, axis=1)
+    return ok
 
 
 class ChebyshevNet(Mapper):

@@ -188,10 +188,11 @@ class QuadricPatches:
 
     @cached_property
     def affine_maps(self) -> np.ndarray:
-        """(M, 12, 4) per patch, rows of affine functions of [q, 1] (q a query point [m]):
-        the local u, v, w of q (0-2), g = Q [1, u, v] (3-5) with h = [1, u, v] . g for the
-        symmetric Q of the height field (so dh/du, dh/dv = 2 g[1], 2 g[2]), the patch's
-        unnormalised normal n - dh/du t1 - dh/dv t2 at (u, v) (6-8), and n (9-11)."""
+        """(M, 11, 4) per patch, rows of affine functions of [q, 1] (q a query point [m]):
+        the local u, v of q (0-1), g = Q [1, u, v] - (0, 0, 0, w) (2-4) for the symmetric Q
+        of the height field, with w the local height of q (so that the patch rises by
+        [1, u, v] . g above q, and dh/du, dh/dv = 2 g[1], 2 g[2]), the patch's unnormalised
+        normal n - dh/du t1 - dh/dv t2 at (u, v) (5-7), and n times the scale (8-10)."""
         fr, c, s = self.frames, self.coeffs, self.scale_m
         m = len(self.origins_m)
         local = np.zeros((m, 3, 4))
@@ -206,12 +207,13 @@ class QuadricPatches:
         quad[:, 0, 2] = quad[:, 2, 0] = 0.5 * c[:, 2]
         quad[:, 1, 2] = quad[:, 2, 1] = 0.5 * c[:, 4]
         g = quad @ zeta
-        out = np.zeros((m, 12, 4))
-        out[:, :3], out[:, 3:6] = local, g
-        out[:, 6:9] = -2.0 * (fr[:, 0, :, None] * g[:, 1, None, :]
+        out = np.zeros((m, 11, 4))
+        out[:, :2], out[:, 2:5] = local[:, :2], g
+        out[:, 2] -= local[:, 2]
+        out[:, 5:8] = -2.0 * (fr[:, 0, :, None] * g[:, 1, None, :]
                               + fr[:, 1, :, None] * g[:, 2, None, :])
-        out[:, 6:9, 3] += fr[:, 2]
-        out[:, 9:12, 3] = fr[:, 2]
+        out[:, 5:8, 3] += fr[:, 2]
+        out[:, 8:11, 3] = fr[:, 2] * s
         return out
 
     def project_affine(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -219,17 +221,16 @@ class QuadricPatches:
         equal to rounding, in a handful of array operations (for many small batches)."""
         d, idx = self.tree.query(q, k=self.BLEND + 1)
         r = d[:, :-1] / np.maximum(d[:, -1:], 1e-300)
-        w = np.clip(1.0 - r * r, 0.0, None) ** 2 + 1e-12
+        w = np.maximum(1.0 - r * r, 0.0) ** 2 + 1e-12
         w /= w.sum(axis=1, keepdims=True)
         q1 = np.empty((len(q), 4, 1))
         q1[:, :3, 0], q1[:, 3] = q, 1.0
-        maps = self.affine_maps.take(idx[:, :-1], axis=0)  # (N, B, 12, 4)
-        val = (maps.reshape(len(q), -1, 4) @ q1).reshape(len(q), self.BLEND, 12)
-        u, v, g = val[..., 0], val[..., 1], val[..., 3:6]
-        # the patch point above q: q + (h - w) n, h = [1, u, v] . g
-        rise = g[..., 0] + u * g[..., 1] + v * g[..., 2] - val[..., 2]
-        p = q + self.scale_m * np.einsum("nb,nbi->ni", w * rise, val[..., 9:])
-        nrm = val[..., 6:9]
+        maps = self.affine_maps.take(idx[:, :-1], axis=0)  # (N, B, 11, 4)
+        val = (maps.reshape(len(q), -1, 4) @ q1).reshape(len(q), self.BLEND, 11)
+        # the patch point above q: q + rise n
+        rise = val[..., 2] + val[..., 0] * val[..., 3] + val[..., 1] * val[..., 4]
+        p = q + np.einsum("nb,nbi->ni", w * rise, val[..., 8:])
+        nrm = val[..., 5:8]
         n = np.einsum("nb,nbi->ni", w / np.sqrt(np.einsum("nbi,nbi->nb", nrm, nrm)), nrm)
         return p, n / np.sqrt(np.einsum("ni,ni->n", n, n))[:, None], d[:, 0]
 

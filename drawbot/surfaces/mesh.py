@@ -168,15 +168,22 @@ class MeshSurface(Surface):
 
     def project(self, points_m: npt.ArrayLike) -> Projection:
         q = as_points_3d(points_m)
+        pts, nrm, on = self.project_points(q)
+        return Projection(pts, nrm, norm(q - pts), on)
+
+    def project_points(self, points_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray,
+                                                             np.ndarray]:
+        q = as_points_3d(points_m)
         if len(q) == 0:
-            empty = np.zeros((0, 3))
-            return Projection(empty, empty, np.zeros(0), np.zeros(0, dtype=bool))
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=bool)
         fid, bary, pts = self.closest_faces(q)
         nrm = normalize(np.einsum("nk,nki->ni", bary, self.corner_normals.take(fid, axis=0)))
-        dist = norm(q - pts)
         on_edge = (bary < 1e-6) & self.boundary_edges.take(fid, axis=0)
-        off = (on_edge[:, 0] | on_edge[:, 1] | on_edge[:, 2]) & (dist > self.edge_tolerance_m)
-        return Projection(pts, nrm, dist, ~off)
+        on = ~(on_edge[:, 0] | on_edge[:, 1] | on_edge[:, 2])
+        if not on.all():  # at a boundary edge: off the surface if farther than the tolerance
+            edge = ~on
+            on[edge] = ~(norm(q[edge] - pts[edge]) > self.edge_tolerance_m)
+        return pts, nrm, on
 
     def samples(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """The vertices plus ``n`` area-uniform random points, with interpolated normals."""
