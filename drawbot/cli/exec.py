@@ -38,31 +38,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _import_skills() -> None:
     """Import the skills (registering them) with pybullet's import banner kept off the terminal."""
-    import os
+    from drawbot.native_output import quiet_native_output
 
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = (os.dup(1), os.dup(2))
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
-            os.dup2(devnull.fileno(), 2)
-            import skills  # noqa: F401
-            _flush_c_stdout()
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        os.close(saved[0])
-        os.close(saved[1])
-
-
-def _flush_c_stdout() -> None:
-    import ctypes
-
-    try:
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError):
-        pass
+    with quiet_native_output():
+        import skills  # noqa: F401
 
 
 def _fail(message: str, status: int = 2) -> int:
