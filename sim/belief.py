@@ -27,6 +27,8 @@ from sim.world import World
 
 log = logging.getLogger(__name__)
 
+TARGET_CLEARANCE_M = 0.003
+
 
 @dataclass(frozen=True)
 class Attachment:
@@ -261,14 +263,25 @@ class Belief:
                 if cp[2] == robot and cp[4] in GRIPPER_LINKS:
                     continue
                 found.append(f"held pen '{self.attachment.pen}' vs {self._body_name(cp[2], cp[4])}")
+            # The real tip reaches about a millimetre past the model (Bullet's margin) and the
+            # pen's pose is only known to a fraction of a millimetre: keep a clearance to the
+            # surface it draws on, or a transfer drags ink across it.
+            if TARGET_CLEARANCE_M > 0 and p.getClosestPoints(held, self.target.body_id, TARGET_CLEARANCE_M,
+                                                             physicsClientId=c):
+                found.append(f"held pen '{self.attachment.pen}' within {TARGET_CLEARANCE_M * 1e3:.0f} mm "
+                             "of the target")
         return sorted(set(found))
 
     def is_valid(self, q: npt.ArrayLike) -> bool:
         return self.panda.within_limits(q, margin=0.0) and not self.collisions(q)
 
-    def first_collision_on_segment(self, q0: npt.ArrayLike, q1: npt.ArrayLike, step_rad: float = 0.02,
+    def first_collision_on_segment(self, q0: npt.ArrayLike, q1: npt.ArrayLike, step_rad: float = 0.006,
                                    ignore_pens: tuple[str, ...] = ()) -> str | None:
-        """The first collision along the straight joint segment, as "at s=0.42: a vs b", or None."""
+        """The first collision along the straight joint segment, as "at s=0.42: a vs b", or None.
+
+        Checked every ``step_rad`` of the largest joint's travel: 0.006 rad moves a point at
+        the Panda's full reach (0.85 m) by about 5 mm, less than a pen tip's clearance.
+        """
         a, b = np.asarray(q0, float), np.asarray(q1, float)
         n = max(2, int(np.ceil(np.max(np.abs(b - a)) / step_rad)) + 1)
         for s in np.linspace(0.0, 1.0, n):

@@ -32,7 +32,7 @@ def seed_ompl(seed: int) -> None:
 
 def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Callable[[np.ndarray], bool],
                      lower: npt.ArrayLike, upper: npt.ArrayLike, *, timeout_s: float = 2.0,
-                     resolution_rad: float = 0.02, simplify_s: float = 0.5, seed: int = 0) -> np.ndarray:
+                     resolution_rad: float = 0.01, simplify_s: float = 0.5, seed: int = 0) -> np.ndarray:
     """A collision-free joint path (K, dof) from ``q_start`` to ``q_goal``.
 
     ``is_valid(q)`` is the belief's collision check. Edges are checked every
