@@ -266,8 +266,9 @@ class Belief:
             # The real tip reaches about a millimetre past the model (Bullet's margin) and the
             # pen's pose is only known to a fraction of a millimetre: keep a clearance to the
             # surface it draws on, or a transfer drags ink across it.
-            if TARGET_CLEARANCE_M > 0 and p.getClosestPoints(held, self.target.body_id, TARGET_CLEARANCE_M,
-                                                             physicsClientId=c):
+            # (A caller that allows touching, penetration_m > 0, is drawing: no clearance then.)
+            if penetration_m == 0.0 and p.getClosestPoints(held, self.target.body_id, TARGET_CLEARANCE_M,
+                                                           physicsClientId=c):
                 found.append(f"held pen '{self.attachment.pen}' within {TARGET_CLEARANCE_M * 1e3:.0f} mm "
                              "of the target")
         return sorted(set(found))

@@ -6,12 +6,11 @@ and the reason names the problem. A new skill must add its row here.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Any
 
 import py_trees
 import pytest
-from skilltest import Status, context, make_session, tick_tree
+from skilltest import Status, context, tick_tree
 
 import skills  # noqa: F401  (registers every skill)
 from drawbot.bt.registry import known_skills, lookup_skill
@@ -37,11 +36,7 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
 }
 
 
-@pytest.fixture(scope="module")
-def session() -> Iterator[Session]:
-    s = make_session(seed=5)
-    yield s
-    s.close()
+SESSION_ARGS = dict(seed=5)
 
 
 def test_every_registered_skill_has_a_row() -> None:

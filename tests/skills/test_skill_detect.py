@@ -8,13 +8,12 @@ FAILURE naming the pen (or a SUCCESS that skips it, when asked to).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 
 import numpy as np
 import py_trees
 import pytest
 from scipy.spatial.transform import Rotation
-from skilltest import Scripted, Status, blackboard, context, make_session, tick_tree
+from skilltest import Scripted, Status, blackboard, context, tick_tree
 
 from drawbot.geometry import Pose
 from drawbot.perception.register import axis_angle_between
@@ -24,18 +23,8 @@ from skills import keys
 from skills.detect import DetectScene, DetectSceneParams
 
 
-@pytest.fixture(scope="module")
-def session() -> Iterator[Session]:
-    s = make_session(seed=4)
-    yield s
-    s.close()
+SESSION_ARGS = dict(seed=4)
 
-
-@pytest.fixture(autouse=True)
-def fresh_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def _tree(params: DetectSceneParams) -> tuple[py_trees.behaviour.Behaviour, DetectScene]:

@@ -6,11 +6,9 @@ the planned strokes, and the true tip force.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 
 import numpy as np
 import py_trees
-import pytest
 from skilltest import Status, blackboard, context, tick_tree
 
 from drawbot.config.scene import FaultsConfig, GraspFault, SceneConfig, TargetFault
@@ -52,12 +50,6 @@ def _draw_tree(pen: str, draw: DrawWithImpedance, height: float = 0.05) -> py_tr
         MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=height, pens=(pen,))),
         Pick("pick", PickParams(pen=pen)), loop])
 
-
-@pytest.fixture(autouse=True)
-def fresh_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def test_circle_on_the_cylinder_is_inked_at_the_target_force() -> None:

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
 
 import numpy as np
 import py_trees
-import pytest
 from grasptest import circle_plan, put
-from skilltest import Scripted, Status, blackboard, context, make_session, tick_tree
+from skilltest import Scripted, Status, blackboard, context, tick_tree
 
 from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.planning.penposes import PenPoseSequence
@@ -19,18 +17,8 @@ from skills.grasping import GraspParams, InvalidateGrasp, InvalidateGraspParams,
     ReasonGraspsParams
 
 
-@pytest.fixture(scope="module")
-def session() -> Iterator[Session]:
-    s = make_session(seed=3)
-    yield s
-    s.close()
+SESSION_ARGS = dict(seed=3)
 
-
-@pytest.fixture(autouse=True)
-def fresh_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def test_reason_then_choose_invalidate_and_choose_the_next(session: Session) -> None:

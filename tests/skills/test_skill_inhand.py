@@ -8,12 +8,10 @@ the plant's true in-hand pose, which the skill never reads.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 
 import numpy as np
 import py_trees
-import pytest
-from skilltest import Scripted, Status, blackboard, context, make_session, tick_tree
+from skilltest import Scripted, Status, blackboard, context, tick_tree
 
 from drawbot.perception.register import axis_angle_between
 from sim.session import Session
@@ -22,18 +20,8 @@ from skills.inhand import InHandEstimate, InHandEstimateParams
 from skills.pick import Pick, PickParams
 
 
-@pytest.fixture(scope="module")
-def session() -> Iterator[Session]:
-    s = make_session(seed=7, axial=0.004, tilt=np.radians(3.0))
-    yield s
-    s.close()
+SESSION_ARGS = dict(seed=7, axial=0.004, tilt=np.radians(3.0))
 
-
-@pytest.fixture(autouse=True)
-def fresh_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def test_pick_then_estimate_corrects_the_attachment_to_the_true_grasp(session: Session) -> None:

@@ -6,12 +6,10 @@ and against the plant's ground truth (which the skills never read).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 
 import numpy as np
 import py_trees
-import pytest
-from skilltest import Scripted, Status, blackboard, context, make_session, tick_tree
+from skilltest import Scripted, Status, blackboard, context, tick_tree
 
 from sim.evaluate import pen_placement
 from sim.session import Session
@@ -22,18 +20,8 @@ from skills.place import PlacePen, PlacePenParams
 from skills.show import ShowToCamera, ShowToCameraParams
 
 
-@pytest.fixture(scope="module")
-def session() -> Iterator[Session]:
-    s = make_session(seed=3, axial=0.002, tilt=0.03)
-    yield s
-    s.close()
+SESSION_ARGS = dict(seed=3, axial=0.002, tilt=0.03)
 
-
-@pytest.fixture(autouse=True)
-def fresh_blackboard() -> Iterator[None]:
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def test_pick_then_place_blue(session: Session) -> None:

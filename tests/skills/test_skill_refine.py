@@ -9,7 +9,7 @@ import numpy as np
 import py_trees
 import pytest
 from grasptest import circle_plan, put
-from skilltest import Status, blackboard, context, make_session, tick_tree
+from skilltest import Status, blackboard, context, tick_tree
 
 from drawbot.geometry import Pose
 from drawbot.motion.timing import check_trajectory
@@ -20,11 +20,7 @@ from skills.grasping import GraspParams, InvalidateGrasp, InvalidateGraspParams,
 from skills.refine import RefineReplan, RefineReplanParams
 
 
-@pytest.fixture(scope="module")
-def session() -> Iterator[Session]:
-    s = make_session(seed=4)
-    yield s
-    s.close()
+SESSION_ARGS = dict(seed=4)
 
 
 @pytest.fixture(scope="module")
