@@ -18,6 +18,7 @@ SUBCOMMANDS: dict[str, str] = {
     "mapping": "drawbot.bench.mapping",
     "planning": "drawbot.bench.planning",
     "perception": "drawbot.bench.perception",
+    "sweep": "drawbot.bench.sweep",
 }
 
 
