@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(lambda s: _run_seed(args.tree, s, args.out, args.max_sim_time), seeds))
     print(f"sweep of {args.tree} over {len(seeds)} seeds ({args.jobs} processes)")
-    print(f"{'seed':>5} {'ok':>3} {'cov min':>8} {'dev mm':>7} {'wall s':>7} {'rejected':>8} {'recov':>5}  reason")
+    print(f"{'seed':>5} {'ok':>3} {'cov min':>8} {'dev mm':>7} {'wall s':>7} {'invalid':>8} {'recov':>5}  reason")
     for r in rows:
         dev = "-" if r["mean_dev_mm"] is None else f"{r['mean_dev_mm']:.3f}"
         print(f"{r['seed']:5d} {'yes' if r['success'] else 'no':>3} {r['coverage_min']:8.3f} {dev:>7} "
