@@ -72,3 +72,16 @@ class Skill(py_trees.behaviour.Behaviour):
         """The skill's work; yield once per tick while it advances the plant."""
         raise NotImplementedError
         yield  # pragma: no cover
+
+
+def read_table(bb: Any, key: str) -> dict[str, Any]:
+    """A copy of the per-pen table stored under ``key`` (empty when never written)."""
+    return dict(bb.get(key)) if bb.exists(key) else {}
+
+
+def set_entry(bb: Any, key: str, name: str, value: Any) -> None:
+    """Write ``value`` as entry ``name`` of the per-pen table under ``key`` (a new dict each
+    time, so the blackboard's activity stream sees every write)."""
+    table = read_table(bb, key)
+    table[name] = value
+    bb.set(key, table)

@@ -26,7 +26,7 @@ from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, read_table, set_entry
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion, line_motion
 
@@ -58,14 +58,12 @@ class DrawParams:
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
-    table = dict(bb.get(keys.DRAW_PROGRESS)) if bb.exists(keys.DRAW_PROGRESS) else {}
-    return dict(table.get(pen) or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": ""})
+    entry = read_table(bb, keys.DRAW_PROGRESS).get(pen)
+    return dict(entry or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": ""})
 
 
 def _store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
-    table = dict(bb.get(keys.DRAW_PROGRESS)) if bb.exists(keys.DRAW_PROGRESS) else {}
-    table[pen] = progress
-    bb.set(keys.DRAW_PROGRESS, table)
+    set_entry(bb, keys.DRAW_PROGRESS, pen, dict(progress))
 
 
 class _PoseTrack:

@@ -15,7 +15,7 @@ from drawbot.grasping.store import pen_grasps
 from drawbot.planning.keyposes import INSPECTION_CENTRE_M, inspection_pen_poses
 from drawbot.planning.penposes import PenPoseSequence
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, read_table
 from skills.context import SkillContext
 
 
@@ -42,10 +42,6 @@ def belief_chain(ctx: SkillContext) -> Any:
     from sim.kinematics import panda_chain
 
     return panda_chain(ctx.belief)
-
-
-def _table(bb: Any, key: str) -> dict[str, Any]:
-    return dict(bb.get(key)) if bb.exists(key) else {}
 
 
 @dataclass(frozen=True)
@@ -103,7 +99,7 @@ class ReasonGrasps(Skill):
         result = ReasoningResult(tuple(verdicts), len(grasps), verdicts[-1].t_s if verdicts else 0.0)
         for v in result.rejected:
             ctx.log_event("grasp_rejected", pen=prm.pen, grasp=v.grasp.index, reason=v.reason)
-        table = _table(self.bb, keys.GRASP_CANDIDATES)
+        table = read_table(self.bb, keys.GRASP_CANDIDATES)
         table[prm.pen] = {"common": [v.grasp.index for v in result.common],
                           "rejected": {v.grasp.index: v.reason for v in result.rejected},
                           "verdicts": {v.grasp.index: v for v in verdicts}, "n_grasps": len(grasps),
@@ -138,10 +134,10 @@ class NextGrasp(Skill):
 
     def run(self) -> SkillRun:
         pen = self.params.pen
-        cands = _table(self.bb, keys.GRASP_CANDIDATES).get(pen)
+        cands = read_table(self.bb, keys.GRASP_CANDIDATES).get(pen)
         if cands is None:
             raise PlanningFailed(f"no grasp candidates for pen '{pen}' (run ReasonGrasps first)")
-        invalid = _table(self.bb, keys.INVALID_GRASPS).get(pen, {})
+        invalid = read_table(self.bb, keys.INVALID_GRASPS).get(pen, {})
         left = [i for i in cands["common"] if i not in invalid]
         if not left:
             why = "; ".join(f"grasp {i}: {r}" for i, r in list(invalid.items())[:3])
@@ -149,7 +145,7 @@ class NextGrasp(Skill):
                                  + (f" ({why})" if why else ""))
         g = cands["verdicts"][left[0]].grasp
         T = g.T_pen_tcp.inverse()
-        choice = _table(self.bb, keys.GRASP_CHOICE)
+        choice = read_table(self.bb, keys.GRASP_CHOICE)
         choice[pen] = {"grasp": g.index, "describe": g.describe(),
                        "T_tcp_pen": [T.position.tolist(), T.quaternion.tolist()]}
         self.bb.set(keys.GRASP_CHOICE, choice)
@@ -183,13 +179,13 @@ class InvalidateGrasp(Skill):
 
     def run(self) -> SkillRun:
         pen = self.params.pen
-        choice = _table(self.bb, keys.GRASP_CHOICE)
+        choice = read_table(self.bb, keys.GRASP_CHOICE)
         if pen not in choice:
             raise PlanningFailed(f"no grasp of pen '{pen}' is chosen, nothing to invalidate")
         index = int(choice.pop(pen)["grasp"])
-        refine = _table(self.bb, keys.REFINE).get(pen, {})
+        refine = read_table(self.bb, keys.REFINE).get(pen, {})
         reason = self.params.reason or refine.get("reason") or "invalidated by the tree"
-        invalid = _table(self.bb, keys.INVALID_GRASPS)
+        invalid = read_table(self.bb, keys.INVALID_GRASPS)
         invalid[pen] = {**invalid.get(pen, {}), index: reason}
         self.bb.set(keys.INVALID_GRASPS, invalid)
         self.bb.set(keys.GRASP_CHOICE, choice)

@@ -12,7 +12,7 @@ from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.perception.inhand import InHandConfig, estimate_in_hand, inspection_poses
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, read_table
 from skills.detect import pose_list
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
@@ -97,7 +97,7 @@ class InHandEstimate(Skill):
         )
         est = estimate_in_hand(cloud, spec, T_world_tcp, att.T_tcp_pen, belief.link_meshes(), cfg)
         belief.update_attachment(est.T_tcp_pen)
-        found = dict(self.bb.get(keys.IN_HAND)) if self.bb.exists(keys.IN_HAND) else {}
+        found = read_table(self.bb, keys.IN_HAND)
         found[prm.pen] = {
             "T_tcp_pen": pose_list(est.T_tcp_pen),
             "T_tcp_pen_assumed": pose_list(est.T_tcp_pen_assumed),

@@ -12,7 +12,7 @@ from drawbot.geometry import Pose
 from drawbot.grasps import Grasp, rank_grasps_for_pick, small_grasp_set
 from drawbot.motion.planner import PlannedMotion
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, set_entry
 from skills.execution import follow, hold, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
 
@@ -140,9 +140,8 @@ class Pick(Skill):
         if width < diameter - WIDTH_TOLERANCE:
             ctx.belief.detach()
             raise ExecutionError(f"pen '{prm.pen}' slipped out while lifting (width {width * 1e3:.1f} mm)")
-        grasps = dict(self.bb.get(keys.GRASPS) or {}) if self.bb.exists(keys.GRASPS) else {}
-        grasps[prm.pen] = {"grasp": g.index, "describe": g.describe(),
-                           "T_tcp_pen": [T_tcp_pen.position.tolist(), T_tcp_pen.quaternion.tolist()]}
-        self.bb.set(keys.GRASPS, grasps)
+        set_entry(self.bb, keys.GRASPS, prm.pen,
+                  {"grasp": g.index, "describe": g.describe(),
+                   "T_tcp_pen": [T_tcp_pen.position.tolist(), T_tcp_pen.quaternion.tolist()]})
         self.bb.set(keys.HELD_PEN, prm.pen)
         self.feedback_message = f"holding '{prm.pen}' with {g.describe()}"

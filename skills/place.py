@@ -13,7 +13,7 @@ from drawbot.geometry import Pose
 from drawbot.motion.planner import PlannedMotion
 from sim.panda import HOME_Q
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, set_entry
 from skills.execution import follow, hold, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
 
@@ -91,8 +91,6 @@ class PlacePen(Skill):
         yield from follow(ctx, retreat.trajectory, "retreat")
         yield from hold(ctx, 0.3)
         belief.set_q(retreat.q_goal)
-        placed = dict(self.bb.get(keys.PLACED)) if self.bb.exists(keys.PLACED) else {}
-        placed[prm.pen] = {"sim_time": ctx.robot.sim_time}
-        self.bb.set(keys.PLACED, placed)
+        set_entry(self.bb, keys.PLACED, prm.pen, {"sim_time": ctx.robot.sim_time})
         self.bb.set(keys.HELD_PEN, None)
         self.feedback_message = f"'{prm.pen}' back in its slot"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import py_trees
 
@@ -13,7 +12,7 @@ from drawbot.geometry import Pose
 from drawbot.planning.motion import MotionOptions
 from drawbot.planning.refine import refine_and_replan
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, read_table
 from skills.grasping import belief_chain, belief_checks
 
 
@@ -21,10 +20,6 @@ from skills.grasping import belief_chain, belief_checks
 class RefineReplanParams:
     pen: str
     tip_speed: float = quantity("speed", 0.02)
-
-
-def _table(bb: Any, key: str) -> dict[str, Any]:
-    return dict(bb.get(key)) if bb.exists(key) else {}
 
 
 @register_skill("RefineReplan", params=RefineReplanParams)
@@ -51,16 +46,16 @@ class RefineReplan(Skill):
 
     def run(self) -> SkillRun:
         ctx, pen = self.ctx, self.params.pen
-        choice = _table(self.bb, keys.GRASP_CHOICE).get(pen)
-        cands = _table(self.bb, keys.GRASP_CANDIDATES).get(pen)
+        choice = read_table(self.bb, keys.GRASP_CHOICE).get(pen)
+        cands = read_table(self.bb, keys.GRASP_CANDIDATES).get(pen)
         if choice is None or cands is None:
             raise PlanningFailed(f"no chosen grasp of pen '{pen}' to refine (run ReasonGrasps and NextGrasp)")
         verdict = cands["verdicts"][choice["grasp"]]
-        est = _table(self.bb, keys.IN_HAND).get(pen)
+        est = read_table(self.bb, keys.IN_HAND).get(pen)
         pos, quat = (est or choice)["T_tcp_pen"]
         T_tcp_pen = Pose(pos, quat)
         checks = belief_checks(ctx, pen)
-        table = _table(self.bb, keys.REFINE)
+        table = read_table(self.bb, keys.REFINE)
         yield
         try:
             with checks.restored():

@@ -12,7 +12,7 @@ from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PerceptionError
 from drawbot.geometry import Pose
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, set_entry
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
 
@@ -65,9 +65,7 @@ class ShowToCamera(Skill):
         radial = np.linalg.norm(local[:, :2], axis=1)
         near = (radial < prm.radius) & (local[:, 2] > -0.01) & (local[:, 2] < spec.length + 0.01)
         n = int(np.count_nonzero(near))
-        found = dict(self.bb.get(keys.INSPECTIONS)) if self.bb.exists(keys.INSPECTIONS) else {}
-        found[prm.pen] = {"points": n, "sim_time": ctx.robot.sim_time}
-        self.bb.set(keys.INSPECTIONS, found)
+        set_entry(self.bb, keys.INSPECTIONS, prm.pen, {"points": n, "sim_time": ctx.robot.sim_time})
         ctx.log_event("inspection", pen=prm.pen, points=n)
         if n < prm.min_points:
             raise PerceptionError(f"pen '{prm.pen}' not visible: {n} points within "

@@ -66,6 +66,12 @@ def test_circle_on_the_cylinder_is_inked_at_the_target_force() -> None:
         # Ink only where the tip pressed above the threshold.
         forces = np.array(session.plant.ink.traces["black"].force)
         assert len(forces) > 100 and forces.min() >= session.scene.plant.ink_threshold
+        # ... and the threshold really filters: steps where the tip touched lightly (during the
+        # approach and lift) left no ink.
+        threshold = session.scene.plant.ink_threshold
+        light = {round(t, 6) for t, pen, f in session.plant.ink.force_log if pen == "black" and 0.0 < f < threshold}
+        inked = {round(t, 6) for t in session.plant.ink.traces["black"].time}
+        assert light and not (light & inked)
 
 
 def test_a_target_displaced_after_perception_is_still_inked() -> None:
