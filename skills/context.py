@@ -6,11 +6,14 @@ the camera, and plan only in the belief world.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from drawbot.config.scene import SceneConfig
 from drawbot.motion.limits import JointLimits, panda_limits
+
+log = logging.getLogger("drawbot.events")
 
 if TYPE_CHECKING:
     from sim.belief import Belief
@@ -34,3 +37,5 @@ class SkillContext:
     def log_event(self, kind: str, **data: Any) -> None:
         """Record an event (grasp chosen or rejected, inspection, ...) for metrics and the report."""
         self.events.append({"kind": kind, "sim_time": self.robot.sim_time, **data})
+        log.info("t=%.2f s %s %s", self.robot.sim_time, kind,
+                 ", ".join(f"{k}={v}" for k, v in data.items() if k not in ("T_tcp_pen",)))

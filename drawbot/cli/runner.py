@@ -220,12 +220,14 @@ def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],
         chosen = [e for e in events if e["kind"] == "grasp_chosen" and e["pen"] == pen]
         rejected = [e for e in events if e["kind"] == "grasp_rejected" and e["pen"] == pen]
         seen = [e for e in events if e["kind"] == "inspection" and e["pen"] == pen]
+        in_hand = [e for e in events if e["kind"] == "in_hand_estimate" and e["pen"] == pen]
         rows.append({
             **row,
             "picks": len(chosen),
             "grasps": [e["grasp"] for e in chosen],
             "grasps_rejected": len(rejected),
             "inspection_points": seen[-1]["points"] if seen else None,
+            "in_hand_correction_mm": round(in_hand[-1]["tip_correction_mm"], 3) if in_hand else None,
             "grip_displacements": [{"axial_mm": g["axial_mm"], "tilt_deg": g["tilt_deg"]}
                                    for g in grips if g["pen"] == pen],
         })

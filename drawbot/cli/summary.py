@@ -12,12 +12,13 @@ def print_summary(metrics: dict[str, Any], out: Path) -> None:
 
     console = Console()
     table = Table(title=f"drawbot-exec: {metrics['tree']} (seed {metrics['seed']})")
-    for col in ("pen", "picks", "grasps", "rejected", "seen pts", "slot err mm", "tilt deg"):
+    for col in ("pen", "picks", "grasps", "rejected", "seen pts", "in-hand fix mm", "slot err mm", "tilt deg"):
         table.add_column(col, justify="right" if col != "pen" else "left")
     for row in metrics["pens"]:
         table.add_row(row["pen"], str(row["picks"]), ",".join(map(str, row["grasps"])) or "-",
                       str(row["grasps_rejected"]),
                       "-" if row["inspection_points"] is None else str(row["inspection_points"]),
+                      "-" if row.get("in_hand_correction_mm") is None else f"{row['in_hand_correction_mm']:.2f}",
                       f"{row['slot_pos_err_mm']:.2f}", f"{row['tilt_deg']:.2f}")
     console.print(table)
     if metrics.get("layers"):
