@@ -3,4 +3,4 @@
 Importing this package registers every skill.
 """
 
-from skills import detect, draw, grasping, inhand, mapstrokes, motion, pick, place, refine, show  # noqa: F401  (registration side effects)
+from skills import conditions, detect, draw, grasping, inhand, mapstrokes, motion, pick, place, refine, show  # noqa: F401  (registration side effects)

@@ -60,6 +60,9 @@ class Skill(py_trees.behaviour.Behaviour):
             self._run = None
             self.feedback_message = str(exc)
             log.info("%s failed: %s", self.name, exc)
+            if self._ctx is not None:
+                self._ctx.log_event("skill_failed", skill=self.name, pen=getattr(self.params, "pen", None),
+                                    reason=str(exc))
             return py_trees.common.Status.FAILURE
         return py_trees.common.Status.RUNNING
 

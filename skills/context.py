@@ -33,9 +33,15 @@ class SkillContext:
     limits: JointLimits = field(default_factory=lambda: panda_limits(0.3))
     seed: int = 0
     events: list[dict[str, Any]] = field(default_factory=list)
+    samples: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
 
     def log_event(self, kind: str, **data: Any) -> None:
         """Record an event (grasp chosen or rejected, inspection, ...) for metrics and the report."""
         self.events.append({"kind": kind, "sim_time": self.robot.sim_time, **data})
         log.info("t=%.2f s %s %s", self.robot.sim_time, kind,
                  ", ".join(f"{k}={v}" for k, v in data.items() if k not in ("T_tcp_pen",)))
+
+    def record_sample(self, series: str, **data: Any) -> None:
+        """Append one row to a sampled time series (drawing force and deviation, ...), written
+        to the run folder's ``samples.json`` for plots."""
+        self.samples.setdefault(series, []).append({"t": round(self.robot.sim_time, 4), **data})

@@ -35,6 +35,7 @@ import logging
 log = logging.getLogger(__name__)
 
 MAX_IK_RESIDUAL_M = 0.001
+SAMPLE_EVERY = 12  # plant steps between rows of the drawing series (20 Hz at 240 Hz)
 MAX_JOINT_STEP_RAD = 0.35  # between the roll check's samples (about 1/60 of the stroke)
 ROLLS_RAD = tuple(np.radians(a) for a in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180))
 
@@ -102,8 +103,9 @@ class _PoseTrack:
 class DrawWithImpedance(Skill):
     """Draw the held pen's strokes from ``/drawing`` under admittance control.
 
-    Reads ``/drawing`` (the pen's LayerPlan) and ``/draw_progress`` (where to resume);
-    writes ``/draw_progress`` (stroke, index, done, reason). RUNNING while drawing;
+    Reads ``/drawing`` (the pen's LayerPlan), ``/draw_progress`` (where to resume) and
+    ``/refine[pen]`` (the refined rolls and joint path of the chosen grasp; without it, the
+    roll with the most joint-limit margin is chosen per stroke); writes ``/draw_progress`` (stroke, index, done, reason). RUNNING while drawing;
     SUCCESS when every stroke is drawn; FAILURE with the reason and the index reached
     on force loss, excess force, TCP deviation or a force never reached — the index
     already points past the failed point, so a retry resumes there.
@@ -114,6 +116,8 @@ class DrawWithImpedance(Skill):
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.DRAWING, access=py_trees.common.Access.READ)
         self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
+        for key in (keys.REFINE, keys.GRASP_CHOICE):
+            self.bb.register_key(key, access=py_trees.common.Access.READ)
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -140,6 +144,19 @@ class DrawWithImpedance(Skill):
         progress.update(done=True, reason="")
         _store_progress(self.bb, prm.pen, progress)
         self.feedback_message = f"'{prm.pen}': {len(plan.strokes)} strokes drawn"
+
+    def _refined(self, si: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(rolls (N,), joint path (N, 7)) of stroke ``si`` from RefineReplan, when it refined
+        the grasp in the hand now; None otherwise."""
+        pen = self.params.pen
+        refine = read_table(self.bb, keys.REFINE).get(pen)
+        choice = read_table(self.bb, keys.GRASP_CHOICE).get(pen)
+        if not refine or not refine.get("ok") or choice is None or refine["grasp"] != choice["grasp"]:
+            return None
+        motion = refine["motion"]
+        if si >= len(motion.rolls):
+            return None
+        return np.asarray(motion.rolls[si], dtype=float), np.asarray(motion.q_strokes[si])
 
     def _choose_roll(self, stroke: StrokePlan, start: int, T_pen_tcp: Pose) -> tuple[np.ndarray, np.ndarray]:
         """The roll about the pen axis whose poses the arm tracks from ``start`` with the
@@ -178,7 +195,13 @@ class DrawWithImpedance(Skill):
         ctx, prm = self.ctx, self.params
         robot, belief = ctx.robot, ctx.belief
         T_pen_tcp = belief.attachment.T_tcp_pen.inverse()  # type: ignore[union-attr]
-        T_pens, q_first = self._choose_roll(stroke, start, T_pen_tcp)
+        refined = self._refined(si)
+        if refined is not None:  # RefineReplan solved this grasp's drawing: keep its rolls
+            rolls, q_path = refined
+            T_pens = stroke.poses.rolled(rolls)[start:]
+            q_first = belief.ik_local(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q_path[start])
+        else:
+            T_pens, q_first = self._choose_roll(stroke, start, T_pen_tcp)
         track = _PoseTrack(T_pens)
         T0 = track.at(0.0)
         axis0 = T0.R[:, 2]
@@ -240,12 +263,23 @@ class DrawWithImpedance(Skill):
                     self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
                                f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, start))
             robot.command_joints(q_cmd)
+            if steps % SAMPLE_EVERY == 0:
+                self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_pen_tcp, track)
             robot.step(1)
             steps += 1
             if steps % 240 == 0:
                 log.debug("%s stroke %d point %d: %.2f N, depth %.2f mm", phase, si, k, f, adm.depth * 1e3)
             if steps % ctx.steps_per_tick == 0:
                 yield
+
+    def _sample(self, si: int, k: int, phase: str, f: float, depth: float, T_nom: Pose, q_cmd: np.ndarray,
+                T_pen_tcp: Pose, track: _PoseTrack) -> None:
+        """One row of the drawing series: force, tip deviation and how far the pen has turned."""
+        turned = float(np.degrees(track.at(0.0).angle_to(T_nom)))
+        self.ctx.record_sample("draw", pen=self.params.pen, stroke=si, index=k, phase=phase,
+                               force_n=round(f, 3), depth_mm=round(depth * 1e3, 3),
+                               dev_mm=round(self._deviation(T_nom, q_cmd, T_pen_tcp) * 1e3, 4),
+                               turn_deg=round(turned, 2))
 
     def _check(self, si: int, k: int, f: float, low_since: float | None, T_nom: Pose, q_cmd: np.ndarray,
                T_pen_tcp: Pose, progress: dict[str, Any], t_contact: float, start: int) -> float | None:
@@ -262,18 +296,22 @@ class DrawWithImpedance(Skill):
                            (t_contact, start))
         else:
             low_since = None
-        # Deviation at the pen tip (the TCP that draws), measured through the encoders and
-        # the in-hand pose the belief holds, against the commanded one.
-        T_tcp_pen = T_pen_tcp.inverse()
-        tip_meas = (belief.fk(robot.joint_positions()) @ T_tcp_pen).position
-        tip_cmd = (belief.fk(q_cmd) @ T_tcp_pen).position
-        e = tip_meas - tip_cmd
-        n = T_nom.R[:, 2]
-        tangential = float(np.linalg.norm(e - n * float(e @ n)))
+        tangential = self._deviation(T_nom, q_cmd, T_pen_tcp)
         if tangential > prm.max_deviation:
             self._fail(si, k + 1, progress, f"TCP deviation {tangential * 1e3:.1f} mm at stroke {si} point {k}",
                        (t_contact, start))
         return low_since
+
+    def _deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_pen_tcp: Pose) -> float:
+        """Tangential deviation [m] of the pen tip (the TCP that draws), measured through the
+        encoders and the in-hand pose the belief holds, from the commanded one."""
+        belief = self.ctx.belief
+        T_tcp_pen = T_pen_tcp.inverse()
+        tip_meas = (belief.fk(self.ctx.robot.joint_positions()) @ T_tcp_pen).position
+        tip_cmd = (belief.fk(q_cmd) @ T_tcp_pen).position
+        e = tip_meas - tip_cmd
+        n = T_nom.R[:, 2]
+        return float(np.linalg.norm(e - n * float(e @ n)))
 
     def _log_contact(self, si: int, t0: float, start: int, k: int) -> None:
         self.ctx.log_event("contact", pen=self.params.pen, stroke=si, t_start=t0,
@@ -295,7 +333,9 @@ class DrawWithImpedance(Skill):
 class RecoverParams:
     pen: str
     lift: float = quantity("length", 0.015)
-    max_recoveries: int = 12
+    max_recoveries: int = 16  # in all, for this pen
+    max_repeats: int = 3  # errors in a row, each within ``repeat_window`` points of the last
+    repeat_window: int = 4
 
 
 @register_skill("RecoverError", params=RecoverParams)
@@ -303,8 +343,11 @@ class RecoverError(Skill):
     """After a drawing error: pause, lift the pen off the surface along its axis, count the
     recovery. Drawing then resumes at the point after the failed one (``/draw_progress``).
 
-    FAILURE when there is no error to recover from, or after ``max_recoveries`` (the
-    error is not recoverable here: re-estimate the in-hand pose or change the grasp).
+    FAILURE (after lifting) when the error is not recoverable by skipping a point:
+    ``max_repeats`` errors in a row, each within ``repeat_window`` points of the last (the
+    pen has moved in the hand, or the surface is not where it is believed) — the tree then
+    re-estimates the in-hand pose and re-plans, and drawing resumes at the index reached;
+    and after ``max_recoveries`` in all. FAILURE without moving when there is no error.
     """
 
     def __init__(self, name: str, params: RecoverParams) -> None:
@@ -329,8 +372,19 @@ class RecoverError(Skill):
         T_up = Pose(T_tcp.position + prm.lift * axis, T_tcp.quaternion)
         self.feedback_message = f"lifting after: {progress['reason']}"
         yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(prm.pen,)).trajectory, "lift off")
+        stroke, index = progress["stroke"], progress["index"] - 1
+        last = progress.get("last_error")
+        repeated = last is not None and last[0] == stroke and 0 <= index - last[1] <= prm.repeat_window
+        streak = progress.get("streak", 0) + 1 if repeated else 1
+        progress.update(last_error=(stroke, index), streak=streak)
+        if streak >= prm.max_repeats:
+            progress["streak"] = 0
+            _store_progress(self.bb, prm.pen, progress)
+            reason = (f"unrecoverable by skipping points: {streak} errors in a row up to stroke {stroke} "
+                      f"point {index} (last: {progress['reason']})")
+            ctx.log_event("unrecoverable", pen=prm.pen, stroke=stroke, index=index, reason=reason)
+            raise ExecutionError(reason)
         progress["recoveries"] += 1
         _store_progress(self.bb, prm.pen, progress)
-        ctx.log_event("recovery", pen=prm.pen, stroke=progress["stroke"], index=progress["index"] - 1,
-                      reason=progress["reason"])
+        ctx.log_event("recovery", pen=prm.pen, stroke=stroke, index=index, reason=progress["reason"])
         self.feedback_message = f"recovered ({progress['recoveries']}): resuming at point {progress['index']}"

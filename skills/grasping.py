@@ -149,7 +149,7 @@ class NextGrasp(Skill):
         choice[pen] = {"grasp": g.index, "describe": g.describe(),
                        "T_tcp_pen": [T.position.tolist(), T.quaternion.tolist()]}
         self.bb.set(keys.GRASP_CHOICE, choice)
-        self.ctx.log_event("grasp_chosen", pen=pen, grasp=g.index, describe=g.describe())
+        self.ctx.log_event("grasp_next", pen=pen, grasp=g.index, describe=g.describe(), left=len(left) - 1)
         self.feedback_message = f"'{pen}': {g.describe()} ({len(left) - 1} more left)"
         return
         yield  # pragma: no cover
@@ -165,7 +165,8 @@ class InvalidateGraspParams:
 class InvalidateGrasp(Skill):
     """Mark the chosen grasp of ``pen`` invalid so the next NextGrasp skips it.
 
-    Reads ``/grasp_choice[pen]`` and ``/refine[pen]`` (for the reason). Writes
+    Reads ``/grasp_choice[pen]`` and ``/refine[pen]``; the reason is the refine failure of
+    this grasp, else the last skill that failed with ``pen`` since the grasp was chosen. Writes
     ``/invalid_grasps[pen][index]`` = reason and clears ``/grasp_choice[pen]``. SUCCESS;
     FAILURE when no grasp is chosen.
     """
@@ -177,6 +178,14 @@ class InvalidateGrasp(Skill):
         self.bb.register_key(keys.INVALID_GRASPS, access=py_trees.common.Access.WRITE)
         self.bb.register_key(keys.REFINE, access=py_trees.common.Access.READ)
 
+    def _last_failure(self, pen: str, grasp: int) -> str:
+        """The last skill failure with ``pen`` since ``grasp`` was chosen, as "skill: reason"."""
+        events = self.ctx.events
+        since = max((i for i, e in enumerate(events) if e["kind"] == "grasp_next" and e.get("pen") == pen
+                     and e.get("grasp") == grasp), default=-1)
+        fails = [e for e in events[since + 1:] if e["kind"] == "skill_failed" and e.get("pen") == pen]
+        return f"{fails[-1]['skill']}: {fails[-1]['reason']}" if fails else ""
+
     def run(self) -> SkillRun:
         pen = self.params.pen
         choice = read_table(self.bb, keys.GRASP_CHOICE)
@@ -184,7 +193,11 @@ class InvalidateGrasp(Skill):
             raise PlanningFailed(f"no grasp of pen '{pen}' is chosen, nothing to invalidate")
         index = int(choice.pop(pen)["grasp"])
         refine = read_table(self.bb, keys.REFINE).get(pen, {})
-        reason = self.params.reason or refine.get("reason") or "invalidated by the tree"
+        if refine.get("grasp") == index and not refine.get("ok", True):
+            why = refine.get("reason", "")
+        else:
+            why = self._last_failure(pen, index)
+        reason = self.params.reason or why or "the attempt with it failed (see the run log)"
         invalid = read_table(self.bb, keys.INVALID_GRASPS)
         invalid[pen] = {**invalid.get(pen, {}), index: reason}
         self.bb.set(keys.INVALID_GRASPS, invalid)

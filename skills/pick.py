@@ -9,10 +9,11 @@ import py_trees
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.grasping.store import grasp_opening_m, pen_grasps
 from drawbot.grasps import Grasp, rank_grasps_for_pick, small_grasp_set
 from drawbot.motion.planner import PlannedMotion
 from skills import keys
-from skills.base import Skill, SkillRun, set_entry
+from skills.base import Skill, SkillRun, read_table, set_entry
 from skills.execution import follow, hold, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
 
@@ -23,7 +24,8 @@ WIDTH_TOLERANCE = 0.004  # [m] finger gap vs the barrel diameter that still coun
 @dataclass(frozen=True)
 class PickParams:
     pen: str
-    grasp: int = -1  # index into the grasp set; -1 picks the first feasible, best ranked
+    grasp: int = -1  # index into the small grasp set; -1: the chosen grasp, else the best feasible
+    use_choice: bool = True  # take /grasp_choice[pen] (NextGrasp) when there is one
     approach: float = quantity("length", 0.08)
     lift: float = quantity("length", 0.10)
     clearance: float = quantity("length", 0.008)  # per side, when opening before the approach
@@ -43,7 +45,8 @@ class Pick(Skill):
     """Pick ``pen`` from where the belief has it: transfer to a pre-grasp, approach along
     the TCP axis, close with a force limit, lift.
 
-    Reads the belief's pen estimate. Writes ``/held_pen`` and ``/grasps[pen]`` (the grasp
+    Reads the belief's pen estimate and ``/grasp_choice[pen]`` (the grasp NextGrasp chose
+    from the annotated set; without one, the best feasible grasp of a small set). Writes ``/held_pen`` and ``/grasps[pen]`` (the grasp
     index and the assumed T_tcp_pen) and attaches the pen in the belief at the assumed
     grasp. RUNNING while moving; FAILURE when no grasp of the set is feasible (the reason
     for each rejected grasp is logged as an event), or when the gripper closes on nothing.
@@ -54,6 +57,7 @@ class Pick(Skill):
         self.bb = self.attach_blackboard_client(name=name)
         for key in (keys.HELD_PEN, keys.GRASPS, keys.CURRENT_PEN):
             self.bb.register_key(key, access=py_trees.common.Access.WRITE)
+        self.bb.register_key(keys.GRASP_CHOICE, access=py_trees.common.Access.READ)
 
     def plan(self) -> PickPlan:
         ctx, prm = self.ctx, self.params
@@ -63,7 +67,10 @@ class Pick(Skill):
         spec = belief.pen_specs[prm.pen]
         T_world_pen = belief.pen_estimates[prm.pen]
         grasps = small_grasp_set(spec)
-        if prm.grasp >= 0:
+        choice = read_table(self.bb, keys.GRASP_CHOICE).get(prm.pen) if prm.use_choice else None
+        if prm.grasp < 0 and choice is not None:
+            candidates = [pen_grasps(spec)[int(choice["grasp"])]]
+        elif prm.grasp >= 0:
             if prm.grasp >= len(grasps):
                 raise PlanningFailed(f"grasp {prm.grasp} does not exist (the set has {len(grasps)})")
             candidates = [grasps[prm.grasp]]
@@ -119,7 +126,7 @@ class Pick(Skill):
         ctx.robot.gripper_close()
         yield from wait_gripper(ctx)
         width = ctx.robot.gripper_width()
-        diameter = 2 * spec.barrel_radius
+        diameter = 2 * grasp_opening_m(spec, g)
         if width < diameter - WIDTH_TOLERANCE:
             raise ExecutionError(f"gripper closed on nothing (width {width * 1e3:.1f} mm, the barrel is "
                                  f"{diameter * 1e3:.0f} mm) picking '{prm.pen}'")

@@ -92,5 +92,6 @@ class PlacePen(Skill):
         yield from hold(ctx, 0.3)
         belief.set_q(retreat.q_goal)
         set_entry(self.bb, keys.PLACED, prm.pen, {"sim_time": ctx.robot.sim_time})
+        ctx.log_event("placed", pen=prm.pen)
         self.bb.set(keys.HELD_PEN, None)
         self.feedback_message = f"'{prm.pen}' back in its slot"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from dataclasses import dataclass
@@ -61,11 +62,17 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         progress = _Progress(live)
         stop_reason = ""
         tick = 0
+        seen_events = 0
         try:
             while True:
                 tick += 1
                 tree.tick()
                 recorder.record(tick)
+                for event in ctx.events[seen_events:]:
+                    if event["kind"] == "placed" and _blackboard(keys.DRAWING):
+                        images += _render_views(session.plant.client, out, f"after_{event['pen']}",
+                                                _ink(session.plant), _target_views(session.plant), base=False)
+                seen_events = len(ctx.events)
                 pen = bb.get(keys.CURRENT_PEN) if bb.exists(keys.CURRENT_PEN) else None
                 progress.update(tick, session.robot.sim_time, _tip_name(tree), pen, root.tip())
                 if root.status in (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE):
@@ -85,12 +92,13 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         status = root.status.name if not stop_reason else "TIMEOUT"
         plans = _blackboard(keys.DRAWING) or {}
         layers = _layer_rows(session.plant, plans, ctx.events)
-        ink = [(session.plant.ink.world_points(pen), tuple(session.plant.pen_specs[pen].colour[:3]))
-               for pen in session.plant.pens]
+        ink = _ink(session.plant)
         images += _render_views(session.plant.client, out, "final", ink,
                                  _target_views(session.plant) if plans else None)
         if plans:
             session.plant.ink.export(out)
+        if ctx.samples:
+            (out / "samples.json").write_text(json.dumps(ctx.samples))
         wall = time.perf_counter() - wall0
         placement = pen_placement(session.plant)
         checks = _pen_checks(placement, ctx.events) + _layer_checks(layers)
@@ -118,6 +126,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "events": ctx.events,
+            "samples": "samples.json" if ctx.samples else None,
             "images": images,
         }
         log.info("finished: %s in %.1f s sim, %.1f s wall", status, session.robot.sim_time, wall)
@@ -136,12 +145,16 @@ def _target_views(plant: Any) -> dict[str, tuple[tuple[float, ...], tuple[float,
     return views
 
 
+def _ink(plant: Any) -> list[Any]:
+    return [(plant.ink.world_points(pen), tuple(plant.pen_specs[pen].colour[:3])) for pen in plant.pens]
+
+
 def _render_views(client: int, out: Path, stem: str, ink: list[Any] | None = None,
-                  extra: dict[str, Any] | None = None) -> list[str]:
+                  extra: dict[str, Any] | None = None, base: bool = True) -> list[str]:
     from sim.render import render_image
 
     names = []
-    for view, (eye, target) in {**VIEWS, **(extra or {})}.items():
+    for view, (eye, target) in {**(VIEWS if base else {}), **(extra or {})}.items():
         name = f"{stem}_{view}.png"
         render_image(client, out / name, eye, target, ink=ink)
         names.append(name)

@@ -63,7 +63,7 @@ class ReasoningOptions:
     global_iterations: int = 50
     track_iterations: int = 12
     n_roll_candidates: int = 12  # base rolls about the pen axis considered per stroke
-    n_base_rolls: int = 3  # of which this many, least hand turn first, are tried
+    n_base_rolls: int = 12  # of which this many, least hand turn first, are tried
     touch_m: float = 0.002  # the held pen may touch the drawn-on target this deep (tip contact)
 
 

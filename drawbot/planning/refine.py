@@ -39,6 +39,7 @@ class DrawingMotion:
     q_strokes: tuple[np.ndarray, ...]
     max_joint_change_rad: float  # the largest change of a drawing solution by the refinement
     planning_time_s: float
+    rolls: tuple[np.ndarray, ...] = ()  # per stroke (N,): the pen's roll at each drawing pose
 
     @property
     def duration_s(self) -> float:
@@ -53,38 +54,65 @@ def _rz(roll: np.ndarray) -> np.ndarray:
     return R
 
 
+#: Roll offsets [rad] about the pen axis tried, in order, when a stroke's planned rolls do not fit
+#: the corrected grasp (the hand may then graze the table or the target).
+ROLL_OFFSETS_RAD = tuple(np.radians(a) for a in (0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0))
+
+
+def _refine_stroke(chain: SerialChain, checks: SceneChecks, seq: object, q_old: np.ndarray, rolls: np.ndarray,
+                   T_pen_tcp: np.ndarray, T_tcp_pen: Pose, label: str, max_joint_step_rad: float,
+                   touch_m: float) -> np.ndarray:
+    N = len(seq)  # type: ignore[arg-type]
+    goals = seq.T_world_pen @ _rz(rolls) @ T_pen_tcp  # type: ignore[attr-defined]
+    res = solve_ik(chain, goals, q_old, iterations=40, max_step_rad=0.1)
+    bad = np.flatnonzero(~res.converged)
+    if len(bad):
+        k = int(bad[0])
+        raise PlanningFailed(f"refine: {label}no IK at drawing pose {k + 1} of {N} with the corrected "
+                             f"grasp (nearest miss {res.err_m[k] * 1e3:.1f} mm)")
+    jumps = np.max(np.abs(np.diff(res.q, axis=0)), axis=1) if N > 1 else np.zeros(0)
+    if len(jumps) and jumps.max() > max_joint_step_rad:
+        k = int(np.argmax(jumps > max_joint_step_rad)) + 1
+        raise PlanningFailed(f"refine: {label}joint jump of {jumps[k - 1]:.2f} rad at drawing pose "
+                             f"{k + 1} of {N} with the corrected grasp (IK branch flip)")
+    for k in range(N):
+        if not checks.holding_ok(res.q[k], T_tcp_pen, goals[k], touch_m=touch_m):
+            why = checks.holding(res.q[k], T_tcp_pen, touch_m=touch_m) or "collision"
+            raise PlanningFailed(f"refine: {label}collision at drawing pose {k + 1} of {N} with the "
+                                 f"corrected grasp ({why})")
+    return res.q
+
+
 def refine_strokes(chain: SerialChain, checks: SceneChecks, problem: ReasoningProblem, verdict: GraspVerdict,
                    T_tcp_pen: Pose, *, max_joint_step_rad: float = 0.2, touch_m: float = 0.002
-                   ) -> tuple[np.ndarray, ...]:
-    """The drawing IK re-solved for the corrected grasp ``T_tcp_pen``; PlanningFailed naming the
-    first pose without a solution, with a joint jump, or in collision."""
+                   ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """The drawing IK re-solved for the corrected grasp ``T_tcp_pen``: (joint paths, rolls) per
+    stroke. The planned rolls first; when they no longer fit, the whole stroke turned about the
+    pen axis by the offsets of :data:`ROLL_OFFSETS_RAD`. PlanningFailed naming the first pose
+    without a solution, with a joint jump, or in collision at the planned rolls."""
     if not verdict.common or len(verdict.q_strokes) != len(problem.strokes):
         raise PlanningFailed(f"{verdict.describe()}: no drawing solution to refine")
     T_pen_tcp = T_tcp_pen.inverse().matrix()
-    out = []
+    paths, out_rolls = [], []
     n_strokes = len(problem.strokes)
     for s, (seq, q_old, rolls) in enumerate(zip(problem.strokes, verdict.q_strokes, verdict.rolls, strict=True)):
         label = f"stroke {s + 1} of {n_strokes}: " if n_strokes > 1 else ""
-        N = len(seq)
-        goals = seq.T_world_pen @ _rz(rolls) @ T_pen_tcp
-        res = solve_ik(chain, goals, q_old, iterations=40, max_step_rad=0.1)
-        bad = np.flatnonzero(~res.converged)
-        if len(bad):
-            k = int(bad[0])
-            raise PlanningFailed(f"refine: {label}no IK at drawing pose {k + 1} of {N} with the corrected "
-                                 f"grasp (nearest miss {res.err_m[k] * 1e3:.1f} mm)")
-        jumps = np.max(np.abs(np.diff(res.q, axis=0)), axis=1) if N > 1 else np.zeros(0)
-        if len(jumps) and jumps.max() > max_joint_step_rad:
-            k = int(np.argmax(jumps > max_joint_step_rad)) + 1
-            raise PlanningFailed(f"refine: {label}joint jump of {jumps[k - 1]:.2f} rad at drawing pose "
-                                 f"{k + 1} of {N} with the corrected grasp (IK branch flip)")
-        for k in range(N):
-            if not checks.holding_ok(res.q[k], T_tcp_pen, goals[k], touch_m=touch_m):
-                why = checks.holding(res.q[k], T_tcp_pen, touch_m=touch_m) or "collision"
-                raise PlanningFailed(f"refine: {label}collision at drawing pose {k + 1} of {N} with the "
-                                     f"corrected grasp ({why})")
-        out.append(res.q)
-    return tuple(out)
+        first: PlanningFailed | None = None
+        for offset in ROLL_OFFSETS_RAD:
+            try:
+                q = _refine_stroke(chain, checks, seq, q_old, rolls + offset, T_pen_tcp, T_tcp_pen, label,
+                                   max_joint_step_rad, touch_m)
+            except PlanningFailed as exc:
+                first = first or exc
+                continue
+            paths.append(q)
+            out_rolls.append(rolls + offset)
+            break
+        else:
+            assert first is not None
+            raise PlanningFailed(f"{first.reason} (and with the pen turned up to "
+                                 f"{np.degrees(max(ROLL_OFFSETS_RAD)):.0f} deg either way)")
+    return tuple(paths), tuple(out_rolls)
 
 
 def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: ReasoningProblem,
@@ -92,7 +120,7 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
                       options: MotionOptions = MotionOptions()) -> DrawingMotion:
     """Refine the strokes for ``T_tcp_pen``, then plan from ``q_now`` through all of them."""
     t0 = time.perf_counter()
-    q_strokes = refine_strokes(chain, checks, problem, verdict, T_tcp_pen, touch_m=options.touch_m)
+    q_strokes, roll_list = refine_strokes(chain, checks, problem, verdict, T_tcp_pen, touch_m=options.touch_m)
     change = max(float(np.max(np.abs(a - b))) for a, b in zip(q_strokes, verdict.q_strokes, strict=True))
     held = _Checker(checks, T_tcp_pen)
     touch = _Checker(checks, T_tcp_pen, options.touch_m)
@@ -101,7 +129,7 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
     segs: list[MotionSegment] = []
     prev = np.asarray(q_now, dtype=float)
     g = verdict.grasp.index
-    for s, (seq, q_path, rolls) in enumerate(zip(problem.strokes, q_strokes, verdict.rolls, strict=True), start=1):
+    for s, (seq, q_path, rolls) in enumerate(zip(problem.strokes, q_strokes, roll_list, strict=True), start=1):
         T_hover = offset_along_axis(seq.T_world_pen[0], problem.hover_m) @ _rz(rolls[:1])[0] @ T_pen_tcp
         try:
             q_hover = ik(Pose.from_matrix(T_hover), q_path[0])
@@ -127,4 +155,4 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
         except PlanningFailed as exc:
             raise PlanningFailed(f"replan: grasp {g}: stroke {s}: {exc.reason}") from exc
         prev = m.q_goal
-    return DrawingMotion(g, tuple(segs), q_strokes, change, time.perf_counter() - t0)
+    return DrawingMotion(g, tuple(segs), q_strokes, change, time.perf_counter() - t0, roll_list)

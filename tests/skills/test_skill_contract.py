@@ -33,6 +33,7 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
     "NextGrasp": ({"pen": "red"}, "no grasp candidates for pen 'red'"),
     "InvalidateGrasp": ({"pen": "red"}, "no grasp of pen 'red' is chosen"),
     "RefineReplan": ({"pen": "red"}, "no chosen grasp of pen 'red'"),
+    "HoldingPen": ({"pen": "red"}, "holding no pen"),
 }
 
 

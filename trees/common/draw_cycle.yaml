@@ -1,38 +1,95 @@
-# One pen's part of a drawing job: pick, estimate how it sits in the hand,
-# draw its strokes (recovering from errors), put it back.
+# One pen's part of a drawing job: the paper's loop over grasp candidates.
+#
+# Reason which annotated grasps work at the pick, an inspection pose and every
+# drawing pose; then try them in turn: pick with the next grasp, estimate how
+# the pen really sits in the hand, refine the drawing for it and re-plan, draw
+# under impedance control (skipping a point on an error, re-estimating the pen
+# in the hand when skipping does not help), put the pen back. When refine/replan
+# has no solution or drawing fails beyond recovery, the grasp is invalidated,
+# the pen is put back if it is held, and the next candidate is tried; drawing
+# resumes where it stopped, never from the start of a stroke.
 subtrees:
   draw_cycle:
     params:
       pen: null            # required
       force: 3N
       speed: 20mm/s
+      grasps: 4            # grasp candidates to try before giving up on the pen
     root:
       sequence:
         name: "${pen} pen"
         memory: true
         children:
+          - ReasonGrasps: {pen: $pen}
           - retry:
-              name: "pick ${pen} (2 tries)"
-              num_failures: 2
+              name: "grasp candidates of ${pen} (up to ${grasps})"
+              num_failures: $grasps
               child:
-                Pick: {pen: $pen}
-          - selector:
-              name: "in-hand estimate (two poses)"
-              memory: true
-              children:
-                - InHandEstimate: {pen: $pen, pose: 0}
-                - InHandEstimate: {pen: $pen, pose: 1}
-          - retry:
-              name: "draw ${pen} (recover up to 8 times)"
-              num_failures: 8
-              child:
-                selector:
-                  name: draw or recover
+                sequence:
+                  name: "next grasp of ${pen}"
                   memory: true
                   children:
-                    - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed}
-                    - success_is_failure:
-                        name: recover, then retry
-                        child: {RecoverError: {pen: $pen}}
-          - MoveToJoints: {name: "clear of the target"}
-          - PlacePen: {pen: $pen}
+                    - NextGrasp: {pen: $pen}
+                    - selector:
+                        name: "draw with it, or invalidate it"
+                        memory: true
+                        children:
+                          - sequence:
+                              name: "draw ${pen} with this grasp"
+                              memory: true
+                              children:
+                                - retry:
+                                    name: "pick ${pen} (2 tries)"
+                                    num_failures: 2
+                                    child:
+                                      Pick: {pen: $pen}
+                                - selector:
+                                    name: "in-hand estimate (two poses)"
+                                    memory: true
+                                    children:
+                                      - InHandEstimate: {pen: $pen, pose: 0}
+                                      - InHandEstimate: {pen: $pen, pose: 1}
+                                - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                - retry:
+                                    name: "draw ${pen} (recover up to 12 times)"
+                                    num_failures: 12
+                                    child:
+                                      selector:
+                                        name: draw, recover or re-estimate
+                                        memory: true
+                                        children:
+                                          - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed}
+                                          - success_is_failure:
+                                              name: "recover: lift, skip the point, retry"
+                                              child: {RecoverError: {pen: $pen}}
+                                          - success_is_failure:
+                                              name: "re-estimate in the hand, then resume"
+                                              child:
+                                                sequence:
+                                                  name: re-estimate and refine
+                                                  memory: true
+                                                  children:
+                                                    - InHandEstimate: {pen: $pen, pose: 0}
+                                                    - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                - MoveToJoints: {name: "clear of the target"}
+                                - PlacePen: {pen: $pen}
+                          - success_is_failure:
+                              name: "invalidate the grasp, try the next"
+                              child:
+                                sequence:
+                                  name: "invalidate ${pen}'s grasp, put it back"
+                                  memory: true
+                                  children:
+                                    - InvalidateGrasp: {pen: $pen}
+                                    - selector:
+                                        name: "put ${pen} back if held"
+                                        memory: true
+                                        children:
+                                          - inverter:
+                                              child: {HoldingPen: {pen: $pen}}
+                                          - sequence:
+                                              name: "put ${pen} back"
+                                              memory: true
+                                              children:
+                                                - MoveToJoints: {name: "clear of the target"}
+                                                - PlacePen: {pen: $pen}
