@@ -78,3 +78,47 @@ def test_a_drawing_out_of_reach_fails_with_the_nearest_miss(session: Session) ->
     assert all(h["reason"] == Status.RUNNING for h in history[:-1])
     assert "no grasp reaches the" in reason.feedback_message and "nearest miss" in reason.feedback_message
     assert isinstance(plan, LayerPlan)
+
+
+def test_the_invalidate_loop_tries_the_next_grasp_and_keeps_the_reason(session: Session) -> None:
+    """draw_cycle's shape with scripted leaves for pick and drawing: the first attempt fails,
+    its grasp is invalidated with the failing skill's reason, the pen is not held so nothing
+    is put back, and the next candidate is drawn with."""
+    from skills.conditions import HoldingPen, HoldingPenParams
+
+    put(keys.DRAWING, circle_plan(session))
+    ctx = context(session)
+    reason = ReasonGrasps("reason", ReasonGraspsParams(pen="red", stop_after=2))
+    attempts = {"n": 0}
+
+    class Attempt(py_trees.behaviour.Behaviour):
+        """Fails the first time (logging a skill failure, as Pick would), succeeds the second."""
+
+        def update(self) -> Status:
+            attempts["n"] += 1
+            if attempts["n"] == 1:
+                ctx.log_event("skill_failed", skill="pick red", pen="red", reason="fingers blocked at 9.0 mm")
+                return Status.FAILURE
+            return Status.SUCCESS
+
+    put_back = Scripted("put back", [Status.SUCCESS])
+    loop = py_trees.decorators.Retry("grasp candidates", py_trees.composites.Sequence("next", memory=True, children=[
+        NextGrasp("next grasp", GraspParams(pen="red")),
+        py_trees.composites.Selector("draw or invalidate", memory=True, children=[
+            Attempt("attempt"),
+            py_trees.decorators.SuccessIsFailure("invalidate, try the next", py_trees.composites.Sequence(
+                "invalidate", memory=True, children=[
+                    InvalidateGrasp("invalidate grasp", InvalidateGraspParams(pen="red")),
+                    py_trees.composites.Selector("back if held", memory=True, children=[
+                        py_trees.decorators.Inverter("not held", HoldingPen("holding", HoldingPenParams(pen="red"))),
+                        put_back])]))])]), num_failures=3)
+    root = py_trees.composites.Sequence("seq", memory=True, children=[reason, loop])
+    history = tick_tree(root, ctx)
+    assert history[-1]["seq"] == Status.SUCCESS and attempts["n"] == 2
+    assert put_back.ticks == 0  # the pen was not in the hand: nothing to put back
+    assert any(h["holding"] == Status.FAILURE for h in history)
+    c0, c1 = blackboard(keys.GRASP_CANDIDATES)["red"]["common"][:2]  # type: ignore[index]
+    assert blackboard(keys.INVALID_GRASPS) == {"red": {c0: "pick red: fingers blocked at 9.0 mm"}}
+    assert blackboard(keys.GRASP_CHOICE)["red"]["grasp"] == c1  # type: ignore[index]
+    kinds = [e["kind"] for e in ctx.events if e["kind"].startswith("grasp_") and e["kind"] != "grasp_rejected"]
+    assert kinds == ["grasp_next", "grasp_invalidated", "grasp_next"]
