@@ -6,6 +6,7 @@ frame. Quaternions are (x, y, z, w), the order pybullet and scipy use.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,10 +15,12 @@ from scipy.spatial.transform import Rotation
 
 
 def _vec(value: npt.ArrayLike, n: int, what: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float).reshape(-1)
+    arr = np.array(value, dtype=float)  # a copy: the pose's arrays are made read-only
     if arr.shape != (n,):
-        raise ValueError(f"{what} must have shape ({n},), got {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
+        arr = arr.reshape(-1)
+        if arr.shape != (n,):
+            raise ValueError(f"{what} must have shape ({n},), got {np.shape(value)}")
+    if not math.isfinite(float(arr.sum())):  # nan or inf anywhere makes the sum non-finite
         raise ValueError(f"{what} must be finite, got {arr}")
     return arr
 
@@ -33,10 +36,11 @@ class Pose:
                  quaternion: npt.ArrayLike = (0.0, 0.0, 0.0, 1.0)) -> None:
         p = _vec(position, 3, "position")
         q = _vec(quaternion, 4, "quaternion")
-        norm = float(np.linalg.norm(q))
+        norm = math.sqrt(float(q @ q))
         if norm < 1e-9:
             raise ValueError("quaternion must be non-zero")
-        q = q / norm
+        if abs(norm - 1.0) > 1e-15:
+            q /= norm
         p.setflags(write=False)
         q.setflags(write=False)
         object.__setattr__(self, "position", p)
@@ -52,7 +56,7 @@ class Pose:
         M = np.asarray(T, dtype=float)
         if M.shape != (4, 4):
             raise ValueError(f"T must have shape (4, 4), got {M.shape}")
-        return Pose(M[:3, 3], Rotation.from_matrix(M[:3, :3]).as_quat())
+        return Pose(M[:3, 3], _matrix_to_quat(M[:3, :3]))
 
     @staticmethod
     def from_rotation(position: npt.ArrayLike, rotation: Rotation) -> Pose:
@@ -65,7 +69,7 @@ class Pose:
     @property
     def R(self) -> np.ndarray:
         """(3, 3) rotation matrix."""
-        return self.rotation.as_matrix()
+        return _quat_to_matrix(self.quaternion)
 
     def matrix(self) -> np.ndarray:
         """(4, 4) homogeneous matrix."""
@@ -75,26 +79,26 @@ class Pose:
         return T
 
     def inverse(self) -> Pose:
-        r_inv = self.rotation.inv()
-        return Pose(-r_inv.apply(np.array(self.position)), r_inv.as_quat())
+        x, y, z, w = self.quaternion
+        q_inv = np.array([-x, -y, -z, w])
+        return Pose(-(_quat_to_matrix(q_inv) @ self.position), q_inv)
 
     def __matmul__(self, other: Pose) -> Pose:
         """Composition: ``T_a_b @ T_b_c -> T_a_c``."""
-        r = self.rotation
-        # scipy's Rotation.apply rejects read-only arrays: pass a copy.
-        return Pose(self.position + r.apply(np.array(other.position)),
-                    (r * other.rotation).as_quat())
+        return Pose(self.position + self.R @ other.position, _quat_mul(self.quaternion, other.quaternion))
 
     def apply(self, points: npt.ArrayLike) -> np.ndarray:
         """Map points (3,) or (N, 3) from the child frame to the parent frame."""
         pts = np.array(points, dtype=float)
         if pts.shape[-1] != 3:
             raise ValueError(f"points must have shape (3,) or (N, 3), got {pts.shape}")
-        return self.rotation.apply(pts) + self.position
+        return pts @ self.R.T + self.position
 
     def angle_to(self, other: Pose) -> float:
         """Rotation angle [rad] between the two orientations."""
-        return float((self.rotation.inv() * other.rotation).magnitude())
+        x, y, z, w = self.quaternion.tolist()
+        rx, ry, rz, rw = _quat_mul(np.array([-x, -y, -z, w]), other.quaternion).tolist()
+        return 2.0 * math.atan2(math.sqrt(rx * rx + ry * ry + rz * rz), abs(rw))
 
     def distance_to(self, other: Pose) -> float:
         """Translation distance [m] between the two origins."""
@@ -108,3 +112,43 @@ class Pose:
         p = np.array2string(self.position, precision=4)
         q = np.array2string(self.quaternion, precision=4)
         return f"Pose(position={p}, quaternion={q})"
+
+
+# Quaternion helpers (x, y, z, w), plain numpy: scipy's Rotation costs tens of microseconds
+# per call, and single poses are composed in every control step.
+
+def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q.tolist()
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` (rotate by b, then by a)."""
+    ax, ay, az, aw = a.tolist()
+    bx, by, bz, bw = b.tolist()
+    return np.array([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz])
+
+
+def _matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """Quaternion of a rotation matrix (Shepperd's method); the nearest rotation for a
+    slightly non-orthogonal one is left to the normalisation in ``Pose``."""
+    m = np.asarray(R, dtype=float)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0.0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    return np.array(q)
