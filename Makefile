@@ -4,8 +4,9 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 # Debian packages: libusb for Open3D's wheel, graphviz for SVG tree snapshots,
-# EGL/Mesa for PyBullet's hardware-free EGL renderer (the camera).
-DEB_PACKAGES := libusb-1.0-0 graphviz libegl1 libegl-mesa0 libgl1-mesa-dri
+# EGL/Mesa for PyBullet's hardware-free EGL renderer (the camera), Chromium and
+# DejaVu fonts to check report.html headless (tests/report).
+DEB_PACKAGES := libusb-1.0-0 graphviz libegl1 libegl-mesa0 libgl1-mesa-dri chromium fonts-dejavu-core
 TREE ?= trees/multi_pen.yaml
 
 .PHONY: run test lint deps venv clean check-trees

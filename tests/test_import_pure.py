@@ -8,7 +8,7 @@ import sys
 sys.modules["pybullet"] = None
 sys.modules["pybullet_data"] = None
 import drawbot
-import drawbot.bt.loader, drawbot.bt.snapshots, drawbot.bt.render
+import drawbot.bt.loader, drawbot.bt.snapshots, drawbot.bt.render, drawbot.report
 import drawbot.config.scene, drawbot.config.run
 import drawbot.motion.planner, drawbot.motion.timing, drawbot.grasps, drawbot.pen_model
 assert "drawbot.cli.exec" not in sys.modules, "import drawbot must not load the CLI"

@@ -19,7 +19,9 @@ SUBCOMMANDS: dict[str, str] = {
     "planning": "drawbot.bench.planning",
     "perception": "drawbot.bench.perception",
     "sweep": "drawbot.bench.sweep",
+    "report": "drawbot.cli.report_check",
 }
+HELP = {"report": "(re)write a run folder's report.html"}
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
@@ -29,7 +31,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     parsers = {}
     for name in SUBCOMMANDS:
-        parsers[name] = sub.add_parser(name, help=f"the {name} benchmark")
+        parsers[name] = sub.add_parser(name, help=HELP.get(name, f"the {name} benchmark"))
     return parser, parsers
 
 

@@ -113,14 +113,29 @@ def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
     except Exception as exc:  # an internal error: one line here, the traceback in run.log
         log.error("internal error:\n%s", traceback.format_exc())
         return _fail(f"internal error: {type(exc).__name__}: {exc} (traceback in {out / 'run.log'})", 1)
+    else:
+        (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
+        report = _write_report(out)
     finally:
         logging.getLogger().removeHandler(handler)
         handler.close()
-    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
     from drawbot.cli.summary import print_summary
 
-    print_summary(result.metrics, out)
+    print_summary(result.metrics, out, report)
     return 0 if result.metrics["success"] else 1
+
+
+def _write_report(out: Path) -> Path | None:
+    """Write ``out/report.html``; a failure is logged (traceback in run.log) and never changes the exit status."""
+    try:
+        from drawbot.report import write_report
+
+        return write_report(out)
+    except Exception as exc:  # noqa: BLE001 -- the run's result stands without its report
+        log.error("report.html not written:\n%s", traceback.format_exc())
+        print(f"drawbot-exec: report.html not written: {type(exc).__name__}: {exc} (see {out / 'run.log'})",
+              file=sys.stderr)
+        return None
 
 
 if __name__ == "__main__":

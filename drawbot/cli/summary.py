@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 
-def print_summary(metrics: dict[str, Any], out: Path) -> None:
+def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -41,5 +41,9 @@ def print_summary(metrics: dict[str, Any], out: Path) -> None:
     bad = [c for c in metrics.get("checks", []) if not c["ok"]]
     console.print(f"checks: {len(metrics.get('checks', [])) - len(bad)}/{len(metrics.get('checks', []))} passed"
                   + ("" if metrics.get("drawing") else "  (this tree draws nothing)"))
+    if metrics.get("drawing_realtime_factor"):
+        console.print(f"plant while drawing: {metrics['drawing_realtime_factor']:.1f}x real time")
     if metrics.get("failure_reason"):
         console.print(f"reason: {metrics['failure_reason']}")
+    if report is not None:
+        console.print(f"report: {report}")

@@ -99,7 +99,7 @@ def test_pick_place_end_to_end(tmp_path: Path) -> None:
     out = exec_("trees/pick_place.yaml", "--out", str(run), "--quiet", "--seed", "1")
     assert out.returncode == 0, out.stdout + out.stderr
     for name in ("snapshots.txt", "timeline.json", "metrics.json", "run.log", "final_front.png",
-                 "final_side.png"):
+                 "final_side.png", "report.html"):
         assert (run / name).is_file(), name
     svgs = list((run / "snapshots").glob("*.svg"))
     timeline = json.loads((run / "timeline.json").read_text())
