@@ -8,6 +8,8 @@ checks run here. Planners get it as callables (``is_valid(q)``, ``ik(pose)``).
 
 from __future__ import annotations
 
+import math
+
 import functools
 import logging
 from dataclasses import dataclass
@@ -180,7 +182,7 @@ class Belief:
             self.panda.set_q(q)
             cur = self.panda.tcp_pose()
             e_p = T_world_tcp.position - cur.position
-            e_r = (T_world_tcp.rotation * cur.rotation.inv()).as_rotvec()
+            e_r = _rotvec_between(cur.quaternion, T_world_tcp.quaternion)
             if np.linalg.norm(e_p) < tol_m and np.linalg.norm(e_r) < tol_rad:
                 return q
             fingers = self.panda.finger_positions().tolist()
@@ -362,3 +364,21 @@ def _visual_mesh(path: str, scale: tuple[float, float, float]) -> TriangleMesh:
 
     m: Any = trimesh.load(path, force="mesh", process=False)
     return TriangleMesh(np.asarray(m.vertices, dtype=np.float64) * np.asarray(scale), np.asarray(m.faces))
+
+
+def _rotvec_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+    """Rotation vector (world frame) of q_to * q_from^-1, quaternions xyzw (no scipy: this
+    runs in every control step)."""
+    ax, ay, az, aw = q_to.tolist()
+    bx, by, bz, bw = (-q_from).tolist()[:3] + [float(q_from[3])]
+    x = aw * bx + ax * bw + ay * bz - az * by
+    y = aw * by - ax * bz + ay * bw + az * bx
+    z = aw * bz + ax * by - ay * bx + az * bw
+    w = aw * bw - ax * bx - ay * by - az * bz
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-12:
+        return np.array([2.0 * x, 2.0 * y, 2.0 * z])
+    angle = 2.0 * math.atan2(s, w)
+    return np.array([x, y, z]) * (angle / s)

@@ -12,12 +12,14 @@ the pen so drawing resumes at the next point — never from the stroke's start.
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import py_trees
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
@@ -56,6 +58,7 @@ class DrawParams:
     max_turn_rate: float = quantity("angle", 0.5)  # pen rotation per second while drawing [rad/s]
     max_force: float = quantity("force", 12.0)
     loss_time: float = quantity("time", 0.3)  # force below a quarter of the target this long = lost
+    control_every: int = 4  # plant steps per control step (4: 60 Hz at the plant's 240 Hz)
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -68,19 +71,25 @@ def _store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
 
 
 class _PoseTrack:
-    """A pen-pose sequence parameterised by tip arc length."""
+    """A pen-pose sequence parameterised by tip arc length (orientations slerped in numpy:
+    this runs in every control step)."""
 
     def __init__(self, T_world_pen: np.ndarray) -> None:
         self.T = T_world_pen
         tips = T_world_pen[:, :3, 3]
         self.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
-        self.rot = Rotation.from_matrix(T_world_pen[:, :3, :3])
+        q = Rotation.from_matrix(T_world_pen[:, :3, :3]).as_quat()
+        for k in range(1, len(q)):  # one hemisphere, so neighbours slerp the short way
+            if q[k] @ q[k - 1] < 0.0:
+                q[k] = -q[k]
+        self.quat = q
 
     def advance(self, s: float, ds: float, max_turn_rad: float) -> float:
         """``s + ds``, shortened so the pen turns by at most ``max_turn_rad`` (at a box edge
         the tip barely moves while the pen swings round)."""
+        here = self.at(s)
         for _ in range(8):
-            if self.at(s).angle_to(self.at(s + ds)) <= max_turn_rad:
+            if here.angle_to(self.at(s + ds)) <= max_turn_rad:
                 break
             ds *= 0.5
         return s + ds
@@ -91,12 +100,21 @@ class _PoseTrack:
     def at(self, s: float) -> Pose:
         k = self.index(s)
         if k >= len(self.arc) - 1:
-            return Pose.from_matrix(self.T[-1])
+            return Pose(self.T[-1, :3, 3], self.quat[-1])
         span = self.arc[k + 1] - self.arc[k]
-        u = 0.0 if span <= 0 else (s - self.arc[k]) / span
+        u = 0.0 if span <= 0 else min(1.0, max(0.0, (s - self.arc[k]) / span))
         pos = (1 - u) * self.T[k, :3, 3] + u * self.T[k + 1, :3, 3]
-        q = Slerp([0.0, 1.0], self.rot[k:k + 2])([u])[0].as_quat()
-        return Pose(pos, q)
+        return Pose(pos, _slerp(self.quat[k], self.quat[k + 1], u))
+
+
+def _slerp(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
+    """Spherical interpolation between unit quaternions in one hemisphere."""
+    d = min(1.0, float(a @ b))
+    theta = math.acos(d)
+    if theta < 1e-6:
+        return (1 - u) * a + u * b
+    sin = math.sin(theta)
+    return (math.sin((1 - u) * theta) / sin) * a + (math.sin(u * theta) / sin) * b
 
 
 @register_skill("DrawWithImpedance", params=DrawParams)
@@ -214,7 +232,10 @@ class DrawWithImpedance(Skill):
         tare = np.mean([robot.wrist_wrench() for _ in range(24)], axis=0)
         T_hand_tcp = belief.hand_tcp()
         axis_hand = (T_hand_tcp @ belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
-        filt = ForceFilter(robot.dt, ForceFilterConfig(measurement_sigma=max(ctx.scene.plant.ft_noise_sigma, 1e-3)))
+        # The filter sees the mean of each control period's F/T readings (sigma / sqrt(n)).
+        sub = max(1, prm.control_every)
+        filt = ForceFilter(robot.dt * sub, ForceFilterConfig(
+            measurement_sigma=max(ctx.scene.plant.ft_noise_sigma / math.sqrt(sub), 1e-3)))
         filt.reset(0.0)
         adm = NormalAdmittance(AdmittanceGains(target_n=prm.force, gain=prm.gain), depth=-prm.approach)
         yield from self._control_loop(si, start, track, T_pen_tcp, tare, axis_hand, filt, adm, q_pre, progress)
@@ -222,16 +243,24 @@ class DrawWithImpedance(Skill):
     def _control_loop(self, si: int, start: int, track: _PoseTrack, T_pen_tcp: Pose, tare: np.ndarray,
                       axis_hand: np.ndarray, filt: ForceFilter, adm: NormalAdmittance, q_cmd: np.ndarray,
                       progress: dict[str, Any]) -> SkillRun:
+        """The hybrid loop at the control rate (every ``control_every`` plant steps): filtered
+        force, admittance along the normal, the track along the stroke, IK of the next
+        set-point; between control steps the joint set-point is interpolated every plant step."""
         ctx, prm = self.ctx, self.params
         robot, belief = ctx.robot, ctx.belief
-        dt = robot.dt
-        s, phase, steps, low_since = 0.0, "approach", 0, None
+        sub = max(1, prm.control_every)
+        dt = robot.dt * sub
+        s, phase, ticks, low_since = 0.0, "approach", 0, None
+        self._loop_start = (robot.sim_time, time.perf_counter())
         t_contact = 0.0
+        wrench = robot.wrist_wrench()
+        q_prev = q_cmd
         while True:
             T_nom = track.at(s)
             n = T_nom.R[:, 2]
-            f = filt.update(axial_contact_force(robot.wrist_wrench(), tare, axis_hand))
+            f = filt.update(axial_contact_force(wrench, tare, axis_hand))
             k = start + track.index(s)
+            check = prm.detect_errors and ticks % 2 == 0
             if phase == "approach":
                 adm.depth = min(adm.gains.max_depth, adm.depth + prm.approach_speed * dt)
                 if f >= 0.6 * prm.force:
@@ -249,27 +278,31 @@ class DrawWithImpedance(Skill):
                 if s >= track.arc[-1]:
                     phase = "lift"
                     self._log_contact(si, t_contact, start, k)
-                elif prm.detect_errors:
+                elif check:
                     low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_pen_tcp, progress, t_contact, start)
             else:
                 adm.depth -= prm.lift_speed * dt
                 if adm.depth <= -prm.approach:
                     return
             T_cmd = Pose(T_nom.position - n * adm.depth, T_nom.quaternion) @ T_pen_tcp
-            q_cmd = belief.ik_track(T_cmd, q_cmd)
-            if phase == "trace" and prm.detect_errors and steps % 12 == 0:
+            q_prev, q_cmd = q_cmd, belief.ik_track(T_cmd, q_cmd)
+            if phase == "trace" and prm.detect_errors and ticks % 4 == 0:
                 residual = belief.fk(q_cmd).distance_to(T_cmd)
                 if residual > MAX_IK_RESIDUAL_M:
                     self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
                                f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, start))
-            robot.command_joints(q_cmd)
-            if steps % SAMPLE_EVERY == 0:
+            if ticks % max(1, SAMPLE_EVERY // sub) == 0:
                 self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_pen_tcp, track)
-            robot.step(1)
-            steps += 1
-            if steps % 240 == 0:
+            wrench = np.zeros(6)
+            for j in range(1, sub + 1):
+                robot.command_joints(q_prev + (q_cmd - q_prev) * (j / sub))
+                robot.step(1)
+                wrench = wrench + robot.wrist_wrench()
+            wrench = wrench / sub
+            ticks += 1
+            if ticks % 60 == 0:
                 log.debug("%s stroke %d point %d: %.2f N, depth %.2f mm", phase, si, k, f, adm.depth * 1e3)
-            if steps % ctx.steps_per_tick == 0:
+            if (ticks * sub) % ctx.steps_per_tick < sub:
                 yield
 
     def _sample(self, si: int, k: int, phase: str, f: float, depth: float, T_nom: Pose, q_cmd: np.ndarray,
@@ -285,7 +318,7 @@ class DrawWithImpedance(Skill):
                T_pen_tcp: Pose, progress: dict[str, Any], t_contact: float, start: int) -> float | None:
         """Error detection while tracing; returns the time force has been low since (or None)."""
         ctx, prm = self.ctx, self.params
-        robot, belief = ctx.robot, ctx.belief
+        robot = ctx.robot
         now = robot.sim_time
         if f > prm.max_force:
             self._fail(si, k + 1, progress, f"excess force {f:.1f} N at stroke {si} point {k}", (t_contact, start))
@@ -314,9 +347,12 @@ class DrawWithImpedance(Skill):
         return float(np.linalg.norm(e - n * float(e @ n)))
 
     def _log_contact(self, si: int, t0: float, start: int, k: int) -> None:
+        sim0, wall0 = self._loop_start
         self.ctx.log_event("contact", pen=self.params.pen, stroke=si, t_start=t0,
                            t_end=self.ctx.robot.sim_time, start_index=start, end_index=k,
-                           target_n=self.params.force, band_n=self.params.band)
+                           target_n=self.params.force, band_n=self.params.band,
+                           loop_sim_s=round(self.ctx.robot.sim_time - sim0, 4),
+                           loop_wall_s=round(time.perf_counter() - wall0, 4))
 
     def _fail(self, si: int, next_index: int, progress: dict[str, Any], reason: str,
               contact: tuple[float, int] | None = None) -> None:

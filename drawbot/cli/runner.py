@@ -123,6 +123,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "snapshots": len(recorder.timeline()["snapshots"]),
             "drawing": bool(plans),
             "layers": layers,
+            "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "events": ctx.events,
@@ -194,6 +195,13 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
                      "coverage_landed": round(landed.coverage, 4), "mean_dev_landed_mm": round(landed.mean_dev_mm, 3),
                      "strokes": len(plan.strokes)})
     return rows
+
+
+def _drawing_realtime_factor(events: list[dict[str, Any]]) -> float | None:
+    """Sim seconds per wall second inside the drawing control loops (approach, trace, lift)."""
+    loops = [e for e in events if e["kind"] == "contact" and e.get("loop_wall_s")]
+    wall = sum(e["loop_wall_s"] for e in loops)
+    return round(sum(e["loop_sim_s"] for e in loops) / wall, 2) if wall > 0 else None
 
 
 def _layer_checks(layers: list[dict[str, Any]]) -> list[dict[str, Any]]:
