@@ -30,6 +30,7 @@ class InHandEstimateParams:
     min_score: float = 0.7
     max_tip_correction: float = quantity("length", 0.015)
     settle: float = quantity("time", 0.3)
+    apply: bool = True  # False (an ablation): measure and report, but keep the assumed grasp
 
 
 @register_skill("InHandEstimate", params=InHandEstimateParams)
@@ -43,7 +44,8 @@ class InHandEstimate(Skill):
     grasp (IK and collisions in the belief), so a fallback can try the next one.
     Writes ``/in_hand[pen]`` = {"T_tcp_pen", "T_tcp_pen_assumed", "tip_correction_mm",
     "axis_correction_deg", "fitness", "rmse_mm", "roll_observable", "pose", "points",
-    "sim_time"} and updates the belief's attachment. RUNNING while moving; FAILURE when
+    "sim_time", "T_tcp_pen_measured", "applied"} and updates the belief's attachment (with
+    ``apply: false``, an ablation, the assumed grasp stays). RUNNING while moving; FAILURE when
     ``pen`` is not held, no (or not enough) inspection poses are reachable, or the
     estimate is not trustworthy (pen not visible, low fitness, implausible correction).
     """
@@ -96,10 +98,13 @@ class InHandEstimate(Skill):
             cfg, registration=replace(cfg.registration, template=prm.template, seed=ctx.seed)
         )
         est = estimate_in_hand(cloud, spec, T_world_tcp, att.T_tcp_pen, belief.link_meshes(), cfg)
-        belief.update_attachment(est.T_tcp_pen)
+        if prm.apply:
+            belief.update_attachment(est.T_tcp_pen)
         found = read_table(self.bb, keys.IN_HAND)
         found[prm.pen] = {
-            "T_tcp_pen": pose_list(est.T_tcp_pen),
+            "T_tcp_pen": pose_list(est.T_tcp_pen if prm.apply else est.T_tcp_pen_assumed),
+            "T_tcp_pen_measured": pose_list(est.T_tcp_pen),
+            "applied": prm.apply,
             "T_tcp_pen_assumed": pose_list(est.T_tcp_pen_assumed),
             "tip_correction_mm": est.tip_correction_m * 1e3,
             "axis_correction_deg": float(np.degrees(est.axis_correction_rad)),
@@ -118,8 +123,9 @@ class InHandEstimate(Skill):
             tip_correction_mm=round(est.tip_correction_m * 1e3, 3),
             axis_correction_deg=round(float(np.degrees(est.axis_correction_rad)), 3),
             fitness=round(est.registration.score, 3),
+            applied=prm.apply,
         )
-        self.feedback_message = (
+        self.feedback_message = ("" if prm.apply else "not applied: ") + (
             f"'{prm.pen}': tip corrected by {est.tip_correction_m * 1e3:.1f} mm, "
             f"axis by {np.degrees(est.axis_correction_rad):.1f} deg"
         )

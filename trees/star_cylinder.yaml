@@ -16,7 +16,7 @@ tree:
     children:
       - MoveToJoints: {name: home}
       - DetectScene: {}
-      - MapStrokes: {artwork: star, size: 35mm, height: 50mm, pens: [blue]}
+      - MapStrokes: {artwork: star, size: 35mm, height: 70mm, pens: [blue]}
       - subtree: draw_cycle
         with: {pen: blue}
       - MoveToJoints: {name: home}

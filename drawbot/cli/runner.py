@@ -99,6 +99,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             session.plant.ink.export(out)
         if ctx.samples:
             (out / "samples.json").write_text(json.dumps(ctx.samples))
+        if plans:
+            (out / "plan.json").write_text(json.dumps(_plan_rows(session.plant, plans)))
         wall = time.perf_counter() - wall0
         placement = pen_placement(session.plant)
         checks = _pen_checks(placement, ctx.events) + _layer_checks(layers)
@@ -194,6 +196,23 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
                      "planned_mm": round(m.planned_mm, 1), "ink_points": m.ink_points,
                      "coverage_landed": round(landed.coverage, 4), "mean_dev_landed_mm": round(landed.mean_dev_mm, 3),
                      "strokes": len(plan.strokes)})
+    return rows
+
+
+def _plan_rows(plant: Any, plans: dict[str, Any]) -> dict[str, Any]:
+    """Per pen: the planned points (surface frame, mm), their stroke, and each point's distance
+    to the nearest ink (ground truth; NaN-free: a point with no ink anywhere gets -1)."""
+    from scipy.spatial import cKDTree
+
+    rows: dict[str, Any] = {}
+    for pen, plan in plans.items():
+        strokes = plan.points_surface()
+        pts = np.concatenate(strokes) if strokes else np.zeros((0, 3))
+        ink = plant.ink.traces[pen].array()
+        dev = cKDTree(ink).query(pts)[0] * 1e3 if len(ink) and len(pts) else np.full(len(pts), -1.0)
+        rows[pen] = {"points_mm": np.round(pts * 1e3, 3).tolist(),
+                     "stroke": [i for i, s in enumerate(strokes) for _ in range(len(s))],
+                     "ink_dev_mm": np.round(dev, 3).tolist()}
     return rows
 
 

@@ -62,8 +62,8 @@ class ReasoningOptions:
     seed: int = 0
     global_iterations: int = 50
     track_iterations: int = 12
-    n_roll_candidates: int = 12  # base rolls about the pen axis considered per stroke
-    n_base_rolls: int = 12  # of which this many, least hand turn first, are tried
+    n_roll_candidates: int = 24  # base rolls about the pen axis considered per stroke (15 deg apart)
+    n_base_rolls: int = 24  # of which this many, least hand turn first, are tried
     touch_m: float = 0.002  # the held pen may touch the drawn-on target this deep (tip contact)
 
 

@@ -15,6 +15,9 @@ subtrees:
       force: 3N
       speed: 20mm/s
       grasps: 4            # grasp candidates to try before giving up on the pen
+      in_hand: true        # apply the in-hand estimate (false: an ablation)
+      impedance: true      # force control along the normal (false: position only)
+      detect_errors: true  # error detection and recovery (false: an ablation)
     root:
       sequence:
         name: "${pen} pen"
@@ -47,30 +50,32 @@ subtrees:
                                     name: "in-hand estimate (two poses)"
                                     memory: true
                                     children:
-                                      - InHandEstimate: {pen: $pen, pose: 0}
-                                      - InHandEstimate: {pen: $pen, pose: 1}
+                                      - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                      - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
                                 - RefineReplan: {pen: $pen, tip_speed: $speed}
                                 - retry:
                                     name: "draw ${pen} (recover up to 12 times)"
                                     num_failures: 12
                                     child:
                                       selector:
-                                        name: draw, recover or re-estimate
+                                        name: draw, or recover
                                         memory: true
                                         children:
-                                          - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed}
+                                          - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors}
                                           - success_is_failure:
-                                              name: "recover: lift, skip the point, retry"
-                                              child: {RecoverError: {pen: $pen}}
-                                          - success_is_failure:
-                                              name: "re-estimate in the hand, then resume"
+                                              name: "recover, then draw on"
                                               child:
-                                                sequence:
-                                                  name: re-estimate and refine
+                                                selector:
+                                                  name: "skip the point, or re-estimate"
                                                   memory: true
                                                   children:
-                                                    - InHandEstimate: {pen: $pen, pose: 0}
-                                                    - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                                    - RecoverError: {pen: $pen}
+                                                    - sequence:
+                                                        name: "re-estimate in the hand and refine"
+                                                        memory: true
+                                                        children:
+                                                          - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                                          - RefineReplan: {pen: $pen, tip_speed: $speed}
                                 - MoveToJoints: {name: "clear of the target"}
                                 - PlacePen: {pen: $pen}
                           - success_is_failure:
