@@ -203,12 +203,35 @@ def _primitive_mesh(spec: TargetSpec) -> TriangleMesh:
         m = trimesh.creation.box(extents=spec.size)
     elif spec.shape == "sphere":
         m = trimesh.creation.icosphere(subdivisions=5, radius=spec.radius)
+    elif spec.shape == "helmet":
+        m = _helmet_mesh(spec.size)
     else:
         m = _load_mesh(spec)
     v = np.asarray(m.vertices, dtype=float)
     lo, hi = v.min(axis=0), v.max(axis=0)
     v = v - np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2]])
     return TriangleMesh(v, np.asarray(m.faces))
+
+
+def _helmet_mesh(size: tuple[float, float, float], n_ring: int = 48, n_around: int = 128) -> trimesh.Trimesh:
+    """A helmet-like shell resting on its rim: a squarish ellipsoidal dome (``size`` = width x,
+    length y, height z; front toward +y, the back slightly flattened), closed at the bottom.
+    Convex, so it collides as its own hull."""
+    a, b, h = 0.5 * size[0], 0.5 * size[1], size[2]
+    k = 2.3
+    t = np.linspace(0.0, 2 * np.pi, n_around, endpoint=False)
+    c, s_ = np.cos(t), np.sin(t)
+    rim = 1.0 / (np.abs(c) ** k + np.abs(s_) ** k) ** (1 / k)  # unit superellipse radius
+    verts = [[0.0, 0.0, h]]
+    for i in range(1, n_ring + 1):
+        r = i / n_ring  # normalised radius; the dome's height falls as sqrt(1 - r^2)
+        x, y = a * r * rim * c, b * r * rim * s_
+        back = np.where(y < 0, 1.0 - 0.08 * (y / b) ** 2, 1.0)
+        z = h * back * np.sqrt(max(0.0, 1.0 - r * r))
+        verts += np.column_stack([x, y, z]).tolist()
+    verts.append([0.0, 0.0, 0.0])
+    v = np.array(verts)
+    return trimesh.convex.convex_hull(v)
 
 
 def _load_mesh(spec: TargetSpec) -> trimesh.Trimesh:
@@ -259,6 +282,8 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
         col = p.createCollisionShape(p.GEOM_SPHERE, radius=spec.radius,
                                      collisionFramePosition=[0, 0, spec.radius],
                                      physicsClientId=client)
+    elif spec.shape == "helmet":  # convex: its hull is exact, and contacts are smoother than a trimesh's
+        col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(), physicsClientId=client)
     else:
         col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
                                      indices=mesh.faces.reshape(-1).tolist(),

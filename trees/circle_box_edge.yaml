@@ -16,7 +16,7 @@ tree:
     children:
       - MoveToJoints: {name: home}
       - DetectScene: {}
-      - MapStrokes: {artwork: circle, size: 40mm, height: 72mm, pens: [black]}
+      - MapStrokes: {artwork: circle, size: 40mm, height: 76mm, pens: [black]}
       - subtree: draw_cycle
         with: {pen: black}
       - MoveToJoints: {name: home}

@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, str] = {
     "planning": "drawbot.bench.planning",
     "perception": "drawbot.bench.perception",
     "sweep": "drawbot.bench.sweep",
+    "ablations": "drawbot.bench.ablations",
     "report": "drawbot.cli.report_check",
 }
 HELP = {"report": "(re)write a run folder's report.html"}

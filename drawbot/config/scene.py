@@ -77,12 +77,13 @@ class TargetSpec:
     """The object to draw on, standing on the table.
 
     ``shape`` selects the geometry: a cylinder (``radius``, ``height``), a box
-    (``size``), a sphere (``radius``), the Stanford bunny from pybullet_data or
+    (``size``), a sphere (``radius``), a helmet-like shell (``size``: width, length,
+    height), the Stanford bunny from pybullet_data or
     a mesh file (``mesh``), scaled by ``scale``. ``position`` is the (x, y) of
     its footprint centre; it rests on the table.
     """
 
-    shape: Literal["cylinder", "box", "sphere", "bunny", "mesh"] = "cylinder"
+    shape: Literal["cylinder", "box", "sphere", "bunny", "mesh", "helmet"] = "cylinder"
     radius: float = quantity("length", 0.040)
     height: float = quantity("length", 0.100)
     size: tuple[float, float, float] = quantity("length", (0.10, 0.10, 0.10))

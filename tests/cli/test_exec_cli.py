@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-TREES = sorted((ROOT / "trees").glob("*.yaml"))
+# Every runnable tree, the ablation arms included (trees/common holds include-only files).
+TREES = sorted(t for t in (ROOT / "trees").rglob("*.yaml") if t.parent.name != "common")
 
 
 def exec_(*args: str, cwd: Path = ROOT, timeout: float = 600) -> subprocess.CompletedProcess[str]:
@@ -19,7 +20,7 @@ def exec_(*args: str, cwd: Path = ROOT, timeout: float = 600) -> subprocess.Comp
                           capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.mark.parametrize("tree", TREES, ids=[t.name for t in TREES])
+@pytest.mark.parametrize("tree", TREES, ids=[str(t.relative_to(ROOT / "trees")) for t in TREES])
 def test_every_tree_passes_check(tree: Path) -> None:
     out = exec_("--check", str(tree.relative_to(ROOT)))
     assert out.returncode == 0, out.stderr
