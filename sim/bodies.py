@@ -199,6 +199,8 @@ def _primitive_mesh(spec: TargetSpec) -> TriangleMesh:
     """The target's surface in the object frame (footprint centre at the origin, z up)."""
     if spec.shape == "cylinder":
         m = trimesh.creation.cylinder(radius=spec.radius, height=spec.height, sections=128)
+        if spec.lying:  # the axis along the object's x
+            m.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0.0, 1.0, 0.0]))
     elif spec.shape == "box":
         m = trimesh.creation.box(extents=spec.size)
     elif spec.shape == "sphere":
@@ -270,7 +272,12 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     mesh = _primitive_mesh(spec)
     T_world_object = yaw_pose(spec.position[0], spec.position[1], 0.0, spec.yaw)
     lo, hi = mesh.bounds
-    if spec.shape == "cylinder":
+    if spec.shape == "cylinder" and spec.lying:
+        col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.height,
+                                     collisionFramePosition=[0, 0, spec.radius],
+                                     collisionFrameOrientation=p.getQuaternionFromEuler([0.0, np.pi / 2, 0.0]),
+                                     physicsClientId=client)
+    elif spec.shape == "cylinder":
         col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.height,
                                      collisionFramePosition=[0, 0, 0.5 * spec.height],
                                      physicsClientId=client)

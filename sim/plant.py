@@ -89,6 +89,7 @@ class Plant:
         self._setup_target_contact()
         if faults.target.when == "start":
             self._displace_target()
+        self.T_world_target_perceived = self.T_world_target  # where the target is when the camera looks
         self.panda = Panda(c, self_collision=False)
         self._setup_gripper()
         p.enableJointForceTorqueSensor(self.panda.body, HAND_JOINT, True, physicsClientId=c)

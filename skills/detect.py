@@ -148,16 +148,16 @@ class DetectScene(Skill):
         if prm.target_model == "cloud":
             from drawbot.surfaces.cloud import PointCloudSurface, ball_pivot
 
+            # Strokes are mapped on the scan itself (a smooth moving-least-squares surface);
+            # the ball-pivoted mesh, whose facets follow the depth noise, is only the belief's
+            # collision model.
+            scan = PointCloudSurface(seg.points, viewpoint_m=cam.T_world_camera.position, name="target_scan")
             try:
-                surface = ball_pivot(
-                    PointCloudSurface(
-                        seg.points, viewpoint_m=cam.T_world_camera.position, name="target_scan"
-                    )
-                )
+                mesh = ball_pivot(scan)
             except MappingError as exc:
                 raise PerceptionError(f"target area: cannot reconstruct a surface: {exc}") from exc
-            belief.set_target_surface(surface.vertices_m, surface.faces)
-            return {"kind": "cloud", "cloud": seg.points, "surface": surface, "points": len(seg)}
+            belief.set_target_surface(mesh.vertices_m, mesh.faces)
+            return {"kind": "cloud", "cloud": seg.points, "surface": scan, "mesh": mesh, "points": len(seg)}
         reg = register_target(
             seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane
         )

@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
-from drawbot.control.force import ForceFilter, ForceFilterConfig, axial_contact_force
+from drawbot.control.force import ForceFilter, ForceFilterConfig, axial_contact_force, turned_tare
 from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
@@ -59,6 +59,7 @@ class DrawParams:
     max_force: float = quantity("force", 12.0)
     loss_time: float = quantity("time", 0.3)  # force below a quarter of the target this long = lost
     control_every: int = 4  # plant steps per control step (4: 60 Hz at the plant's 240 Hz)
+    use_refined: bool = True  # follow RefineReplan's rolls for the chosen grasp when there are some
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -167,6 +168,8 @@ class DrawWithImpedance(Skill):
         """(rolls (N,), joint path (N, 7)) of stroke ``si`` from RefineReplan, when it refined
         the grasp in the hand now; None otherwise."""
         pen = self.params.pen
+        if not self.params.use_refined:
+            return None
         refine = read_table(self.bb, keys.REFINE).get(pen)
         choice = read_table(self.bb, keys.GRASP_CHOICE).get(pen)
         if not refine or not refine.get("ok") or choice is None or refine["grasp"] != choice["grasp"]:
@@ -231,6 +234,8 @@ class DrawWithImpedance(Skill):
         yield from hold(ctx, 0.15)
         tare = np.mean([robot.wrist_wrench() for _ in range(24)], axis=0)
         T_hand_tcp = belief.hand_tcp()
+        self._T_tcp_hand = T_hand_tcp.inverse()
+        self._R_hand_tare = (belief.fk(robot.joint_positions()) @ self._T_tcp_hand).R
         axis_hand = (T_hand_tcp @ belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
         # The filter sees the mean of each control period's F/T readings (sigma / sqrt(n)).
         sub = max(1, prm.control_every)
@@ -258,7 +263,8 @@ class DrawWithImpedance(Skill):
         while True:
             T_nom = track.at(s)
             n = T_nom.R[:, 2]
-            f = filt.update(axial_contact_force(wrench, tare, axis_hand))
+            R_hand = (belief.fk(robot.joint_positions()) @ self._T_tcp_hand).R
+            f = filt.update(axial_contact_force(wrench, turned_tare(tare, self._R_hand_tare, R_hand), axis_hand))
             k = start + track.index(s)
             check = prm.detect_errors and ticks % 2 == 0
             if phase == "approach":

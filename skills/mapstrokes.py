@@ -74,6 +74,7 @@ class MapStrokes(Skill):
         super().__init__(name, params)
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.DRAWING, access=py_trees.common.Access.WRITE)
+        self.bb.register_key(keys.TARGET, access=py_trees.common.Access.READ)
 
     def run(self) -> SkillRun:
         from drawbot.surfaces import MeshSurface
@@ -101,6 +102,11 @@ class MapStrokes(Skill):
             raise MappingError(f"no target surface at height {prm.height * 1e3:.0f} mm facing yaw "
                                f"{np.degrees(yaw):.0f} deg")
         anchor = origin - hit * d_obj
+        detected = self.bb.get(keys.TARGET) if self.bb.exists(keys.TARGET) else None
+        if isinstance(detected, dict) and detected.get("kind") == "cloud" and detected.get("surface") is not None:
+            # A scanned target: map on the scan's smooth surface, not on its faceted mesh.
+            surface = detected["surface"]
+            anchor = surface.project(anchor[None]).points_m[0]
         normal = surface.project(anchor[None]).normals[0]
         up = T.rotation.inv().apply([0.0, 0.0, 1.0])
         page_x = np.cross(up, normal)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import py_trees
 
 from drawbot.bt.registry import quantity, register_skill
@@ -58,6 +59,7 @@ class Pick(Skill):
         for key in (keys.HELD_PEN, keys.GRASPS, keys.CURRENT_PEN):
             self.bb.register_key(key, access=py_trees.common.Access.WRITE)
         self.bb.register_key(keys.GRASP_CHOICE, access=py_trees.common.Access.READ)
+        self.bb.register_key(keys.GRASP_CANDIDATES, access=py_trees.common.Access.READ)
 
     def plan(self) -> PickPlan:
         ctx, prm = self.ctx, self.params
@@ -68,8 +70,13 @@ class Pick(Skill):
         T_world_pen = belief.pen_estimates[prm.pen]
         grasps = small_grasp_set(spec)
         choice = read_table(self.bb, keys.GRASP_CHOICE).get(prm.pen) if prm.use_choice else None
+        seeds: dict[str, np.ndarray] = {}
         if prm.grasp < 0 and choice is not None:
             candidates = [pen_grasps(spec)[int(choice["grasp"])]]
+            # The reasoner's solutions for this grasp keep the pick on the branch it checked.
+            cands = read_table(self.bb, keys.GRASP_CANDIDATES).get(prm.pen) or {}
+            verdict = cands.get("verdicts", {}).get(int(choice["grasp"]))
+            seeds = dict(getattr(verdict, "q", {}) or {})
         elif prm.grasp >= 0:
             if prm.grasp >= len(grasps):
                 raise PlanningFailed(f"grasp {prm.grasp} does not exist (the set has {len(grasps)})")
@@ -81,19 +88,20 @@ class Pick(Skill):
         reasons: list[str] = []
         for g in candidates:
             try:
-                return self._plan_grasp(g, T_world_pen, q0)
+                return self._plan_grasp(g, T_world_pen, q0, seeds.get("pre-pick"))
             except PlanningFailed as exc:
                 reasons.append(f"{g.describe()}: {exc.reason}")
                 ctx.log_event("grasp_rejected", pen=prm.pen, grasp=g.index, reason=exc.reason)
         raise PlanningFailed(f"no feasible grasp of pen '{prm.pen}' among {len(candidates)}: "
                              + "; ".join(reasons[:3]))
 
-    def _plan_grasp(self, g: Grasp, T_world_pen: Pose, q0) -> PickPlan:  # type: ignore[no-untyped-def]
+    def _plan_grasp(self, g: Grasp, T_world_pen: Pose, q0: np.ndarray, seed_pre: np.ndarray | None = None
+                    ) -> PickPlan:
         ctx, prm = self.ctx, self.params
         T_grasp = T_world_pen @ g.T_pen_tcp
         T_pre = T_grasp @ Pose((0.0, 0.0, -prm.approach))
         T_lift = Pose(T_grasp.position + (0.0, 0.0, prm.lift), T_grasp.quaternion)
-        q_pre = ik_checked(ctx, T_pre, q0, "pre-grasp")
+        q_pre = ik_checked(ctx, T_pre, q0 if seed_pre is None else seed_pre, "pre-grasp")
         transfer = joint_motion(ctx, q0, q_pre)
         approach = line_motion(ctx, q_pre, T_grasp, ignore_pens=(prm.pen,))
         # The fingers must close on the barrel alone, not on the rack or a neighbour.

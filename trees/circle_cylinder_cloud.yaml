@@ -1,14 +1,13 @@
 name: circle_cylinder_cloud
 description: >
-  A circle on the cylinder, drawn on the point cloud the robot scans (no mesh
+  A circle on the cylinder lying on its side, drawn on the point cloud the robot scans (no mesh
   model): detect, map onto the reconstructed scan, then the grasp loop.
 include:
   - common/draw_cycle.yaml
 scene:
-  # The scanner looks at the target's side facing the robot (from above the robot's
-  # shoulder), so the cloud holds the surface that is drawn on.
-  camera: {position: [0.20, -0.10, 0.75], look_at: [0.50, 0.00, 0.05]}
-  target: {shape: cylinder, radius: 40mm, height: 100mm, position: [0.55, -0.12]}
+  # A cylinder on its side, across the robot's view (the paper's captured cylinder): the
+  # overhead scanner sees the curved side that is drawn on.
+  target: {shape: cylinder, lying: true, radius: 40mm, height: 100mm, position: [0.55, -0.12], yaw: 77.7deg}
 faults:
   grasp: {axial: 2mm, tilt: 2deg}
 run:
@@ -20,7 +19,7 @@ tree:
     children:
       - MoveToJoints: {name: home}
       - DetectScene: {target_model: cloud}
-      - MapStrokes: {artwork: circle, size: 30mm, height: 65mm, pens: [black]}
+      - MapStrokes: {artwork: circle, size: 30mm, height: 70mm, pens: [black]}
       - subtree: draw_cycle
         with: {pen: black}
       - MoveToJoints: {name: home}

@@ -178,7 +178,7 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
 
     for pen, plan in plans.items():
         ink = plant.ink.traces[pen].array()
-        m = ink_metrics(plan.points_surface(), ink)
+        m = ink_metrics(_plan_on_object(plant, plan), ink)
         landed = ink_metrics(landed_plan(plant, [s.points_m for s in plan.strokes],
                                          [s.normals for s in plan.strokes]), ink)
         contacts = [e for e in events if e["kind"] == "contact" and e["pen"] == pen]
@@ -199,6 +199,17 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
     return rows
 
 
+def _plan_on_object(plant: Any, plan: Any) -> list[np.ndarray]:
+    """The planned strokes in the target's own frame, where the plant records ink. A modelled
+    target's plan is in the believed object frame already; a scanned target's plan is in the
+    world, on the scan, which stands where the target was when the camera looked."""
+    target = _blackboard("/target")
+    if isinstance(target, dict) and target.get("kind") == "cloud":
+        inv = plant.T_world_target_perceived.inverse()
+        return [inv.apply(s.points_m) for s in plan.strokes]
+    return plan.points_surface()
+
+
 def _plan_rows(plant: Any, plans: dict[str, Any]) -> dict[str, Any]:
     """Per pen: the planned points (surface frame, mm), their stroke, and each point's distance
     to the nearest ink (ground truth; NaN-free: a point with no ink anywhere gets -1)."""
@@ -206,7 +217,7 @@ def _plan_rows(plant: Any, plans: dict[str, Any]) -> dict[str, Any]:
 
     rows: dict[str, Any] = {}
     for pen, plan in plans.items():
-        strokes = plan.points_surface()
+        strokes = _plan_on_object(plant, plan)
         pts = np.concatenate(strokes) if strokes else np.zeros((0, 3))
         ink = plant.ink.traces[pen].array()
         dev = cKDTree(ink).query(pts)[0] * 1e3 if len(ink) and len(pts) else np.full(len(pts), -1.0)
@@ -247,9 +258,20 @@ def _failure_reason(root: py_trees.behaviour.Behaviour) -> str:
     """The feedback of the deepest failed leaf, which says why the tree failed."""
     reason = ""
     for node in root.iterate():
-        if node.status == py_trees.common.Status.FAILURE and not node.children and node.feedback_message:
+        if node.status == py_trees.common.Status.FAILURE and not node.children and node.feedback_message \
+                and not _under_inverter(node):
             reason = f"{node.name}: {node.feedback_message}"
     return reason
+
+
+def _under_inverter(node: py_trees.behaviour.Behaviour) -> bool:
+    """A condition under an inverter fails on purpose (``inverter(HoldingPen)``)."""
+    parent = node.parent
+    while parent is not None:
+        if isinstance(parent, py_trees.decorators.Inverter):
+            return True
+        parent = parent.parent
+    return False
 
 
 def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],

@@ -93,6 +93,7 @@ class TargetSpec:
     yaw: float = quantity("angle", 0.0)
     colour: tuple[float, float, float, float] = (0.92, 0.90, 0.85, 1.0)
     lateral_friction: float = 0.5
+    lying: bool = False  # a cylinder on its side, its axis along the object's x (turned by ``yaw``)
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,16 @@ def axial_contact_force(wrench: npt.ArrayLike, tare: npt.ArrayLike, axis_hand: n
     return float(-dF @ np.asarray(axis_hand, dtype=float))
 
 
+def turned_tare(tare: npt.ArrayLike, R_world_hand_tare: npt.ArrayLike, R_world_hand_now: npt.ArrayLike
+                ) -> np.ndarray:
+    """The tare force (3,) re-expressed for the hand's orientation now: the load it holds (the
+    hand's and pen's weight) is fixed in the world, so when the hand turns along a curved
+    stroke the tare must turn with it — else the weight's changing share along the pen axis
+    reads as contact force (about 3 N at a 20 deg turn)."""
+    F = np.asarray(tare, dtype=float)[:3]
+    return np.asarray(R_world_hand_now, dtype=float).T @ (np.asarray(R_world_hand_tare, dtype=float) @ F)
+
+
 @dataclass(frozen=True)
 class ForceFilterConfig:
     """Noise model: measurement sigma [N] (the sensor's), process jerk [N/s^2] (contact dynamics)."""

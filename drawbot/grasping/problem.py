@@ -27,6 +27,16 @@ class SceneChecks(Protocol):
 
     def holding(self, q: npt.ArrayLike, T_tcp_pen: Pose, touch_m: float = 0.0) -> str | None: ...
 
+    def free_hand_ok_batch(self, Q: npt.ArrayLike, stop_at_collision: bool = False) -> np.ndarray:
+        """(B,) ``free_hand_ok`` of each row of ``Q`` (B, n); with ``stop_at_collision`` the
+        first row in collision and all after it are False."""
+        ...
+
+    def holding_ok_batch(self, Q: npt.ArrayLike, T_tcp_pen: Pose, touch_m: float = 0.0,
+                         stop_at_collision: bool = False) -> np.ndarray:
+        """(B,) ``holding_ok`` of each row of ``Q`` (B, n), as ``free_hand_ok_batch``."""
+        ...
+
 
 @dataclass(frozen=True)
 class ReasoningProblem:
@@ -58,9 +68,9 @@ class ReasoningOptions:
     max_joint_step_rad: float = 0.2
     max_roll_rad: float = np.radians(10.0)
     roll_step_rad: float = np.radians(2.5)
-    n_random_seeds: int = 2
+    n_random_seeds: int = 4
     seed: int = 0
-    global_iterations: int = 50
+    global_iterations: int = 60
     track_iterations: int = 12
     n_roll_candidates: int = 24  # base rolls about the pen axis considered per stroke (15 deg apart)
     n_base_rolls: int = 24  # of which this many, least hand turn first, are tried

@@ -55,3 +55,23 @@ def test_axial_force_sign_convention() -> None:
     # The sensor reports minus the external load; a push along +axis reads as negative.
     axis = np.array([0.0, 0.0, 1.0])
     assert axial_contact_force([0.0, 0.0, -2.5], [0.0, 0.0, 0.0], axis) == 2.5
+
+
+def test_the_tare_turns_with_the_hand_so_weight_is_not_read_as_contact() -> None:
+    """A hand holding a 0.8 kg load (sensor reads minus the load) tilts 20 deg about x along a
+    curved stroke: the fixed tare reads the weight's shift as ~2.7 N of contact; the turned
+    tare reads none."""
+    from scipy.spatial.transform import Rotation
+
+    from drawbot.control.force import turned_tare
+
+    g_world = np.array([0.0, 0.0, -9.81 * 0.8])
+    axis_hand = np.array([0.0, 1.0, 0.0])  # the pen axis in the hand frame
+    R0 = np.eye(3)
+    R1 = Rotation.from_euler("x", 20, degrees=True).as_matrix()
+    reading = lambda R: np.concatenate([-(R.T @ g_world), np.zeros(3)])  # noqa: E731
+    tare = reading(R0)
+    fixed = axial_contact_force(reading(R1), tare, axis_hand)
+    turned = axial_contact_force(reading(R1), turned_tare(tare, R0, R1), axis_hand)
+    assert abs(fixed) > 2.5
+    assert abs(turned) < 1e-9

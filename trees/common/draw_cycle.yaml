@@ -23,78 +23,127 @@ subtrees:
         name: "${pen} pen"
         memory: true
         children:
-          - ReasonGrasps: {pen: $pen}
-          - retry:
-              name: "grasp candidates of ${pen} (up to ${grasps})"
-              num_failures: $grasps
-              child:
-                sequence:
-                  name: "next grasp of ${pen}"
-                  memory: true
-                  children:
-                    - NextGrasp: {pen: $pen}
-                    - selector:
-                        name: "draw with it, or invalidate it"
-                        memory: true
-                        children:
-                          - sequence:
-                              name: "draw ${pen} with this grasp"
+          - selector:
+              name: "${pen}: common grasps, else a ranked pick"
+              memory: true
+              children:
+                - sequence:
+                    name: "${pen}: the loop over common grasps"
+                    memory: true
+                    children:
+                      - ReasonGrasps: {pen: $pen}
+                      - retry:
+                          name: "grasp candidates of ${pen} (up to ${grasps})"
+                          num_failures: $grasps
+                          child:
+                            sequence:
+                              name: "next grasp of ${pen}"
                               memory: true
                               children:
-                                - retry:
-                                    name: "pick ${pen} (2 tries)"
-                                    num_failures: 2
-                                    child:
-                                      Pick: {pen: $pen}
+                                - NextGrasp: {pen: $pen}
                                 - selector:
-                                    name: "in-hand estimate (two poses)"
+                                    name: "draw with it, or invalidate it"
                                     memory: true
                                     children:
-                                      - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
-                                      - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
-                                - RefineReplan: {pen: $pen, tip_speed: $speed}
-                                - retry:
-                                    name: "draw ${pen} (recover up to 12 times)"
-                                    num_failures: 12
-                                    child:
-                                      selector:
-                                        name: draw, or recover
-                                        memory: true
-                                        children:
-                                          - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors}
-                                          - success_is_failure:
-                                              name: "recover, then draw on"
-                                              child:
-                                                selector:
-                                                  name: "skip the point, or re-estimate"
-                                                  memory: true
-                                                  children:
-                                                    - RecoverError: {pen: $pen}
-                                                    - sequence:
-                                                        name: "re-estimate in the hand and refine"
-                                                        memory: true
-                                                        children:
-                                                          - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
-                                                          - RefineReplan: {pen: $pen, tip_speed: $speed}
-                                - MoveToJoints: {name: "clear of the target"}
-                                - PlacePen: {pen: $pen}
-                          - success_is_failure:
-                              name: "invalidate the grasp, try the next"
-                              child:
-                                sequence:
-                                  name: "invalidate ${pen}'s grasp, put it back"
-                                  memory: true
-                                  children:
-                                    - InvalidateGrasp: {pen: $pen}
-                                    - selector:
-                                        name: "put ${pen} back if held"
-                                        memory: true
-                                        children:
-                                          - inverter:
-                                              child: {HoldingPen: {pen: $pen}}
-                                          - sequence:
-                                              name: "put ${pen} back"
+                                      - sequence:
+                                          name: "draw ${pen} with this grasp"
+                                          memory: true
+                                          children:
+                                            - retry:
+                                                name: "pick ${pen} (2 tries)"
+                                                num_failures: 2
+                                                child:
+                                                  Pick: {pen: $pen}
+                                            - selector:
+                                                name: "in-hand estimate (two poses)"
+                                                memory: true
+                                                children:
+                                                  - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                                  - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
+                                            - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                            - retry:
+                                                name: "draw ${pen} (recover up to 12 times)"
+                                                num_failures: 12
+                                                child:
+                                                  selector:
+                                                    name: draw, or recover
+                                                    memory: true
+                                                    children:
+                                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors}
+                                                      - success_is_failure:
+                                                          name: "recover, then draw on"
+                                                          child:
+                                                            selector:
+                                                              name: "skip the point, or re-estimate"
+                                                              memory: true
+                                                              children:
+                                                                - RecoverError: {pen: $pen}
+                                                                - sequence:
+                                                                    name: "re-estimate in the hand and refine"
+                                                                    memory: true
+                                                                    children:
+                                                                      - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                                                      - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                            - MoveToJoints: {name: "clear of the target"}
+                                            - PlacePen: {pen: $pen}
+                                      - success_is_failure:
+                                          name: "invalidate the grasp, try the next"
+                                          child:
+                                            sequence:
+                                              name: "invalidate ${pen}'s grasp, put it back"
                                               memory: true
                                               children:
-                                                - MoveToJoints: {name: "clear of the target"}
-                                                - PlacePen: {pen: $pen}
+                                                - InvalidateGrasp: {pen: $pen}
+                                                - selector:
+                                                    name: "put ${pen} back if held"
+                                                    memory: true
+                                                    children:
+                                                      - inverter:
+                                                          child: {HoldingPen: {pen: $pen}}
+                                                      - sequence:
+                                                          name: "put ${pen} back"
+                                                          memory: true
+                                                          children:
+                                                            - MoveToJoints: {name: "clear of the target"}
+                                                            - PlacePen: {pen: $pen}
+                - sequence:
+                    name: "${pen}: no common grasp left: ranked pick, roll chosen per stroke"
+                    memory: true
+                    children:
+                      - selector:
+                          name: "put ${pen} back first if held"
+                          memory: true
+                          children:
+                            - inverter:
+                                child: {HoldingPen: {pen: $pen}}
+                            - sequence:
+                                name: "put ${pen} back before the ranked pick"
+                                memory: true
+                                children:
+                                  - MoveToJoints: {name: "clear of the target"}
+                                  - PlacePen: {pen: $pen}
+                      - retry:
+                          name: "ranked pick of ${pen} (2 tries)"
+                          num_failures: 2
+                          child:
+                            Pick: {pen: $pen, use_choice: false}
+                      - selector:
+                          name: "in-hand estimate of ${pen} (two poses)"
+                          memory: true
+                          children:
+                            - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                            - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
+                      - retry:
+                          name: "draw ${pen}, roll per stroke (recover up to 12 times)"
+                          num_failures: 12
+                          child:
+                            selector:
+                              name: draw, or recover and skip
+                              memory: true
+                              children:
+                                - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, use_refined: false}
+                                - success_is_failure:
+                                    name: "recover, then draw on"
+                                    child: {RecoverError: {pen: $pen}}
+                      - MoveToJoints: {name: "clear of the target"}
+                      - PlacePen: {pen: $pen}
