@@ -13,7 +13,7 @@ import math
 import functools
 import logging
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -26,6 +26,9 @@ from drawbot.pen_model import TriangleMesh
 from sim import bodies
 from sim.panda import ARM_JOINTS, GRIPPER_LINKS, HAND_LINK, HOME_Q, TCP_LINK, Panda
 from sim.world import World
+
+if TYPE_CHECKING:
+    from sim.broadphase import BroadPhaseCache
 
 log = logging.getLogger(__name__)
 
@@ -61,6 +64,7 @@ class Belief:
         self.attachment: Attachment | None = None
         self.obstacles = [self.table, self.rack.body_id, self.target.body_id]
         self._ik_rng = np.random.default_rng(0)
+        self._broad: BroadPhaseCache | None = None  # built on the first segment check
 
     # ---- scene updates -------------------------------------------------
     def slot_pose(self, pen: str) -> Pose:
@@ -283,15 +287,46 @@ class Belief:
         """The first collision along the straight joint segment, as "at s=0.42: a vs b", or None.
 
         Checked every ``step_rad`` of the largest joint's travel: 0.006 rad moves a point at
-        the Panda's full reach (0.85 m) by about 5 mm, less than a pen tip's clearance.
+        the Panda's full reach (0.85 m) by about 5 mm, less than a pen tip's clearance. The
+        samples go through the sphere broad phase (:mod:`sim.broadphase`) at once; only those
+        it cannot clear get :meth:`collisions`, in order. The arm ends where it did, at the
+        colliding sample or at ``q1``.
         """
         a, b = np.asarray(q0, float), np.asarray(q1, float)
         n = max(2, int(np.ceil(np.max(np.abs(b - a)) / step_rad)) + 1)
-        for s in np.linspace(0.0, 1.0, n):
-            hits = self.collisions(a + s * (b - a), ignore_pens=ignore_pens)
+        S = np.linspace(0.0, 1.0, n)
+        Q = a + S[:, None] * (b - a)
+        clear = self._broad_clear(Q, ignore_pens)
+        for s, q, ok in zip(S, Q, clear):
+            if ok:
+                continue
+            hits = self.collisions(q, ignore_pens=ignore_pens)
             if hits:
                 return f"at s={s:.2f}: {hits[0]}"
+        if clear[-1]:
+            self.set_q(b)
         return None
+
+    def _broad_clear(self, Q: np.ndarray, ignore_pens: tuple[str, ...]) -> np.ndarray:
+        """(B,) which rows of ``Q`` the broad phase finds certainly free of what
+        :meth:`collisions` (no penetration allowed) would report."""
+        from sim.kinematics import MIN_BATCH, panda_chain
+        from sim.broadphase import BroadPhaseCache
+
+        if len(Q) < MIN_BATCH:
+            return np.zeros(len(Q), dtype=bool)
+        if self._broad is None:
+            self._broad = BroadPhaseCache(self, panda_chain(self))
+        skip = {self.pens[n] for n in ignore_pens}
+        att = self.attachment
+        held = None
+        if att is not None:
+            skip.add(self.pens[att.pen])
+            if att.pen not in ignore_pens:
+                held = (self.pen_specs[att.pen], att.T_tcp_pen)
+        f = self.panda.finger_positions()
+        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_target_clearance_m=TARGET_CLEARANCE_M)
+        return phase.clear(Q)
 
     def _link_name(self, body: int, link: int) -> str:
         if link < 0:

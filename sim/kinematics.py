@@ -4,12 +4,15 @@
 model (at q = 0) into a :class:`drawbot.planning.kinematics.SerialChain`, so
 drawbot computes batched FK, Jacobians and IK in numpy. :class:`BeliefChecks`
 answers "is this configuration in collision?" with one reset, one collision
-pass and two contact queries (no name strings unless asked for the reason).
+pass and two contact queries (no name strings unless asked for the reason);
+its ``*_ok_batch`` forms answer the same for many configurations at once, a
+sphere broad phase in numpy (:mod:`sim.broadphase`) clearing most of them and
+the exact check deciding the rest.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import numpy as np
@@ -17,12 +20,16 @@ import numpy.typing as npt
 import pybullet as p
 
 from drawbot.geometry import Pose
+from drawbot.planning.broadphase import BroadPhase
 from drawbot.planning.kinematics import SerialChain
 from sim.belief import Belief
 from sim.bodies import pen_inertial_frame
+from sim.broadphase import BroadPhaseCache
 from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK
 
 _JOINTS = list(ARM_JOINTS)
+#: Batches smaller than this go straight to the exact check (numpy costs more than it saves).
+MIN_BATCH = 16
 
 
 def panda_chain(belief: Belief) -> SerialChain:
@@ -48,7 +55,8 @@ class BeliefChecks:
     fingers reach around). ``holding(q, T_tcp_pen)``: the arm holding ``held_pen`` at
     ``T_tcp_pen``. Both return None when free, else a reason "link vs body". The fast
     boolean forms (``*_ok``) skip building names. Every call leaves the belief's arm at
-    ``q``; use :meth:`restored` to put it back.
+    ``q`` (a batch: at one of its rows); use :meth:`restored` to put it back.
+    ``checks`` counts exact checks; ``batched`` the configurations through the batch forms.
     """
 
     def __init__(self, belief: Belief, pen: str, open_m: float, closed_m: float) -> None:
@@ -64,6 +72,8 @@ class BeliefChecks:
         self._T_pen_com = pen_inertial_frame(belief.pen_specs[pen])[0]
         self._mode: str | None = None
         self.checks = 0
+        self.batched = 0
+        self._broad: BroadPhaseCache | None = None
         self._com_cache: dict[int, tuple[Pose, np.ndarray, tuple[list[float], list[float]]]] = {}
         self._rack_links = list(range(-1, p.getNumJoints(belief.rack.body_id, physicsClientId=self.client)))
 
@@ -162,6 +172,44 @@ class BeliefChecks:
                 return False
         return True
 
+    def free_hand_ok_batch(self, Q: npt.ArrayLike, stop_at_collision: bool = False) -> np.ndarray:
+        """:meth:`free_hand_ok` of every row of ``Q`` (B, 7) [rad], as (B,) bools.
+
+        With ``stop_at_collision`` checking ends at the first row in collision: it and every
+        row after it come back False (a segment check needs no more)."""
+        Qa = _configs(Q)
+        self._set_mode("free")
+        return self._batch(Qa, self.free_hand_ok, lambda: self._broad_phase(None), stop_at_collision)
+
+    def holding_ok_batch(self, Q: npt.ArrayLike, T_tcp_pen: Pose, touch_m: float = 0.0,
+                         stop_at_collision: bool = False) -> np.ndarray:
+        """:meth:`holding_ok` of every row of ``Q`` (B, 7) [rad], as (B,) bools (see
+        :meth:`free_hand_ok_batch`). The broad phase never excuses the pen touching the
+        target: configurations near it go to the exact check, which applies ``touch_m``."""
+        Qa = _configs(Q)
+        self._set_mode("hold")
+        return self._batch(Qa, lambda q: self.holding_ok(q, T_tcp_pen, touch_m=touch_m),
+                           lambda: self._broad_phase(T_tcp_pen), stop_at_collision)
+
+    def _batch(self, Q: np.ndarray, exact: Callable[[np.ndarray], bool], phase: Callable[[], BroadPhase],
+               stop: bool) -> np.ndarray:
+        self.batched += len(Q)
+        ok = phase().clear(Q) if len(Q) >= MIN_BATCH else np.zeros(len(Q), dtype=bool)
+        for i in np.flatnonzero(~ok):
+            ok[i] = exact(Q[i])
+            if stop and not ok[i]:
+                ok[i:] = False
+                break
+        return ok
+
+    def _broad_phase(self, T_tcp_pen: Pose | None) -> BroadPhase:
+        if self._broad is None:
+            self._broad = BroadPhaseCache(self.belief, panda_chain(self.belief))
+        if T_tcp_pen is None:
+            return self._broad.get({self.pen_body}, (self.open_m, self.open_m))
+        return self._broad.get({self.pen_body}, (self.closed_m, self.closed_m),
+                               (self.belief.pen_specs[self.pen], T_tcp_pen))
+
     def _tcp_com(self, T_tcp_pen: Pose) -> tuple[np.ndarray, tuple[list[float], list[float]]]:
         """T_tcp_com of the held pen as a matrix and as (position, quaternion), cached."""
         hit = self._com_cache.get(id(T_tcp_pen))
@@ -194,6 +242,13 @@ class BeliefChecks:
                 if cp[8] < 0.0 and not (cp[2] == self.robot and cp[4] in GRIPPER_LINKS):
                     hits.append(f"held pen '{self.pen}' vs {b._body_name(cp[2], cp[4])}")
         return sorted(set(hits))[0] if hits else "collision"
+
+
+def _configs(Q: npt.ArrayLike) -> np.ndarray:
+    Qa = np.asarray(Q, dtype=float)
+    if Qa.ndim != 2 or Qa.shape[1] != len(ARM_JOINTS):
+        raise ValueError(f"Q must have shape (B, {len(ARM_JOINTS)}), got {Qa.shape}")
+    return Qa
 
 
 def _quat(R: np.ndarray) -> list[float]:

@@ -19,6 +19,7 @@ import json
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -186,11 +187,18 @@ def _summary(verdicts: list[Any], n: int) -> str:
     return ReasoningResult(tuple(verdicts), n, 0.0).failure_summary()
 
 
-def measure_checks(n: int = 3000, seed: int = 0) -> dict[str, float]:
-    """Collision checks and IK solves per second on a default belief (configurations near home)."""
+def measure_checks(n: int = 3000, seed: int = 0, n_segments: int = 200) -> dict[str, float]:
+    """Collision checks and IK solves per second on a default belief.
+
+    The same ``n`` configurations near home are checked one at a time (the exact PyBullet
+    check) and as one batch (sphere broad phase, the rest exact); then ``n_segments``
+    straight joint segments between them, sampled every ``CHECK_STEP_RAD`` and checked one
+    batch per segment, as the planners' segment checks do. ``*_exact_fraction``: the share
+    of batched configurations the broad phase could not clear; ``batched_agrees``: 1.0 when
+    every batched answer equals the one-at-a-time answer.
+    """
     from drawbot.config.scene import SceneConfig
     from drawbot.grasps import grasp_pose
-    from drawbot.planning.kinematics import solve_ik
     from sim.belief import Belief
     from sim.kinematics import BeliefChecks, panda_chain
     from sim.panda import HOME_Q
@@ -203,28 +211,78 @@ def measure_checks(n: int = 3000, seed: int = 0) -> dict[str, float]:
         rng = np.random.default_rng(seed)
         qs = np.clip(np.array(HOME_Q) + rng.normal(0.0, 0.3, (n, 7)), chain.lower, chain.upper)
         T_tcp_pen = grasp_pose(0.06, math.pi, True).inverse()
-        out: dict[str, float] = {}
+        modes: dict[str, tuple[Callable[..., bool], Callable[..., np.ndarray]]] = {
+            "free_hand": (chk.free_hand_ok, chk.free_hand_ok_batch),
+            "holding": (lambda q: chk.holding_ok(q, T_tcp_pen),
+                        lambda Q, **kw: chk.holding_ok_batch(Q, T_tcp_pen, **kw))}
+        out: dict[str, float] = {"batched_agrees": 1.0}
         with chk.restored():
-            t = time.perf_counter()
-            for q in qs:
-                chk.free_hand_ok(q)
-            out["free_hand_checks_per_s"] = n / (time.perf_counter() - t)
-            t = time.perf_counter()
-            for q in qs:
-                chk.holding_ok(q, T_tcp_pen)
-            out["holding_checks_per_s"] = n / (time.perf_counter() - t)
-        T = chain.fk(qs[:256])
-        seeds = np.clip(qs[:256] + rng.normal(0.0, 0.05, (256, 7)), chain.lower, chain.upper)
-        t = time.perf_counter()
-        solve_ik(chain, T, seeds)
-        out["ik_batched_per_s"] = 256 / (time.perf_counter() - t)
-        t = time.perf_counter()
-        for k in range(64):
-            solve_ik(chain, T[k:k + 1], seeds[k:k + 1])
-        out["ik_single_per_s"] = 64 / (time.perf_counter() - t)
+            chk.free_hand_ok_batch(qs[:16])  # build the sphere model and broad phases outside the timing
+            chk.holding_ok_batch(qs[:16], T_tcp_pen)
+            for name, (one, batch) in modes.items():
+                t = time.perf_counter()
+                single = np.array([one(q) for q in qs])
+                out[f"{name}_checks_per_s"] = n / (time.perf_counter() - t)
+                e0, t = chk.checks, time.perf_counter()
+                batched = batch(qs)
+                out[f"{name}_checks_per_s_batched"] = n / (time.perf_counter() - t)
+                out[f"{name}_exact_fraction"] = (chk.checks - e0) / n
+                out["batched_agrees"] *= float(np.array_equal(single, batched))
+            segments = [_segment(qs[2 * i % n], qs[(2 * i + 1) % n]) for i in range(n_segments)]
+            for name, (_, batch) in modes.items():
+                e0, checked, t = chk.checks, 0, time.perf_counter()
+                for Q in segments:
+                    ok = batch(Q, stop_at_collision=True)
+                    bad = np.flatnonzero(~ok)
+                    checked += int(bad[0]) + 1 if len(bad) else len(Q)
+                out[f"{name}_segment_checks_per_s"] = checked / (time.perf_counter() - t)
+                out[f"{name}_segment_exact_fraction"] = (chk.checks - e0) / checked
+        out.update(_measure_ik(chain, qs, rng))
         return out
     finally:
         b.close()
+
+
+def _segment(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """The configurations a planner's segment check visits from ``q0`` to ``q1``."""
+    from drawbot.planning.motion import CHECK_STEP_RAD
+
+    k = max(2, int(np.ceil(np.max(np.abs(q1 - q0)) / CHECK_STEP_RAD)) + 1)
+    return np.asarray(q0 + np.linspace(0.0, 1.0, k)[:, None] * (q1 - q0))
+
+
+def _measure_ik(chain: Any, qs: np.ndarray, rng: np.random.Generator) -> dict[str, float]:
+    from drawbot.planning.kinematics import solve_ik
+
+    T = chain.fk(qs[:256])
+    seeds = np.clip(qs[:256] + rng.normal(0.0, 0.05, (256, 7)), chain.lower, chain.upper)
+    t = time.perf_counter()
+    solve_ik(chain, T, seeds)
+    out = {"ik_batched_per_s": 256 / (time.perf_counter() - t)}
+    t = time.perf_counter()
+    for k in range(64):
+        solve_ik(chain, T[k:k + 1], seeds[k:k + 1])
+    out["ik_single_per_s"] = 64 / (time.perf_counter() - t)
+    return out
+
+
+def print_rates(rates: dict[str, float]) -> bool:
+    """Print the check and IK rates; True when the planners' batched segment checks reach the target."""
+    print(f"collision checks per second (target {TARGET_CHECKS_PER_S:,}):")
+    print(f"  one at a time, exact PyBullet check:      {rates['free_hand_checks_per_s']:>9,.0f} free hand, "
+          f"{rates['holding_checks_per_s']:>9,.0f} holding the pen")
+    print(f"  one batch of the same configurations:     {rates['free_hand_checks_per_s_batched']:>9,.0f} free hand, "
+          f"{rates['holding_checks_per_s_batched']:>9,.0f} holding the pen "
+          f"({rates['free_hand_exact_fraction']:.1%} / {rates['holding_exact_fraction']:.1%} left to the exact "
+          f"check; answers {'equal' if rates['batched_agrees'] == 1.0 else 'DIFFER from'} one at a time)")
+    print(f"  straight segments, one batch per segment: {rates['free_hand_segment_checks_per_s']:>9,.0f} free hand, "
+          f"{rates['holding_segment_checks_per_s']:>9,.0f} holding the pen "
+          f"({rates['free_hand_segment_exact_fraction']:.1%} / {rates['holding_segment_exact_fraction']:.1%} "
+          "left to the exact check)")
+    print(f"IK solves per second (damped least squares, numpy): {rates['ik_batched_per_s']:,.0f} batched, "
+          f"{rates['ik_single_per_s']:,.0f} one at a time")
+    worst = min(rates["free_hand_segment_checks_per_s"], rates["holding_segment_checks_per_s"])
+    return bool(worst >= TARGET_CHECKS_PER_S and rates["batched_agrees"] == 1.0)
 
 
 def _fmt(value: Any, key: str) -> str:
@@ -282,17 +340,15 @@ def run(args: argparse.Namespace) -> int:
     print_table(rows)
     rates = measure_checks(seed=args.seed)
     print()
-    print(f"collision checks per second: {rates['free_hand_checks_per_s']:,.0f} free hand, "
-          f"{rates['holding_checks_per_s']:,.0f} holding the pen (target {TARGET_CHECKS_PER_S:,})")
-    print(f"IK solves per second (damped least squares, numpy): {rates['ik_batched_per_s']:,.0f} batched, "
-          f"{rates['ik_single_per_s']:,.0f} one at a time")
+    checks_met = print_rates(rates)
     worst_first = max((r.t_first_solvable_s if r.t_first_solvable_s is not None else math.inf) for r in rows)
     worst_all = max(r.t_all_common_s for r in rows)
     print(f"targets: 1st solvable motion <= {TARGET_FIRST_SOLVABLE_S:.0f} s: worst {worst_first:.2f} s "
           f"({'met' if worst_first <= TARGET_FIRST_SOLVABLE_S else 'missed'}); all common grasps <= "
           f"{TARGET_ALL_COMMON_S:.0f} s: worst {worst_all:.2f} s "
-          f"({'met' if worst_all <= TARGET_ALL_COMMON_S else 'missed'}); checks >= {TARGET_CHECKS_PER_S:,}/s: "
-          f"{'met' if rates['free_hand_checks_per_s'] >= TARGET_CHECKS_PER_S else 'missed'}")
+          f"({'met' if worst_all <= TARGET_ALL_COMMON_S else 'missed'}); checks >= {TARGET_CHECKS_PER_S:,}/s "
+          f"(the batched segment checks the planners use, the slower of free hand and holding): "
+          f"{'met' if checks_met else 'missed'}")
     if args.json:
         path = Path(args.json)
         tmp = path.with_name(path.name + ".tmp")

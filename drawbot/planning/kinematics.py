@@ -49,15 +49,12 @@ class SerialChain:
         """World frames of every joint (B, n, 4, 4) and of the tool (B, 4, 4)."""
         B, n = q.shape
         qs = q * self._sign  # type: ignore[attr-defined]
-        c, s = np.cos(qs), np.sin(qs)
-        Rz = np.zeros((B, n, 4, 4))
-        Rz[:, :, 0, 0] = c
-        Rz[:, :, 0, 1] = -s
-        Rz[:, :, 1, 0] = s
-        Rz[:, :, 1, 1] = c
-        Rz[:, :, 2, 2] = 1.0
-        Rz[:, :, 3, 3] = 1.0
-        M = self.origins @ Rz  # (B, n, 4, 4): T_parent_joint_i(q_i)
+        c, s = np.cos(qs)[:, :, None], np.sin(qs)[:, :, None]
+        org = self.origins
+        M = np.empty((B, n, 4, 4))  # T_parent_joint_i(q_i) = origin_i @ Rz(q_i): columns 0, 1 turn
+        M[:, :, :, 0] = org[:, :, 0] * c + org[:, :, 1] * s
+        M[:, :, :, 1] = org[:, :, 1] * c - org[:, :, 0] * s
+        M[:, :, :, 2:] = org[:, :, 2:]
         M[:, 0] = self.T_world_base @ M[:, 0]
         for i in range(1, n):
             M[:, i] = M[:, i - 1] @ M[:, i]
@@ -69,6 +66,32 @@ class SerialChain:
         single = qa.ndim == 1
         _, tool = self._frames(np.atleast_2d(qa))
         return tool[0] if single else tool
+
+    def link_frames(self, q: npt.ArrayLike) -> np.ndarray:
+        """World frames (B, n, 4, 4) of every joint (the frame of the link it moves) for ``q`` (B, n).
+
+        The same frames as :meth:`fk` composes; a large batch takes one matrix product per
+        joint over the whole batch, then mixes the two columns the joint's rotation turns."""
+        qa = np.asarray(q, dtype=float)
+        if qa.ndim != 2 or qa.shape[1] != self.dof:
+            raise ValueError(f"q must have shape (B, {self.dof}), got {qa.shape}")
+        B, n = qa.shape
+        if B < 128:
+            return self._frames(qa)[0]
+        qs = qa * self._sign  # type: ignore[attr-defined]
+        c, s = np.cos(qs), np.sin(qs)
+        M = np.empty((B, n, 4, 4))
+        M[:, :, 3] = (0.0, 0.0, 0.0, 1.0)
+        prev = np.broadcast_to(self.T_world_base[:3], (B, 3, 4))
+        for i in range(n):
+            A = (prev.reshape(-1, 4) @ self.origins[i]).reshape(B, 3, 4)  # T_world_parent @ origin_i
+            ci, si = c[:, i, None], s[:, i, None]
+            out = M[:, i, :3]
+            out[:, :, 0] = A[:, :, 0] * ci + A[:, :, 1] * si
+            out[:, :, 1] = A[:, :, 1] * ci - A[:, :, 0] * si
+            out[:, :, 2:] = A[:, :, 2:]
+            prev = out
+        return M
 
     def fk_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tool poses (B, 4, 4) and geometric Jacobians (B, 6, n): rows vx vy vz wx wy wz."""

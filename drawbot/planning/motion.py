@@ -87,12 +87,20 @@ class _Checker:
         return self.checks.holding(q, self.T_tcp_pen, touch_m=self.touch_m)
 
     def first_collision(self, q0: np.ndarray, q1: np.ndarray) -> str | None:
+        """The first configuration in collision every ``CHECK_STEP_RAD`` along the joint segment,
+        as "at s=0.42: reason", or None; the samples are checked as one batch."""
         n = max(2, int(np.ceil(np.max(np.abs(q1 - q0)) / CHECK_STEP_RAD)) + 1)
-        for s in np.linspace(0.0, 1.0, n):
-            q = q0 + s * (q1 - q0)
-            if not self.is_valid(q):
-                return f"at s={s:.2f}: {self.reason(q) or 'collision'}"
-        return None
+        S = np.linspace(0.0, 1.0, n)
+        Q = q0 + S[:, None] * (q1 - q0)
+        if self.T_tcp_pen is None:
+            ok = self.checks.free_hand_ok_batch(Q, stop_at_collision=True)
+        else:
+            ok = self.checks.holding_ok_batch(Q, self.T_tcp_pen, touch_m=self.touch_m, stop_at_collision=True)
+        bad = np.flatnonzero(~ok)
+        if len(bad) == 0:
+            return None
+        k = int(bad[0])
+        return f"at s={S[k]:.2f}: {self.reason(Q[k]) or 'collision'}"
 
 
 def _ik_fn(chain: SerialChain) -> Callable[[Pose, np.ndarray], np.ndarray]:
