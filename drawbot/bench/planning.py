@@ -118,7 +118,7 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
     from drawbot.grasping.store import pen_grasps
     from drawbot.motion.limits import panda_limits
     from drawbot.planning.motion import MotionOptions, plan_task_motion
-    from sim.kinematics import BeliefChecks, panda_chain
+    from sim.kinematics import MIN_BATCH, BeliefChecks, panda_chain
     from sim.tasks import TASK_DIAMETER_M, build_task
 
     t0 = time.perf_counter()
@@ -135,6 +135,8 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
         grasps = tuple(search_order(grasps, problem))
     limits = panda_limits(0.3)
     options = MotionOptions(tip_speed_mps=args.tip_speed, seed=args.seed)
+    with checks.restored():  # the broad phase's sphere model is built once per process: set-up
+        checks.free_hand_ok_batch(np.repeat(problem.q_home[None], MIN_BATCH, axis=0))
     setup_s = time.perf_counter() - t0
     d_mm = round(TASK_DIAMETER_M[name] * 1e3)
     with checks.restored():

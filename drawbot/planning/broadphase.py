@@ -137,32 +137,38 @@ class _Level:
 
 
 class _TableSet:
-    """Every :class:`PairTable` looked up at once (one-joint tables get a dummy second joint)."""
+    """Every :class:`PairTable` looked up at once: each grid is padded by one node of -inf all
+    round (indices off the grid clip onto it: not clear), one-joint tables get a dummy joint."""
 
-    def __init__(self, tables: Sequence[PairTable]) -> None:
+    def __init__(self, tables: Sequence[PairTable], dof: int) -> None:
         self.n = len(tables)
-        if not tables:
-            return
-        two = [(t.joints + (0,), np.append(t.lower, 0.0), np.append(t.step, 1e12), t.bound[:, None])
-               if len(t.joints) == 1 else (t.joints, t.lower, t.step, t.bound) for t in tables]
-        if any(len(j) != 2 for j, _, _, _ in two):
+        if any(len(t.joints) not in (1, 2) for t in tables):
             raise ValueError("pair tables span one or two joints")
-        self.joints = np.array([j for j, _, _, _ in two])
-        self.lower = np.array([lo for _, lo, _, _ in two])[None]
-        self.step = np.array([st for _, _, st, _ in two])[None]
-        self.shape = np.array([b.shape for _, _, _, b in two])[None]
-        sizes = [b.size for _, _, _, b in two]
-        self.offset = np.concatenate([[0], np.cumsum(sizes)[:-1]])[None]
-        self.flat = np.concatenate([b.ravel() for _, _, _, b in two])
+        self.A = np.zeros((dof, 2 * self.n))  # q -> grid coordinates, two columns per table
+        self.c = np.zeros(2 * self.n)
+        self.hi = np.zeros(2 * self.n)
+        self.W = np.zeros((2 * self.n, self.n), dtype=np.int64)
+        self.offset = np.zeros(self.n, dtype=np.int64)
+        grids, size = [], 0
+        for t, table in enumerate(tables):
+            bound = table.bound if table.bound.ndim == 2 else table.bound[:, None]
+            padded = np.pad(bound, 1, constant_values=-np.inf)
+            for d, (j, lo, st) in enumerate(zip(table.joints, table.lower, table.step)):
+                self.A[j, 2 * t + d], self.c[2 * t + d] = 1.0 / st, 1.0 - lo / st
+            if table.bound.ndim == 1:
+                self.c[2 * t + 1] = 1.0
+            self.hi[2 * t:2 * t + 2] = np.array(padded.shape) - 1
+            self.W[2 * t, t], self.W[2 * t + 1, t] = padded.shape[1], 1
+            self.offset[t] = size
+            size += padded.size
+            grids.append(padded.ravel())
+        self.flat = np.concatenate(grids) if grids else np.zeros(0)
 
     def clear(self, Q: np.ndarray) -> np.ndarray:
         if self.n == 0:
             return np.ones(len(Q), dtype=bool)
-        idx = np.rint((Q[:, self.joints] - self.lower) / self.step).astype(int)  # (B, T, 2)
-        inside = np.all((idx >= 0) & (idx < self.shape), axis=2)
-        np.clip(idx, 0, self.shape - 1, out=idx)
-        flat = self.offset + idx[:, :, 0] * self.shape[:, :, 1] + idx[:, :, 1]
-        return np.asarray(np.all(inside & (self.flat[flat] > 0.0), axis=1))
+        idx = np.clip(np.rint(Q @ self.A + self.c), 0.0, self.hi).astype(np.int64)
+        return np.asarray(np.all(self.flat[idx @ self.W + self.offset] > 0.0, axis=1))
 
 
 def _obstacle_balls(o: Obstacles) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -192,7 +198,7 @@ class BroadPhase:
                                 np.concatenate([spheres.frame, self.bounds.frame]),
                                 np.concatenate([spheres.group, self.bounds.group]), spheres.groups)
         self.tables = tuple(tables)
-        self._tables = _TableSet(tables)
+        self._tables = _TableSet(tables, chain.dof)
         self._levels: list[_Level] = []
         reach = reach_m(chain, spheres) + spheres.radii
         d_box, d_cyl, d_ball = obstacles.distance_from(chain.link_frames(np.zeros((1, chain.dof)))[0, 0, :3, 3])
