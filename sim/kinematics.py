@@ -24,7 +24,7 @@ from drawbot.planning.broadphase import BroadPhase
 from drawbot.planning.kinematics import SerialChain
 from sim.belief import Belief
 from sim.bodies import pen_inertial_frame
-from sim.broadphase import BroadPhaseCache
+from sim.broadphase import BroadPhaseCache, pen_spheres
 from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK
 
 _JOINTS = list(ARM_JOINTS)
@@ -201,6 +201,12 @@ class BeliefChecks:
                 ok[i:] = False
                 break
         return ok
+
+    def warm_up(self) -> None:
+        """Build what the batch forms need once per process (the Panda's sphere model, the
+        pen's spheres: a few seconds the first time) now, not inside the first batch."""
+        self._broad_phase(None)
+        pen_spheres(self.belief.pen_specs[self.pen])
 
     def _broad_phase(self, T_tcp_pen: Pose | None) -> BroadPhase:
         if self._broad is None:

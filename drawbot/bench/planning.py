@@ -118,7 +118,7 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
     from drawbot.grasping.store import pen_grasps
     from drawbot.motion.limits import panda_limits
     from drawbot.planning.motion import MotionOptions, plan_task_motion
-    from sim.kinematics import MIN_BATCH, BeliefChecks, panda_chain
+    from sim.kinematics import BeliefChecks, panda_chain
     from sim.tasks import TASK_DIAMETER_M, build_task
 
     t0 = time.perf_counter()
@@ -135,8 +135,7 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
         grasps = tuple(search_order(grasps, problem))
     limits = panda_limits(0.3)
     options = MotionOptions(tip_speed_mps=args.tip_speed, seed=args.seed)
-    with checks.restored():  # the broad phase's sphere model is built once per process: set-up
-        checks.free_hand_ok_batch(np.repeat(problem.q_home[None], MIN_BATCH, axis=0))
+    checks.warm_up()  # the broad phase's sphere model is built once per process: set-up
     setup_s = time.perf_counter() - t0
     d_mm = round(TASK_DIAMETER_M[name] * 1e3)
     with checks.restored():
@@ -219,7 +218,7 @@ def measure_checks(n: int = 3000, seed: int = 0, n_segments: int = 200) -> dict[
                         lambda Q, **kw: chk.holding_ok_batch(Q, T_tcp_pen, **kw))}
         out: dict[str, float] = {"batched_agrees": 1.0}
         with chk.restored():
-            chk.free_hand_ok_batch(qs[:16])  # build the sphere model and broad phases outside the timing
+            chk.warm_up()  # the sphere model and the broad phases are built outside the timing
             chk.holding_ok_batch(qs[:16], T_tcp_pen)
             for name, (one, batch) in modes.items():
                 t = time.perf_counter()

@@ -171,6 +171,14 @@ class _TableSet:
         return np.asarray(np.all(self.flat[idx @ self.W + self.offset] > 0.0, axis=1))
 
 
+def _grouped(rows: Sequence[tuple], key: Callable[[tuple], tuple]) -> dict[tuple, np.ndarray]:
+    """Row indices by ``key(row)``."""
+    out: dict[tuple, list[int]] = {}
+    for n, row in enumerate(rows):
+        out.setdefault(key(row), []).append(n)
+    return {k: np.array(v) for k, v in out.items()}
+
+
 def _obstacle_balls(o: Obstacles) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Bounding balls (centres (K, 3), radii (K,)) of the obstacles of each kind."""
     return {"ball": (o.ball_centres, o.ball_radii),
@@ -232,8 +240,8 @@ class BroadPhase:
             fines.append(_Tests(kind, np.array([x[0] for x in kr]), ks,
                                 np.array([r[s] + e + extra[k] + EPS_M for s, _, k, e in kr]),
                                 _obstacle_params(kind, o, ks)))
-            for g, k, e in sorted({(g, k, e) for _, g, k, e in kr}):
-                owner.append((len(fines) - 1, np.array([n for n, x in enumerate(kr) if x[1:] == (g, k, e)])))
+            for (g, k, e), members in sorted(_grouped(kr, lambda x: x[1:]).items()):
+                owner.append((len(fines) - 1, members))
                 top.append((g, G + len(static), R[g] + e + balls[kind][1][k] + EPS_M))
                 static.append(balls[kind][0][k])
         self_rows = self._self_rows(wanted)
@@ -241,8 +249,8 @@ class BroadPhase:
             fines.append(_Tests("self", np.array([x[0] for x in self_rows]), np.array([x[1] for x in self_rows]),
                                 np.array([r[i] + r[j] + EPS_M for i, j, _, _ in self_rows]),
                                 np.zeros((0, len(self_rows)))))
-            for a, b in sorted({(x[2], x[3]) for x in self_rows}):
-                owner.append((len(fines) - 1, np.array([n for n, x in enumerate(self_rows) if x[2:] == (a, b)])))
+            for (a, b), members in sorted(_grouped(self_rows, lambda x: x[2:]).items()):
+                owner.append((len(fines) - 1, members))
                 top.append((a, b, R[a] + R[b] + EPS_M))
         self._static = np.array(static).reshape(-1, 3).T
         if top:
@@ -259,7 +267,8 @@ class BroadPhase:
         fine = _Tests("floor", np.array([x[0] for x in kr]), np.zeros(len(kr), dtype=int),
                       np.array([sp.radii[s] + e + z + EPS_M for s, _, e in kr]), np.zeros((0, len(kr))))
         coarse = sorted({(g, e) for _, g, e in kr})
-        owner = [(0, np.array([n for n, x in enumerate(kr) if (x[1], x[2]) == c])) for c in coarse]
+        by = _grouped(kr, lambda x: x[1:])
+        owner = [(0, by[c]) for c in coarse]
         top = _Tests("floor", np.array([g for g, _ in coarse]), np.zeros(len(coarse), dtype=int),
                      np.array([self.bounds.radii[g] + e + z + EPS_M for g, e in coarse]), np.zeros((0, len(coarse))))
         self._levels.insert(0, _Level(top, [fine], owner))
@@ -268,19 +277,19 @@ class BroadPhase:
         """Sphere pairs (i, j, group a, group b) of the wanted group pairs; rigidly joined
         groups (one frame) whose spheres are apart now are apart always and left out."""
         sp, names = self.spheres, self.spheres.groups
+        G = len(names)
+        want = np.array([[a != b and frozenset((names[a], names[b])) in wanted for b in range(G)] for a in range(G)])
         ii, jj = np.triu_indices(len(sp.radii), 1)
-        rows = []
-        for i, j in zip(ii.tolist(), jj.tolist()):
-            a, b = int(sp.group[i]), int(sp.group[j])
-            if a != b and frozenset((names[a], names[b])) in wanted:
-                rows.append((i, j, min(a, b), max(a, b)))
-        for a, b in {(r[2], r[3]) for r in rows}:
+        ga, gb = sp.group[ii], sp.group[jj]
+        keep = want[ga, gb]
+        gap = np.linalg.norm(sp.centres[ii] - sp.centres[jj], axis=1) - sp.radii[ii] - sp.radii[jj]
+        for a, b in zip(*np.nonzero(np.triu(want | want.T))):
             if self.bounds.frame[a] == self.bounds.frame[b]:
-                pr = [r for r in rows if (r[2], r[3]) == (a, b)]
-                gaps = [np.linalg.norm(sp.centres[i] - sp.centres[j]) - sp.radii[i] - sp.radii[j] for i, j, _, _ in pr]
-                if min(gaps) > EPS_M:
-                    rows = [r for r in rows if (r[2], r[3]) != (a, b)]
-        return rows
+                pair = ((ga == a) & (gb == b)) | ((ga == b) & (gb == a))
+                if np.all(gap[pair & keep] > EPS_M):
+                    keep &= ~pair
+        return [(int(i), int(j), int(min(x, y)), int(max(x, y)))
+                for i, j, x, y in zip(ii[keep], jj[keep], ga[keep], gb[keep])]
 
     @property
     def n_pairs(self) -> int:
