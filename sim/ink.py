@@ -23,6 +23,11 @@ if TYPE_CHECKING:
     from sim.plant import Plant
 
 TIP_ZONE_M = 0.006
+#: PyBullet reports contacts with a concave triangle-mesh target on a shell about 1 mm outside
+#: the mesh (its collision margin; measured here: a cone comes to rest with the contact point
+#: 1.0 mm above a trimesh plate, 0.0 mm above a box primitive). Ink lands on the surface
+#: itself, so such contact points are moved back along the contact normal by this much.
+CONCAVE_MESH_MARGIN_M = 0.001
 
 
 @dataclass
@@ -47,6 +52,8 @@ class InkRecorder:
         self.threshold_n = threshold_n
         self.traces = {s.name: InkTrace(s.name, s.colour) for s in plant.scene.pens}
         self.force_log: list[tuple[float, str, float]] = []  # (sim time, held pen, tip force)
+        concave = plant.scene.target.shape in ("bunny", "mesh")
+        self.surface_offset_m = CONCAVE_MESH_MARGIN_M if concave else 0.0
 
     def update(self) -> None:
         plant = self.plant
@@ -70,7 +77,8 @@ class InkRecorder:
                     if T_obj_world is None:
                         T_obj_world = plant.T_world_target.inverse()
                     trace = self.traces[name]
-                    trace.points_obj.append(tuple(T_obj_world.apply(cp[6]).tolist()))
+                    on_target = np.asarray(cp[6]) - self.surface_offset_m * np.asarray(cp[7])
+                    trace.points_obj.append(tuple(T_obj_world.apply(on_target).tolist()))
                     trace.force.append(force)
                     trace.time.append(plant.sim_time)
         if held is not None:

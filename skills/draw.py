@@ -37,6 +37,7 @@ import logging
 log = logging.getLogger(__name__)
 
 MAX_IK_RESIDUAL_M = 0.001
+MOVED_IN_HAND = "the pen has moved in the hand"
 SAMPLE_EVERY = 12  # plant steps between rows of the drawing series (20 Hz at 240 Hz)
 MAX_JOINT_STEP_RAD = 0.35  # between the roll check's samples (about 1/60 of the stroke)
 ROLLS_RAD = tuple(np.radians(a) for a in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180))
@@ -60,6 +61,7 @@ class DrawParams:
     loss_time: float = quantity("time", 0.3)  # force below a quarter of the target this long = lost
     control_every: int = 4  # plant steps per control step (4: 60 Hz at the plant's 240 Hz)
     use_refined: bool = True  # follow RefineReplan's rolls for the chosen grasp when there are some
+    max_contact_depth: float = quantity("length", 0.005)  # contact further past the surface: pen moved
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -269,6 +271,11 @@ class DrawWithImpedance(Skill):
             check = prm.detect_errors and ticks % 2 == 0
             if phase == "approach":
                 adm.depth = min(adm.gains.max_depth, adm.depth + prm.approach_speed * dt)
+                if f >= 0.6 * prm.force and prm.detect_errors and adm.depth > prm.max_contact_depth:
+                    # Touching this far past the believed surface means the pen is not where the
+                    # belief has it in the hand: skipping points will not help, re-estimate.
+                    self._fail(si, k, progress, f"{MOVED_IN_HAND}: contact {adm.depth * 1e3:.1f} mm past the "
+                               f"believed surface at stroke {si} point {k}")
                 if f >= 0.6 * prm.force:
                     phase, t_contact = "trace", robot.sim_time
                     self.feedback_message = f"stroke {si}: drawing from point {k}"
@@ -389,7 +396,8 @@ class RecoverError(Skill):
     ``max_repeats`` errors in a row, each within ``repeat_window`` points of the last (the
     pen has moved in the hand, or the surface is not where it is believed) — the tree then
     re-estimates the in-hand pose and re-plans, and drawing resumes at the index reached;
-    and after ``max_recoveries`` in all. FAILURE without moving when there is no error.
+    and after ``max_recoveries`` in all; at once when the error says the pen has moved in the
+    hand (contact far past the believed surface). FAILURE without moving when there is no error.
     """
 
     def __init__(self, name: str, params: RecoverParams) -> None:
@@ -415,6 +423,12 @@ class RecoverError(Skill):
         self.feedback_message = f"lifting after: {progress['reason']}"
         yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(prm.pen,)).trajectory, "lift off")
         stroke, index = progress["stroke"], progress["index"] - 1
+        if progress["reason"].startswith(MOVED_IN_HAND):
+            progress["streak"] = 0
+            _store_progress(self.bb, prm.pen, progress)
+            reason = f"unrecoverable by skipping points: {progress['reason']}"
+            ctx.log_event("unrecoverable", pen=prm.pen, stroke=stroke, index=index + 1, reason=reason)
+            raise ExecutionError(reason)
         last = progress.get("last_error")
         repeated = last is not None and last[0] == stroke and 0 <= index - last[1] <= prm.repeat_window
         streak = progress.get("streak", 0) + 1 if repeated else 1

@@ -18,5 +18,5 @@ tree:
       - DetectScene: {}
       - MapStrokes: {artwork: circle, size: 25mm, height: 85mm, pens: [red]}
       - subtree: draw_cycle
-        with: {pen: red}
+        with: {pen: red, speed: 10mm/s}
       - MoveToJoints: {name: home}

@@ -129,6 +129,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "events": ctx.events,
+            "slips": list(getattr(session.plant, "slip_log", [])),  # ground truth: the pen slid in the grip
             "samples": "samples.json" if ctx.samples else None,
             "images": images,
         }

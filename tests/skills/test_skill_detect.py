@@ -177,7 +177,9 @@ def test_a_point_cloud_target_is_cropped_and_reconstructed(session: Session) -> 
     surface = target["surface"]
     lo, hi = surface.bounds_m
     assert hi[2] == pytest.approx(spec.height, abs=2e-3)
-    # The belief now plans against the scan: its target is the reconstructed surface.
+    # The belief now plans against the scan: its target is the reconstructed mesh, while the
+    # strokes are mapped on the scan's own smooth surface.
     belief_target = session.belief.target
-    assert belief_target.mesh.vertices.shape == surface.vertices_m.shape
+    assert belief_target.mesh.vertices.shape == target["mesh"].vertices_m.shape
+    assert len(surface.points_m) == len(pts)
     assert session.belief.target_pose().distance_to(Pose()) == 0.0

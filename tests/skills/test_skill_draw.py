@@ -121,3 +121,31 @@ def test_an_error_lifts_skips_the_point_and_continues() -> None:
         assert blackboard(keys.DRAW_PROGRESS)["blue"]["recoveries"] == 1  # type: ignore[index]
         coverage, _, _ = _layer_quality(session, ctx, "blue")
         assert coverage > 0.95  # skipping one 1 mm point costs at most that point
+
+
+def test_contact_far_past_the_believed_surface_asks_for_a_new_in_hand_estimate() -> None:
+    """The target 8 mm further than believed looks, to the pen, like a pen that has slid 8 mm
+    into the hand: skipping points cannot help. Drawing fails saying so without advancing the
+    index, and RecoverError lifts and reports it unrecoverable by skipping (the tree then
+    re-estimates the pen in the hand)."""
+    c = np.array(SceneConfig().target.position)
+    away = 0.008 * c / np.linalg.norm(c)
+    with _session(TargetFault(offset=(float(away[0]), float(away[1]), 0.0))) as session:
+        ctx = context(session)
+        draw = DrawWithImpedance("draw", DrawParams(pen="red"))
+        recover = RecoverError("recover", RecoverParams(pen="red"))
+        job = py_trees.composites.Sequence("job", memory=True, children=[
+            MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=0.05, pens=("red",))),
+            Pick("pick", PickParams(pen="red")),
+            py_trees.composites.Selector("draw or recover", memory=True, children=[
+                draw, py_trees.decorators.SuccessIsFailure("recover then retry", recover)])])
+        history = tick_tree(job, ctx)
+        assert any(h["draw"] == Status.FAILURE for h in history)
+        assert history[-1]["recover"] == Status.FAILURE and history[-1]["job"] == Status.FAILURE
+        assert "the pen has moved in the hand" in draw.feedback_message
+        assert "unrecoverable by skipping points" in recover.feedback_message
+        progress = blackboard(keys.DRAW_PROGRESS)["red"]  # type: ignore[index]
+        assert progress["stroke"] == 0 and progress["index"] == 0  # nothing drawn, nothing skipped
+        assert [e["kind"] for e in ctx.events if e["kind"] in ("draw_error", "unrecoverable")] == \
+            ["draw_error", "unrecoverable"]
+        assert len(session.plant.ink.traces["red"].points_obj) < 50  # barely touched before stopping

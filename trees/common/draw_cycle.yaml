@@ -144,6 +144,12 @@ subtrees:
                                 - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, use_refined: false}
                                 - success_is_failure:
                                     name: "recover, then draw on"
-                                    child: {RecoverError: {pen: $pen}}
+                                    child:
+                                      selector:
+                                        name: "skip the point, or re-estimate ${pen} in the hand"
+                                        memory: true
+                                        children:
+                                          - RecoverError: {pen: $pen}
+                                          - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
                       - MoveToJoints: {name: "clear of the target"}
                       - PlacePen: {pen: $pen}
