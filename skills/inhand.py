@@ -29,6 +29,7 @@ class InHandEstimateParams:
     template: Literal["uneven", "even"] = "uneven"
     min_score: float = 0.7
     max_tip_correction: float = quantity("length", 0.015)
+    max_axis_correction: float = quantity("angle", 0.2094)  # 12 deg
     settle: float = quantity("time", 0.3)
     apply: bool = True  # False (an ablation): measure and report, but keep the assumed grasp
 
@@ -93,7 +94,8 @@ class InHandEstimate(Skill):
         belief.set_q(q)
         cloud = ctx.camera.capture()
         yield
-        cfg = InHandConfig(min_score=prm.min_score, max_tip_correction_m=prm.max_tip_correction)
+        cfg = InHandConfig(min_score=prm.min_score, max_tip_correction_m=prm.max_tip_correction,
+                           max_axis_correction_rad=prm.max_axis_correction)
         cfg = replace(
             cfg, registration=replace(cfg.registration, template=prm.template, seed=ctx.seed)
         )

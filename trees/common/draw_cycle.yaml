@@ -82,7 +82,7 @@ subtrees:
                                                                     name: "re-estimate in the hand and refine"
                                                                     memory: true
                                                                     children:
-                                                                      - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                                                      - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
                                                                       - RefineReplan: {pen: $pen, tip_speed: $speed}
                                             - MoveToJoints: {name: "clear of the target"}
                                             - PlacePen: {pen: $pen}
@@ -150,6 +150,6 @@ subtrees:
                                         memory: true
                                         children:
                                           - RecoverError: {pen: $pen}
-                                          - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                          - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
                       - MoveToJoints: {name: "clear of the target"}
                       - PlacePen: {pen: $pen}
