@@ -7,7 +7,9 @@
 # in the hand when skipping does not help), put the pen back. When refine/replan
 # has no solution or drawing fails beyond recovery, the grasp is invalidated,
 # the pen is put back if it is held, and the next candidate is tried; drawing
-# resumes where it stopped, never from the start of a stroke.
+# resumes where it stopped, never from the start of a stroke. Before a pen goes back
+# it is looked at once more: a pen that slid in the grip while drawing is put back
+# where it really is in the hand.
 subtrees:
   draw_cycle:
     params:
@@ -84,6 +86,9 @@ subtrees:
                                                                     children:
                                                                       - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
                                                                       - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                            - failure_is_success:
+                                                name: "check ${pen} in the hand before putting it back"
+                                                child: {InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}}
                                             - MoveToJoints: {name: "clear of the target"}
                                             - PlacePen: {pen: $pen}
                                       - success_is_failure:
@@ -151,5 +156,8 @@ subtrees:
                                         children:
                                           - RecoverError: {pen: $pen}
                                           - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
+                      - failure_is_success:
+                          name: "check ${pen} in the hand before putting it back (ranked pick)"
+                          child: {InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}}
                       - MoveToJoints: {name: "clear of the target"}
                       - PlacePen: {pen: $pen}
