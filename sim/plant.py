@@ -286,8 +286,25 @@ class Plant:
         turned = T_now.angle_to(h.T_target)
         h.T_target = T_now
         self._set_hold_pose(h, T_now)
+        touching = sorted({self._body_label(cp[2]) for cp in p.getContactPoints(bodyA=self.pens[h.pen],
+                                                                                   physicsClientId=c)
+                           if cp[9] > 0.0})
         self.slip_log.append({"pen": h.pen, "sim_time": round(self.sim_time, 4),
-                              "slip_mm": round(slipped * 1e3, 3), "turn_deg": round(float(np.degrees(turned)), 3)})
+                              "slip_mm": round(slipped * 1e3, 3), "turn_deg": round(float(np.degrees(turned)), 3),
+                              "touching": touching})
+
+    def _body_label(self, body: int) -> str:
+        """A body's name for logs: a pen's colour, "target", "rack", "table" or "robot"."""
+        for name, bid in self.pens.items():
+            if bid == body:
+                return f"pen {name}"
+        if body == self.target.body_id:
+            return "target"
+        if body == self.rack.body_id:
+            return "rack"
+        if body == self.panda.body:
+            return "robot"
+        return "table" if body == getattr(self, "table", None) else f"body {body}"
 
     def _set_hold_pose(self, h: _Hold, T_ch_cp: Pose) -> None:
         """Move the grip to ``T_ch_cp``: the constraint keeps parent frame F_p = the closing pose,
