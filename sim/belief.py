@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+TABLE_CLEARANCE_M = 0.006  # the held pen keeps this far from the table (a seated pen's apex is 10 mm up)
 TARGET_CLEARANCE_M = 0.003
 
 
@@ -277,6 +278,11 @@ class Belief:
                                                            physicsClientId=c):
                 found.append(f"held pen '{self.attachment.pen}' within {TARGET_CLEARANCE_M * 1e3:.0f} mm "
                              "of the target")
+            # A held pen grazing the table is dragged and slides in the grip (the plant's
+            # tracking sags a few millimetres below the plan): keep it clear of the table.
+            if p.getClosestPoints(held, self.table, TABLE_CLEARANCE_M, physicsClientId=c):
+                found.append(f"held pen '{self.attachment.pen}' within {TABLE_CLEARANCE_M * 1e3:.0f} mm "
+                             "of the table")
         return sorted(set(found))
 
     def is_valid(self, q: npt.ArrayLike) -> bool:
@@ -325,7 +331,8 @@ class Belief:
             if att.pen not in ignore_pens:
                 held = (self.pen_specs[att.pen], att.T_tcp_pen)
         f = self.panda.finger_positions()
-        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_target_clearance_m=TARGET_CLEARANCE_M)
+        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_target_clearance_m=TARGET_CLEARANCE_M,
+                                held_table_clearance_m=TABLE_CLEARANCE_M)
         return phase.clear(Q)
 
     def _link_name(self, body: int, link: int) -> str:

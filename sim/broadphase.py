@@ -327,7 +327,8 @@ def _pack(floor_z: float | None, acc: dict[str, list]) -> Obstacles:
 
 
 def broad_phase(chain: SerialChain, model: PandaSpheres, obstacles: Obstacles, fingers_m: tuple[float, float],
-                held: SphereSet | None = None, held_target_clearance_m: float = 0.0) -> BroadPhase:
+                held: SphereSet | None = None, held_target_clearance_m: float = 0.0,
+                held_table_clearance_m: float = 0.0) -> BroadPhase:
     """The broad phase of one checking mode.
 
     Every link is tested against every obstacle, the base link only where PyBullet tests
@@ -344,6 +345,8 @@ def broad_phase(chain: SerialChain, model: PandaSpheres, obstacles: Obstacles, f
             return 0.0 if frozenset((links[group], -1)) in model.pairs else None
         if group == HELD and tag == "target":
             return held_target_clearance_m
+        if group == HELD and tag == "table":
+            return held_table_clearance_m
         return 0.0
 
     tabled = {frozenset(t.links) for t in model.tables}
@@ -384,7 +387,8 @@ class BroadPhaseCache:
         return tuple(out)
 
     def get(self, skip_bodies: Collection[int], fingers_m: tuple[float, float],
-            held: tuple[PenSpec, Pose] | None = None, held_target_clearance_m: float = 0.0) -> BroadPhase:
+            held: tuple[PenSpec, Pose] | None = None, held_target_clearance_m: float = 0.0,
+            held_table_clearance_m: float = 0.0) -> BroadPhase:
         """The broad phase ignoring ``skip_bodies``, fingers open ``fingers_m`` (each, [m]), holding
         ``held`` = (pen, T_tcp_pen) or nothing."""
         skip = frozenset(skip_bodies)
@@ -396,12 +400,13 @@ class BroadPhaseCache:
                 self._phases.clear()
             obstacles = self._obstacles[okey] = scene_obstacles(self.belief, skip, self.model)
         hkey = None if held is None else (held[0], held[1].matrix().round(12).tobytes())
-        key = (id(obstacles), tuple(round(float(f), 9) for f in fingers_m), hkey, held_target_clearance_m)
+        key = (id(obstacles), tuple(round(float(f), 9) for f in fingers_m), hkey, held_target_clearance_m,
+               held_table_clearance_m)
         phase = self._phases.get(key)
         if phase is None:
             if len(self._phases) > 64:
                 self._phases.clear()
             spheres = None if held is None else pen_spheres(held[0]).transformed(held[1].matrix())
             phase = self._phases[key] = broad_phase(self.chain, self.model, obstacles, fingers_m, spheres,
-                                                    held_target_clearance_m)
+                                                    held_target_clearance_m, held_table_clearance_m)
         return phase
