@@ -23,11 +23,13 @@ if TYPE_CHECKING:
     from sim.plant import Plant
 
 TIP_ZONE_M = 0.006
-#: PyBullet reports contacts with a concave triangle-mesh target on a shell about 1 mm outside
-#: the mesh (its collision margin; measured here: a cone comes to rest with the contact point
-#: 1.0 mm above a trimesh plate, 0.0 mm above a box primitive). Ink lands on the surface
-#: itself, so such contact points are moved back along the contact normal by this much.
-CONCAVE_MESH_MARGIN_M = 0.001
+#: PyBullet reports contacts with a mesh target (concave triangle mesh or convex hull) on a
+#: shell about 1 mm outside the mesh (its collision margin; measured here: a cone comes to
+#: rest with the contact point 1.0 mm above a trimesh plate and above a convex-hull plate,
+#: 0.0 mm above a box primitive). Ink lands on the surface itself, so such contact points are
+#: moved back along the contact normal by this much.
+MESH_MARGIN_M = 0.001
+MESH_SHAPES = ("bunny", "mesh", "helmet")  # targets that collide as meshes (the rest are primitives)
 
 
 @dataclass
@@ -52,8 +54,7 @@ class InkRecorder:
         self.threshold_n = threshold_n
         self.traces = {s.name: InkTrace(s.name, s.colour) for s in plant.scene.pens}
         self.force_log: list[tuple[float, str, float]] = []  # (sim time, held pen, tip force)
-        concave = plant.scene.target.shape in ("bunny", "mesh")
-        self.surface_offset_m = CONCAVE_MESH_MARGIN_M if concave else 0.0
+        self.surface_offset_m = MESH_MARGIN_M if plant.scene.target.shape in MESH_SHAPES else 0.0
 
     def update(self) -> None:
         plant = self.plant
