@@ -44,6 +44,9 @@ def belief_chain(ctx: SkillContext) -> Any:
     return panda_chain(ctx.belief)
 
 
+COM_NEAR_M = 0.03  # grasps within this of the pen's centre of mass (along its axis) are tried first
+
+
 @dataclass(frozen=True)
 class ReasonGraspsParams:
     pen: str
@@ -99,8 +102,15 @@ class ReasonGrasps(Skill):
         result = ReasoningResult(tuple(verdicts), len(grasps), verdicts[-1].t_s if verdicts else 0.0)
         for v in result.rejected:
             ctx.log_event("grasp_rejected", pen=prm.pen, grasp=v.grasp.index, reason=v.reason)
+        # Try the common grasps that hold the pen near its centre of mass first: a grasp at the
+        # pen's end levers its weight and the drawing force into the grip, which then slips
+        # in fast moves. Within each group the reasoning order stays.
+        from sim.bodies import pen_inertial_frame
+
+        com_h = float(pen_inertial_frame(ctx.belief.pen_specs[prm.pen])[0].position[2])
+        common = sorted(result.common, key=lambda v: abs(v.grasp.height_m - com_h) > COM_NEAR_M)
         table = read_table(self.bb, keys.GRASP_CANDIDATES)
-        table[prm.pen] = {"common": [v.grasp.index for v in result.common],
+        table[prm.pen] = {"common": [v.grasp.index for v in common],
                           "rejected": {v.grasp.index: v.reason for v in result.rejected},
                           "verdicts": {v.grasp.index: v for v in verdicts}, "n_grasps": len(grasps),
                           "time_s": result.time_s, "problem": problem}
