@@ -31,6 +31,11 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
                           f"{100 * row['coverage']:.1f}", f"{row['mean_dev_mm']:.2f}", f"{row['max_dev_mm']:.2f}",
                           f"{row['spurious_mm']:.1f}", f"{100 * row['force_in_band']:.1f}", str(row["recoveries"]))
         console.print(drawn)
+    invalid = [e for e in metrics.get("events", []) if e.get("kind") == "grasp_invalidated"]
+    if invalid:
+        console.print(f"invalidated grasps ({len(invalid)}):")
+        for e in invalid:
+            console.print(f"  t={e['sim_time']:.1f} s  {e['pen']}: grasp {e['grasp']}: {e['reason']}", overflow="fold")
     style = "bold green" if metrics["success"] else "bold red"
     verdict = "SUCCESS" if metrics["success"] else (
         "FAILED" if metrics["status"] == "SUCCESS" else metrics["status"])
