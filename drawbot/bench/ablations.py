@@ -21,15 +21,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from drawbot.bench.sweep import run_tree
 from drawbot.errors import ConfigError
 
 TREES = Path(__file__).resolve().parents[2] / "trees" / "ablations"
@@ -62,21 +60,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_arm(trees: Path, experiment: str, arm: str, seed: int, out: Path) -> dict[str, Any]:
-    tree = trees / f"{experiment}_{arm}.yaml"
     folder = out / f"{experiment}_{arm}"
-    cmd = [sys.executable, "-m", "drawbot.cli.exec", str(tree), "--seed", str(seed), "--out", str(folder),
-           "--quiet", "--no-svg"]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    m, status, wall, last = run_tree(trees / f"{experiment}_{arm}.yaml", seed, folder)
     row: dict[str, Any] = {"experiment": experiment, "arm": arm, "coverage": 0.0, "mean_dev_mm": None,
                            "max_dev_mm": None, "force_in_band": None, "recoveries": 0, "success": False,
-                           "exit": proc.returncode, "wall_s": round(time.perf_counter() - t0, 1),
-                           "run": str(folder), "reason": ""}
-    path = folder / "metrics.json"
-    if not path.is_file():
-        row["reason"] = (proc.stderr.strip().splitlines() or ["no metrics written"])[-1]
+                           "exit": status, "wall_s": round(wall, 1), "run": str(folder), "reason": ""}
+    if m is None:
+        row["reason"] = last
         return row
-    m = json.loads(path.read_text())
     layers = m.get("layers") or []
     if layers:
         row.update(coverage=min(x["coverage"] for x in layers),

@@ -33,23 +33,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="passed to drawbot-exec: stop each run after S seconds of sim time")
 
 
-def _run_seed(tree: str, seed: int, out: Path, max_sim_time: float | None) -> dict[str, Any]:
-    folder = out / f"seed-{seed:03d}"
-    cmd = [sys.executable, "-m", "drawbot.cli.exec", tree, "--seed", str(seed), "--out", str(folder),
+def run_tree(tree: str | Path, seed: int, folder: Path, max_sim_time: float | None = None
+             ) -> tuple[dict[str, Any] | None, int, float, str]:
+    """Run ``tree`` with ``drawbot-exec`` in its own process into ``folder``: (its metrics, or None
+    when it wrote none; exit status; wall seconds; the last stderr line, the reason when no
+    metrics were written)."""
+    cmd = [sys.executable, "-m", "drawbot.cli.exec", str(tree), "--seed", str(seed), "--out", str(folder),
            "--quiet", "--no-svg"]
     if max_sim_time is not None:
         cmd += ["--max-sim-time", str(max_sim_time)]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    metrics_path = folder / "metrics.json"
+    metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else None
+    last = (proc.stderr.strip().splitlines() or ["no metrics written"])[-1]
+    return metrics, proc.returncode, wall, last
+
+
+def _run_seed(tree: str, seed: int, out: Path, max_sim_time: float | None) -> dict[str, Any]:
+    m, status, wall, last = run_tree(tree, seed, out / f"seed-{seed:03d}", max_sim_time)
     row: dict[str, Any] = {"seed": seed, "success": False, "coverage_min": 0.0, "mean_dev_mm": None,
                            "wall_s": round(wall, 1), "invalidated_grasps": 0, "recoveries": 0,
-                           "exit": proc.returncode, "reason": ""}
-    metrics_path = folder / "metrics.json"
-    if not metrics_path.is_file():
-        row["reason"] = (proc.stderr.strip().splitlines() or ["no metrics written"])[-1]
+                           "exit": status, "reason": ""}
+    if m is None:
+        row["reason"] = last
         return row
-    m = json.loads(metrics_path.read_text())
     layers = m.get("layers", [])
     row.update(
         success=bool(m["success"]),
