@@ -377,7 +377,7 @@ class Belief:
         body = p.createMultiBody(0.0, col, -1, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], physicsClientId=c)
         old = self.target.body_id
         p.removeBody(old, physicsClientId=c)
-        self.target = bodies.Target(body_id=body, mesh=mesh, T_world_object=Pose())
+        self.target = bodies.Target(body_id=body, mesh=mesh, T_world_object=Pose(), mesh_collision=True)
         self.obstacles = [b if b != old else body for b in self.obstacles]
         self._target_estimate = Pose()
 

@@ -56,6 +56,9 @@ class Target:
     body_id: int
     mesh: TriangleMesh
     T_world_object: Pose
+    #: collides as a mesh (triangle mesh or convex hull), whose contacts PyBullet reports on a
+    #: shell about 1 mm outside it; primitives (cylinder, box, sphere) are exact
+    mesh_collision: bool = False
 
 
 def spawn_table(client: int) -> int:
@@ -299,7 +302,8 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
     log.debug("target %s: %d faces, height %.4f m", spec.shape, len(mesh.faces), hi[2] - lo[2])
-    return Target(body_id=body, mesh=mesh, T_world_object=T_world_object)
+    return Target(body_id=body, mesh=mesh, T_world_object=T_world_object,
+                  mesh_collision=spec.shape not in ("cylinder", "box", "sphere"))
 
 
 def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:

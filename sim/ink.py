@@ -29,7 +29,6 @@ TIP_ZONE_M = 0.006
 #: 0.0 mm above a box primitive). Ink lands on the surface itself, so such contact points are
 #: moved back along the contact normal by this much.
 MESH_MARGIN_M = 0.001
-MESH_SHAPES = ("bunny", "mesh", "helmet")  # targets that collide as meshes (the rest are primitives)
 
 
 @dataclass
@@ -54,7 +53,7 @@ class InkRecorder:
         self.threshold_n = threshold_n
         self.traces = {s.name: InkTrace(s.name, s.colour) for s in plant.scene.pens}
         self.force_log: list[tuple[float, str, float]] = []  # (sim time, held pen, tip force)
-        self.surface_offset_m = MESH_MARGIN_M if plant.scene.target.shape in MESH_SHAPES else 0.0
+        self.surface_offset_m = MESH_MARGIN_M if plant.target.mesh_collision else 0.0
 
     def update(self) -> None:
         plant = self.plant
