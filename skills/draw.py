@@ -66,7 +66,7 @@ class DrawParams:
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
     entry = read_table(bb, keys.DRAW_PROGRESS).get(pen)
-    return dict(entry or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": ""})
+    return dict(entry or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": "", "kind": ""})
 
 
 def _store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
@@ -86,6 +86,7 @@ class _PoseTrack:
             if q[k] @ q[k - 1] < 0.0:
                 q[k] = -q[k]
         self.quat = q
+        self.start = self.at(0.0)  # the pen pose at the stroke's first point
 
     def advance(self, s: float, ds: float, max_turn_rad: float) -> float:
         """``s + ds``, shortened so the pen turns by at most ``max_turn_rad`` (at a box edge
@@ -153,7 +154,7 @@ class DrawWithImpedance(Skill):
         if progress["done"]:
             self.feedback_message = "already drawn"
             return
-        progress["reason"] = ""
+        progress.update(reason="", kind="")
         _store_progress(self.bb, prm.pen, progress)
         for si in range(progress["stroke"], len(plan.strokes)):
             start = progress["index"] if si == progress["stroke"] else 0
@@ -226,7 +227,7 @@ class DrawWithImpedance(Skill):
         else:
             T_pens, q_first = self._choose_roll(stroke, start, T_pen_tcp)
         track = _PoseTrack(T_pens)
-        T0 = track.at(0.0)
+        T0 = track.start
         axis0 = T0.R[:, 2]
         T_pre = Pose(T0.position + prm.approach * axis0, T0.quaternion) @ T_pen_tcp
         q_now = robot.joint_positions()
@@ -265,7 +266,8 @@ class DrawWithImpedance(Skill):
         while True:
             T_nom = track.at(s)
             n = T_nom.R[:, 2]
-            R_hand = (belief.fk(robot.joint_positions()) @ self._T_tcp_hand).R
+            T_meas = belief.fk(robot.joint_positions())  # the TCP through the encoders, once a step
+            R_hand = (T_meas @ self._T_tcp_hand).R
             f = filt.update(axial_contact_force(wrench, turned_tare(tare, self._R_hand_tare, R_hand), axis_hand))
             k = start + track.index(s)
             check = prm.detect_errors and ticks % 2 == 0
@@ -275,7 +277,7 @@ class DrawWithImpedance(Skill):
                     # Touching this far past the believed surface means the pen is not where the
                     # belief has it in the hand: skipping points will not help, re-estimate.
                     self._fail(si, k, progress, f"{MOVED_IN_HAND}: contact {adm.depth * 1e3:.1f} mm past the "
-                               f"believed surface at stroke {si} point {k}")
+                               f"believed surface at stroke {si} point {k}", kind=MOVED_IN_HAND)
                 if f >= 0.6 * prm.force:
                     phase, t_contact = "trace", robot.sim_time
                     self.feedback_message = f"stroke {si}: drawing from point {k}"
@@ -292,7 +294,8 @@ class DrawWithImpedance(Skill):
                     phase = "lift"
                     self._log_contact(si, t_contact, start, k)
                 elif check:
-                    low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_pen_tcp, progress, t_contact, start)
+                    low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_meas, T_pen_tcp, progress,
+                                            t_contact, start)
             else:
                 adm.depth -= prm.lift_speed * dt
                 if adm.depth <= -prm.approach:
@@ -305,7 +308,7 @@ class DrawWithImpedance(Skill):
                     self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
                                f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, start))
             if ticks % max(1, SAMPLE_EVERY // sub) == 0:
-                self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_pen_tcp, track)
+                self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_meas, T_pen_tcp, track)
             wrench = np.zeros(6)
             for j in range(1, sub + 1):
                 robot.command_joints(q_prev + (q_cmd - q_prev) * (j / sub))
@@ -319,16 +322,17 @@ class DrawWithImpedance(Skill):
                 yield
 
     def _sample(self, si: int, k: int, phase: str, f: float, depth: float, T_nom: Pose, q_cmd: np.ndarray,
-                T_pen_tcp: Pose, track: _PoseTrack) -> None:
+                T_meas: Pose, T_pen_tcp: Pose, track: _PoseTrack) -> None:
         """One row of the drawing series: force, tip deviation and how far the pen has turned."""
-        turned = float(np.degrees(track.at(0.0).angle_to(T_nom)))
+        turned = float(np.degrees(track.start.angle_to(T_nom)))
         self.ctx.record_sample("draw", pen=self.params.pen, stroke=si, index=k, phase=phase,
                                force_n=round(f, 3), depth_mm=round(depth * 1e3, 3),
-                               dev_mm=round(self._deviation(T_nom, q_cmd, T_pen_tcp) * 1e3, 4),
+                               dev_mm=round(self._deviation(T_nom, q_cmd, T_meas, T_pen_tcp) * 1e3, 4),
                                turn_deg=round(turned, 2))
 
     def _check(self, si: int, k: int, f: float, low_since: float | None, T_nom: Pose, q_cmd: np.ndarray,
-               T_pen_tcp: Pose, progress: dict[str, Any], t_contact: float, start: int) -> float | None:
+               T_meas: Pose, T_pen_tcp: Pose, progress: dict[str, Any], t_contact: float, start: int
+               ) -> float | None:
         """Error detection while tracing; returns the time force has been low since (or None)."""
         ctx, prm = self.ctx, self.params
         robot = ctx.robot
@@ -342,19 +346,18 @@ class DrawWithImpedance(Skill):
                            (t_contact, start))
         else:
             low_since = None
-        tangential = self._deviation(T_nom, q_cmd, T_pen_tcp)
+        tangential = self._deviation(T_nom, q_cmd, T_meas, T_pen_tcp)
         if tangential > prm.max_deviation:
             self._fail(si, k + 1, progress, f"TCP deviation {tangential * 1e3:.1f} mm at stroke {si} point {k}",
                        (t_contact, start))
         return low_since
 
-    def _deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_pen_tcp: Pose) -> float:
+    def _deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_meas: Pose, T_pen_tcp: Pose) -> float:
         """Tangential deviation [m] of the pen tip (the TCP that draws), measured through the
-        encoders and the in-hand pose the belief holds, from the commanded one."""
-        belief = self.ctx.belief
+        encoders (``T_meas``) and the in-hand pose the belief holds, from the commanded one."""
         T_tcp_pen = T_pen_tcp.inverse()
-        tip_meas = (belief.fk(self.ctx.robot.joint_positions()) @ T_tcp_pen).position
-        tip_cmd = (belief.fk(q_cmd) @ T_tcp_pen).position
+        tip_meas = (T_meas @ T_tcp_pen).position
+        tip_cmd = (self.ctx.belief.fk(q_cmd) @ T_tcp_pen).position
         e = tip_meas - tip_cmd
         n = T_nom.R[:, 2]
         return float(np.linalg.norm(e - n * float(e @ n)))
@@ -368,11 +371,12 @@ class DrawWithImpedance(Skill):
                            loop_wall_s=round(time.perf_counter() - wall0, 4))
 
     def _fail(self, si: int, next_index: int, progress: dict[str, Any], reason: str,
-              contact: tuple[float, int] | None = None) -> None:
-        """Record where drawing stopped (and the contact up to there), then raise."""
+              contact: tuple[float, int] | None = None, kind: str = "") -> None:
+        """Record where drawing stopped (and the contact up to there), then raise. ``kind``
+        marks errors that skipping a point cannot recover (:data:`MOVED_IN_HAND`)."""
         if contact is not None:
             self._log_contact(si, contact[0], contact[1], next_index - 1)
-        progress.update(stroke=si, index=next_index, reason=reason)
+        progress.update(stroke=si, index=next_index, reason=reason, kind=kind)
         _store_progress(self.bb, self.params.pen, progress)
         self.ctx.log_event("draw_error", pen=self.params.pen, stroke=si, index=next_index - 1, reason=reason)
         raise ExecutionError(reason)
@@ -423,7 +427,7 @@ class RecoverError(Skill):
         self.feedback_message = f"lifting after: {progress['reason']}"
         yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(prm.pen,)).trajectory, "lift off")
         stroke, index = progress["stroke"], progress["index"] - 1
-        if progress["reason"].startswith(MOVED_IN_HAND):
+        if progress.get("kind") == MOVED_IN_HAND:
             progress["streak"] = 0
             _store_progress(self.bb, prm.pen, progress)
             reason = f"unrecoverable by skipping points: {progress['reason']}"
