@@ -106,8 +106,8 @@ class MapStrokes(Skill):
         if isinstance(detected, dict) and detected.get("kind") == "cloud" and detected.get("surface") is not None:
             # A scanned target: map on the scan's smooth surface, not on its faceted mesh.
             surface = detected["surface"]
-            anchor = surface.project(anchor[None]).points_m[0]
-        normal = surface.project(anchor[None]).normals[0]
+        on_surface = surface.project(anchor[None])
+        anchor, normal = on_surface.points_m[0], on_surface.normals[0]
         up = T.rotation.inv().apply([0.0, 0.0, 1.0])
         page_x = np.cross(up, normal)
         if np.linalg.norm(page_x) < 1e-6:  # a horizontal face: page x along the world yaw tangent

@@ -204,7 +204,9 @@ def _plan_on_object(plant: Any, plan: Any) -> list[np.ndarray]:
     """The planned strokes in the target's own frame, where the plant records ink. A modelled
     target's plan is in the believed object frame already; a scanned target's plan is in the
     world, on the scan, which stands where the target was when the camera looked."""
-    target = _blackboard("/target")
+    from skills import keys
+
+    target = _blackboard(keys.TARGET)
     if isinstance(target, dict) and target.get("kind") == "cloud":
         inv = plant.T_world_target_perceived.inverse()
         return [inv.apply(s.points_m) for s in plan.strokes]
