@@ -86,11 +86,8 @@ subtrees:
                                                                     children:
                                                                       - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
                                                                       - RefineReplan: {pen: $pen, tip_speed: $speed}
-                                            - failure_is_success:
-                                                name: "check ${pen} in the hand before putting it back"
-                                                child: {InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}}
-                                            - MoveToJoints: {name: "clear of the target"}
-                                            - PlacePen: {pen: $pen}
+                                            - subtree: check_and_put_back
+                                              with: {pen: $pen, in_hand: $in_hand}
                                       - success_is_failure:
                                           name: "invalidate the grasp, try the next"
                                           child:
@@ -99,34 +96,14 @@ subtrees:
                                               memory: true
                                               children:
                                                 - InvalidateGrasp: {pen: $pen}
-                                                - selector:
-                                                    name: "put ${pen} back if held"
-                                                    memory: true
-                                                    children:
-                                                      - inverter:
-                                                          child: {HoldingPen: {pen: $pen}}
-                                                      - sequence:
-                                                          name: "put ${pen} back"
-                                                          memory: true
-                                                          children:
-                                                            - MoveToJoints: {name: "clear of the target"}
-                                                            - PlacePen: {pen: $pen}
+                                                - subtree: put_back_if_held
+                                                  with: {pen: $pen}
                 - sequence:
                     name: "${pen}: no common grasp left: ranked pick, roll chosen per stroke"
                     memory: true
                     children:
-                      - selector:
-                          name: "put ${pen} back first if held"
-                          memory: true
-                          children:
-                            - inverter:
-                                child: {HoldingPen: {pen: $pen}}
-                            - sequence:
-                                name: "put ${pen} back before the ranked pick"
-                                memory: true
-                                children:
-                                  - MoveToJoints: {name: "clear of the target"}
-                                  - PlacePen: {pen: $pen}
+                      - subtree: put_back_if_held
+                        with: {pen: $pen}
                       - retry:
                           name: "ranked pick of ${pen} (2 tries)"
                           num_failures: 2
@@ -156,8 +133,38 @@ subtrees:
                                         children:
                                           - RecoverError: {pen: $pen}
                                           - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
-                      - failure_is_success:
-                          name: "check ${pen} in the hand before putting it back (ranked pick)"
-                          child: {InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}}
-                      - MoveToJoints: {name: "clear of the target"}
-                      - PlacePen: {pen: $pen}
+                      - subtree: check_and_put_back
+                        with: {pen: $pen, in_hand: $in_hand}
+
+  # A pen slid in the grip while drawing is put back where it really is in the hand.
+  check_and_put_back:
+    params:
+      pen: null
+      in_hand: true
+    root:
+      sequence:
+        name: "check ${pen} in the hand, put it back"
+        memory: true
+        children:
+          - failure_is_success:
+              name: "check ${pen} in the hand before putting it back"
+              child: {InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}}
+          - MoveToJoints: {name: "clear of the target"}
+          - PlacePen: {pen: $pen}
+
+  put_back_if_held:
+    params:
+      pen: null
+    root:
+      selector:
+        name: "put ${pen} back if held"
+        memory: true
+        children:
+          - inverter:
+              child: {HoldingPen: {pen: $pen}}
+          - sequence:
+              name: "put ${pen} back"
+              memory: true
+              children:
+                - MoveToJoints: {name: "clear of the target"}
+                - PlacePen: {pen: $pen}
