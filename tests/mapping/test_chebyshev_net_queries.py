@@ -3,23 +3,7 @@ import pytest
 
 from drawbot.mapping.base import tangent_frame
 from drawbot.mapping.chebyshev import _cone_and, build_net
-from drawbot.surfaces import procedural as P
-
-SURFACES = {}
-
-
-def surface(name):
-    if name not in SURFACES:
-        s = P.SURFACES[name]()
-        s.prepare()
-        SURFACES[name] = s
-    return SURFACES[name]
-
-
-def top(s):
-    _, hi = s.bounds_m
-    return s.project(np.array([[0.0, 0.0, hi[2] + 0.01]])).points_m[0]
-
+from mapsurfaces import surface, top
 
 def queries(s, n=400, seed=0):
     """Points near the surface, well off it and beyond its edge."""

@@ -7,22 +7,11 @@ from drawbot.mapping.metrics import evaluate, global_errors_m, local_errors
 from drawbot.strokes import shapes
 from drawbot.strokes.model import Drawing, Stroke
 from drawbot.surfaces import procedural as P
-
-SURFACES = {}
-
+from mapsurfaces import surface as _surface, top
 
 def surface(name):
-    if name not in SURFACES:
-        kw = {"cells_per_side": 50} if name == "box_mesh" else {}
-        s = P.SURFACES[name](**kw)
-        s.prepare()
-        SURFACES[name] = s
-    return SURFACES[name]
-
-
-def top(s):
-    _, hi = s.bounds_m
-    return s.project(np.array([[0.0, 0.0, hi[2] + 0.01]])).points_m[0]
+    """The box at 50 cells a side (the default is finer than these tests need)."""
+    return _surface(name, cells_per_side=50) if name == "box_mesh" else _surface(name)
 
 
 SMALL = shapes.lattice_drawing(0.030, 4, 31)
