@@ -183,20 +183,22 @@ class Belief:
         c = self.world.client
         q = np.asarray(seed, dtype=float).copy()
         zeros = [0.0] * 9
+        fingers = self.panda.finger_positions().tolist()
+        target_p, target_q = T_world_tcp.position, T_world_tcp.quaternion
+        W = _IK_WEIGHTS
+        damp = damping**2 * np.eye(6)
         for _ in range(iterations):
             self.panda.set_q(q)
-            cur = self.panda.tcp_pose()
-            e_p = T_world_tcp.position - cur.position
-            e_r = _rotvec_between(cur.quaternion, T_world_tcp.quaternion)
-            if np.linalg.norm(e_p) < tol_m and np.linalg.norm(e_r) < tol_rad:
+            s = p.getLinkState(self.panda.body, TCP_LINK, computeForwardKinematics=True, physicsClientId=c)
+            e_p = target_p - s[4]
+            e_r = _rotvec_between(np.asarray(s[5]), target_q)
+            if float(e_p @ e_p) < tol_m * tol_m and float(e_r @ e_r) < tol_rad * tol_rad:
                 return q
-            fingers = self.panda.finger_positions().tolist()
             lin, ang = p.calculateJacobian(self.panda.body, TCP_LINK, [0.0, 0.0, 0.0], q.tolist() + fingers,
                                            zeros, zeros, physicsClientId=c)
-            J = np.vstack([np.asarray(lin)[:, :7], np.asarray(ang)[:, :7]])
-            W = np.diag([1, 1, 1, 0.3, 0.3, 0.3])
-            Jw = W @ J
-            dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + damping**2 * np.eye(6), W @ np.concatenate([e_p, e_r]))
+            J = np.array(lin + ang)[:, :7]
+            Jw = W[:, None] * J
+            dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + damp, W * np.concatenate([e_p, e_r]))
             step = float(np.max(np.abs(dq)))
             if step > max_step_rad:
                 dq *= max_step_rad / step
@@ -406,6 +408,9 @@ def _visual_mesh(path: str, scale: tuple[float, float, float]) -> TriangleMesh:
 
     m: Any = trimesh.load(path, force="mesh", process=False)
     return TriangleMesh(np.asarray(m.vertices, dtype=np.float64) * np.asarray(scale), np.asarray(m.faces))
+
+
+_IK_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.3, 0.3, 0.3])  # position vs rotation error [m vs rad]
 
 
 def _rotvec_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:

@@ -54,35 +54,74 @@ class InkRecorder:
         self.traces = {s.name: InkTrace(s.name, s.colour) for s in plant.scene.pens}
         self.force_log: list[tuple[float, str, float]] = []  # (sim time, held pen, tip force)
         self.surface_offset_m = MESH_MARGIN_M if plant.target.mesh_collision else 0.0
+        self._pen_of = {body: name for name, body in plant.pens.items()}
+        # Each pen's apex and axis in its centre-of-mass frame (constant for a rigid body).
+        self._apex_in_com: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+        for name, body in plant.pens.items():
+            T_com_pen = bodies.pen_inertial_frame(plant.pen_specs[name])[0].inverse()
+            self._apex_in_com[body] = (tuple(T_com_pen.position.tolist()), tuple(T_com_pen.R[:, 2].tolist()))
+        self._T_cached: Any = None
+        self._R_ow: list[float] = []
+        self._p_ow: list[float] = []
 
     def update(self) -> None:
+        # Plain floats throughout: this runs at the plant rate, and numpy's per-call overhead
+        # on 3-vectors is several times the arithmetic.
         plant = self.plant
         c, target = plant.client, plant.target.body_id
+        contacts = p.getContactPoints(bodyA=target, physicsClientId=c)  # one query for every pen
         held = plant.true_held_pen()
         held_force = 0.0
-        T_obj_world: Any = None
-        for name, body in plant.pens.items():
-            contacts = p.getContactPoints(bodyA=body, bodyB=target, physicsClientId=c)
-            if not contacts:
-                continue
-            T_pen = bodies.pen_pose(c, body, plant.pen_specs[name]).inverse()
+        if contacts:
+            tips: dict[int, tuple[float, ...]] = {}
+            offset = self.surface_offset_m
             for cp in contacts:
-                on_pen = T_pen.apply(cp[5])
-                if on_pen[2] > TIP_ZONE_M:
+                body = cp[2]
+                name = self._pen_of.get(body)
+                if name is None:
+                    continue
+                tip = tips.get(body)
+                if tip is None:
+                    tip = tips[body] = self._tip_frame(body)
+                ax, ay, az, ux, uy, uz = tip
+                x, y, z = cp[6]  # the point on the pen: its height above the apex along the axis
+                if (x - ax) * ux + (y - ay) * uy + (z - az) * uz > TIP_ZONE_M:
                     continue
                 force = float(cp[9])
                 if name == held:
                     held_force += force
                 if force >= self.threshold_n:
-                    if T_obj_world is None:
-                        T_obj_world = plant.T_world_target.inverse()
+                    # cp[5] is on the target; the normal cp[7] points from the pen into the target
+                    (x, y, z), (nx, ny, nz) = cp[5], cp[7]
                     trace = self.traces[name]
-                    on_target = np.asarray(cp[6]) - self.surface_offset_m * np.asarray(cp[7])
-                    trace.points_obj.append(tuple(T_obj_world.apply(on_target).tolist()))
+                    trace.points_obj.append(self._to_object(x + offset * nx, y + offset * ny, z + offset * nz))
                     trace.force.append(force)
                     trace.time.append(plant.sim_time)
         if held is not None:
             self.force_log.append((plant.sim_time, held, held_force))
+
+    def _tip_frame(self, body: int) -> tuple[float, ...]:
+        """The pen's apex and axis in the world (from its centre-of-mass pose), as six floats."""
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.plant.client)
+        r = p.getMatrixFromQuaternion(orn)  # row-major 3x3
+        (cx, cy, cz), (zx, zy, zz) = self._apex_in_com[body]
+        return (pos[0] + r[0] * cx + r[1] * cy + r[2] * cz,
+                pos[1] + r[3] * cx + r[4] * cy + r[5] * cz,
+                pos[2] + r[6] * cx + r[7] * cy + r[8] * cz,
+                r[0] * zx + r[1] * zy + r[2] * zz,
+                r[3] * zx + r[4] * zy + r[5] * zz,
+                r[6] * zx + r[7] * zy + r[8] * zz)
+
+    def _to_object(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """A world point in the target's frame, for the target where it is now."""
+        T = self.plant.T_world_target
+        if self._T_cached is not T:
+            inv = T.inverse()
+            self._T_cached, self._R_ow, self._p_ow = T, inv.R.ravel().tolist(), inv.position.tolist()
+        r, t = self._R_ow, self._p_ow
+        return (r[0] * x + r[1] * y + r[2] * z + t[0],
+                r[3] * x + r[4] * y + r[5] * z + t[1],
+                r[6] * x + r[7] * y + r[8] * z + t[2])
 
     def world_points(self, pen: str) -> np.ndarray:
         """The pen's ink in the world frame, on the target where it is now."""

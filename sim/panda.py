@@ -23,6 +23,10 @@ HOME_Q: tuple[float, ...] = (0.0, -0.6, 0.0, -2.3, 0.0, 1.75, 0.785)
 ALWAYS_TOUCHING: tuple[tuple[int, int], ...] = ((6, 8), (9, 10), (7, 9), (7, 10), (6, 9), (6, 10))
 
 
+_ARM_JOINT_LIST = list(ARM_JOINTS)
+_ZERO_VELOCITIES = [[0.0]] * len(ARM_JOINTS)
+
+
 class Panda:
     """A Panda body in one client; ``set_q`` teleports, ``tcp_pose`` is forward kinematics."""
 
@@ -53,8 +57,8 @@ class Panda:
     def set_q(self, q: npt.ArrayLike) -> None:
         """Teleport the arm joints to ``q`` (7,) [rad], zero velocity."""
         qv = as_joint_vector(q, self.dof)
-        p.resetJointStatesMultiDof(self.body, list(ARM_JOINTS), [[float(v)] for v in qv],
-                                   targetVelocities=[[0.0]] * self.dof, physicsClientId=self.client)
+        p.resetJointStatesMultiDof(self.body, _ARM_JOINT_LIST, [[v] for v in qv.tolist()],
+                                   targetVelocities=_ZERO_VELOCITIES, physicsClientId=self.client)
 
     def set_fingers(self, per_finger_m: float) -> None:
         """Teleport both fingers to an opening of ``per_finger_m`` each."""

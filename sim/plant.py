@@ -37,6 +37,16 @@ SETTLE_S = 0.5
 DISPLACEMENT_BLEND_S = 0.2
 CLEAR_STEPS = 6
 SLIP_SATURATION = 0.98  # fraction of the grip's force cap at which the pen slips in the hand
+# Parking: a pen at rest with neither the robot nor the held pen within PARK_MARGIN_M of its
+# bounding box is held in place by a fixed constraint and its contacts with the rack, table,
+# target and other pens are switched off; the robot (or the held pen) coming that close
+# releases it again. Contacts of four resting pens with the rack were about 60 % of a plant
+# step; a parked pen costs nothing. Checked every PARK_CHECK_STEPS steps: at 1.5 m/s the hand
+# moves 25 mm between checks, well inside the margin.
+PARK_MARGIN_M = 0.06
+PARK_CHECK_STEPS = 4
+PARK_REST_CHECKS = 6  # consecutive checks at rest before a pen is parked
+PARK_REST_SPEED = (2e-3, 0.05)  # [m/s], [rad/s]
 
 
 @dataclass(frozen=True)
@@ -91,6 +101,9 @@ class Plant:
             self._displace_target()
         self.T_world_target_perceived = self.T_world_target  # where the target is when the camera looks
         self.panda = Panda(c, self_collision=False)
+        self._arm_joints = list(ARM_JOINTS)
+        self._arm_forces = self.panda.max_force.tolist()
+        self._arm_kp, self._arm_kd = [0.2] * 7, [1.0] * 7
         self._setup_gripper()
         p.enableJointForceTorqueSensor(self.panda.body, HAND_JOINT, True, physicsClientId=c)
         cam = faults.camera
@@ -110,6 +123,12 @@ class Plant:
         from sim.ink import InkRecorder
 
         self.ink = InkRecorder(self, scene.plant.ink_threshold)
+        # pen -> (constraint, parked COM pose, its bounding box grown by the margin)
+        self._parked: dict[str, tuple[int, Pose, tuple[list[float], list[float]]]] = {}
+        self._rest_checks = {name: 0 for name in self.pens}
+        self.park_enabled = scene.plant.park_resting_pens
+        sigma = scene.plant.ft_noise_sigma
+        self._wrench_sigma = np.array([sigma] * 3 + [sigma * 0.05] * 3)
         self.command_arm(self._q_cmd)
         self.step(int(SETTLE_S * self.rate_hz))
 
@@ -147,12 +166,12 @@ class Plant:
 
     # ---- commands (reached through sim.robot.RobotInterface) ---------------
     def command_arm(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
-        self._q_cmd = np.asarray(q, dtype=float).copy()
-        self._qd_cmd = np.zeros(7) if qd is None else np.asarray(qd, dtype=float).copy()
+        self._q_cmd = np.array(q, dtype=float)
+        self._qd_cmd = np.zeros(7) if qd is None else np.array(qd, dtype=float)
         p.setJointMotorControlArray(
-            self.panda.body, list(ARM_JOINTS), p.POSITION_CONTROL,
+            self.panda.body, self._arm_joints, p.POSITION_CONTROL,
             targetPositions=self._q_cmd.tolist(), targetVelocities=self._qd_cmd.tolist(),
-            forces=self.panda.max_force.tolist(), positionGains=[0.2] * 7, velocityGains=[1.0] * 7,
+            forces=self._arm_forces, positionGains=self._arm_kp, velocityGains=self._arm_kd,
             physicsClientId=self.client)
 
     def command_gripper(self, per_finger_m: float, force_n: float) -> None:
@@ -179,6 +198,77 @@ class Plant:
             elif self._hold is not None:
                 self._update_hold()
             self.ink.update()
+            if self.steps % PARK_CHECK_STEPS == 0:
+                self._update_parking()
+
+    # ---- parking resting pens ----------------------------------------------
+    def _update_parking(self) -> None:
+        c = self.client
+        held = self._hold.pen if self._hold is not None else None
+        intruders = {self.panda.body}
+        if held is not None:
+            intruders.add(self.pens[held])
+        for name, body in self.pens.items():
+            if name == held:
+                self._rest_checks[name] = 0
+                continue
+            parked = self._parked.get(name)
+            if parked is not None:
+                lo, hi = parked[2]
+            else:
+                lo, hi = p.getAABB(body, -1, physicsClientId=c)
+                lo, hi = [v - PARK_MARGIN_M for v in lo], [v + PARK_MARGIN_M for v in hi]
+            near = p.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
+            crowded = not self.park_enabled or any(b in intruders for b, _ in near)
+            if parked is not None:
+                if crowded:
+                    self._unpark(name)
+                continue
+            if crowded:
+                self._rest_checks[name] = 0
+                continue
+            v, w = p.getBaseVelocity(body, physicsClientId=c)
+            at_rest = (v[0] ** 2 + v[1] ** 2 + v[2] ** 2 < PARK_REST_SPEED[0] ** 2
+                       and w[0] ** 2 + w[1] ** 2 + w[2] ** 2 < PARK_REST_SPEED[1] ** 2)
+            self._rest_checks[name] = self._rest_checks[name] + 1 if at_rest else 0
+            if self._rest_checks[name] >= PARK_REST_CHECKS:
+                self._park(name, (lo, hi))
+
+    def _contact_partners(self, body: int) -> list[tuple[int, int]]:
+        """(body, link) pairs a parked pen stops touching: everything but the robot."""
+        c = self.client
+        others = [self.rack.body_id, self.table, self.target.body_id,
+                  *(b for b in self.pens.values() if b != body)]
+        return [(o, link) for o in others for link in range(-1, p.getNumJoints(o, physicsClientId=c))]
+
+    def _park(self, pen: str, zone: tuple[list[float], list[float]]) -> None:
+        c, body = self.client, self.pens[pen]
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=c)
+        cid = p.createConstraint(body, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], pos,
+                                 [0, 0, 0, 1], orn, physicsClientId=c)
+        p.changeConstraint(cid, maxForce=100.0, physicsClientId=c)
+        for other, link in self._contact_partners(body):
+            p.setCollisionFilterPair(body, other, -1, link, 0, physicsClientId=c)
+        self._parked[pen] = (cid, Pose(pos, orn), zone)
+
+    def _unpark(self, pen: str) -> None:
+        c, body = self.client, self.pens[pen]
+        cid, _, _ = self._parked.pop(pen)
+        p.removeConstraint(cid, physicsClientId=c)
+        for other, link in self._contact_partners(body):
+            p.setCollisionFilterPair(body, other, -1, link, 1, physicsClientId=c)
+        p.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        bodies.wake(c, body)
+        self._rest_checks[pen] = 0
+
+    def parked_pens(self) -> list[str]:
+        return sorted(self._parked)
+
+    def set_pen_pose(self, pen: str, T_world_pen: Pose) -> None:
+        """Teleport a pen (benches and tests set up scenes this way); a parked pen is released first."""
+        if pen in self._parked:
+            self._unpark(pen)
+        bodies.set_pen_pose(self.client, self.pens[pen], self.pen_specs[pen], T_world_pen)
 
     # ---- grasp model ------------------------------------------------------
     def _finger_contacts(self) -> set[int]:
@@ -344,8 +434,7 @@ class Plant:
         w = np.array(s[2], dtype=float)
         sigma = self.scene.plant.ft_noise_sigma
         if sigma > 0:
-            w[:3] += self.rng.normal(0.0, sigma, 3)
-            w[3:] += self.rng.normal(0.0, sigma * 0.05, 3)
+            w += self.rng.normal(0.0, 1.0, 6) * self._wrench_sigma
         return w
 
     # ---- ground truth (evaluator only) --------------------------------------

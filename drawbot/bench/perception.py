@@ -131,7 +131,6 @@ def run_rack(
     modes: list[str],
     results: dict[tuple[str, str], Samples],
 ) -> None:
-    from sim import bodies
     from skills.detect import rack_layout
 
     from drawbot.perception.rack import RackDetectConfig, detect_rack_pens
@@ -150,7 +149,7 @@ def run_rack(
             T = _tilt_about(
                 T, np.zeros(3), _random_tilt(rng, math.radians(args.rack_tilt)), np.zeros(3)
             )
-            bodies.set_pen_pose(plant.client, plant.pens[spec.name], spec, T)
+            plant.set_pen_pose(spec.name, T)
             truth[spec.name] = plant.true_pen_pose(spec.name)
         cloud = valid_points(session.camera.capture())
         plane = fit_plane(cloud.points, seed=case)
@@ -172,7 +171,7 @@ def run_rack(
                 )
         _log.info("rack case %d done", case)
     for i, spec in enumerate(layout.pens):
-        bodies.set_pen_pose(plant.client, plant.pens[spec.name], spec, layout.slots[i])
+        plant.set_pen_pose(spec.name, layout.slots[i])
 
 
 def run_in_hand(
@@ -181,7 +180,6 @@ def run_in_hand(
     modes: list[str],
     results: dict[tuple[str, str], Samples],
 ) -> None:
-    from sim import bodies
 
     from drawbot.grasps import rank_grasps_for_pick, small_grasp_set
     from drawbot.perception.inhand import InHandConfig, estimate_in_hand, inspection_poses
@@ -223,9 +221,7 @@ def run_in_hand(
         )
         plant.panda.set_q(q)
         plant.panda.set_fingers(spec.barrel_radius)
-        bodies.set_pen_pose(
-            plant.client, plant.pens[spec.name], spec, plant.panda.tcp_pose() @ T_tcp_pen_true
-        )
+        plant.set_pen_pose(spec.name, plant.panda.tcp_pose() @ T_tcp_pen_true)
         T_true = plant.true_pen_pose(spec.name)
         cloud = session.camera.capture()
         belief.set_q(q)
@@ -250,7 +246,7 @@ def run_in_hand(
                 time.process_time() - cpu0,
                 before,
             )
-        bodies.set_pen_pose(plant.client, plant.pens[spec.name], spec, T_slot)
+        plant.set_pen_pose(spec.name, T_slot)
         _log.info("in-hand case %d done", case)
     plant.panda.set_q(q_home)
     belief.set_q(q_home)

@@ -136,6 +136,8 @@ class PlantSpec:
     ft_noise_sigma: float = quantity("force", 0.05)
     ink_threshold: float = quantity("force", 0.5)  # tip normal force that leaves ink
     encoder_noise_sigma: float = quantity("angle", 0.0)
+    #: hold pens at rest in place while the robot is away (sim/plant.py, "parking")
+    park_resting_pens: bool = True
 
 
 @dataclass(frozen=True)

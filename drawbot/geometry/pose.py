@@ -34,13 +34,25 @@ class Pose:
 
     def __init__(self, position: npt.ArrayLike = (0.0, 0.0, 0.0),
                  quaternion: npt.ArrayLike = (0.0, 0.0, 0.0, 1.0)) -> None:
-        p = _vec(position, 3, "position")
-        q = _vec(quaternion, 4, "quaternion")
-        norm = math.sqrt(float(q @ q))
-        if norm < 1e-9:
+        # Plain-float checks: this runs several times per control step, and numpy's
+        # reductions on 3- and 4-vectors cost more than the arithmetic.
+        p = np.array(position, dtype=float)  # a copy: the pose's arrays are made read-only
+        q = np.array(quaternion, dtype=float)
+        if p.shape != (3,):
+            p = _vec(p, 3, "position")
+        if q.shape != (4,):
+            q = _vec(q, 4, "quaternion")
+        x, y, z, w = q.tolist()
+        n2 = x * x + y * y + z * z + w * w
+        px, py, pz = p.tolist()
+        if not math.isfinite(px + py + pz):
+            raise ValueError(f"position must be finite, got {p}")
+        if not math.isfinite(n2):
+            raise ValueError(f"quaternion must be finite, got {q}")
+        if n2 < 1e-18:
             raise ValueError("quaternion must be non-zero")
-        if abs(norm - 1.0) > 1e-15:
-            q /= norm
+        if abs(n2 - 1.0) > 2e-15:
+            q /= math.sqrt(n2)
         p.setflags(write=False)
         q.setflags(write=False)
         object.__setattr__(self, "position", p)
@@ -68,8 +80,13 @@ class Pose:
 
     @property
     def R(self) -> np.ndarray:
-        """(3, 3) rotation matrix."""
-        return _quat_to_matrix(self.quaternion)
+        """(3, 3) rotation matrix (computed once per pose, read-only)."""
+        R = self.__dict__.get("_R")
+        if R is None:
+            R = _quat_to_matrix(self.quaternion)
+            R.setflags(write=False)
+            object.__setattr__(self, "_R", R)
+        return R
 
     def matrix(self) -> np.ndarray:
         """(4, 4) homogeneous matrix."""
@@ -81,7 +98,7 @@ class Pose:
     def inverse(self) -> Pose:
         x, y, z, w = self.quaternion
         q_inv = np.array([-x, -y, -z, w])
-        return Pose(-(_quat_to_matrix(q_inv) @ self.position), q_inv)
+        return Pose(-(self.position @ self.R), q_inv)  # -Rᵀp
 
     def __matmul__(self, other: Pose) -> Pose:
         """Composition: ``T_a_b @ T_b_c -> T_a_c``."""

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -57,6 +59,6 @@ def as_joint_vector(q: npt.ArrayLike, dof: int, what: str = "q") -> np.ndarray:
     arr = np.asarray(q, dtype=float)
     if arr.shape != (dof,):
         raise ValueError(f"{what} must have shape ({dof},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not math.isfinite(float(arr.sum())):  # nan or inf anywhere makes the sum non-finite
         raise ValueError(f"{what} must be finite, got {arr}")
     return arr

@@ -17,7 +17,6 @@ from skilltest import Scripted, Status, blackboard, context, tick_tree
 
 from drawbot.geometry import Pose
 from drawbot.perception.register import axis_angle_between
-from sim import bodies
 from sim.session import Session
 from skills import keys
 from skills.detect import DetectScene, DetectSceneParams
@@ -38,7 +37,7 @@ def _tree(params: DetectSceneParams) -> tuple[py_trees.behaviour.Behaviour, Dete
 
 def _move_pen(session: Session, pen: str, T: Pose) -> None:
     plant = session.plant
-    bodies.set_pen_pose(plant.client, plant.pens[pen], plant.pen_specs[pen], T)
+    plant.set_pen_pose(pen, T)
 
 
 def _restore(session: Session) -> None:

@@ -1,0 +1,80 @@
+"""Parking: pens at rest away from the robot are held still and cost no contact work;
+the robot coming near, or a teleport, hands them back to physics. Ground truth only."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet as p
+import pytest
+from skilltest_path import add_skilltest_path
+
+add_skilltest_path()
+from skilltest import make_session  # noqa: E402
+
+from drawbot.geometry import Pose  # noqa: E402
+from sim.panda import GRIPPER_LINKS  # noqa: E402
+from sim.plant import PARK_MARGIN_M  # noqa: E402
+from sim.session import Session  # noqa: E402
+
+
+@pytest.fixture()
+def session() -> Iterator[Session]:
+    s = make_session(seed=3)
+    yield s
+    s.close()
+
+
+def _rack_contacts(s: Session, pen: str) -> int:
+    pl = s.plant
+    return len(p.getContactPoints(bodyA=pl.pens[pen], bodyB=pl.rack.body_id, physicsClientId=pl.client))
+
+
+def test_resting_pens_are_parked_in_place_and_touch_nothing(session: Session) -> None:
+    pl = session.plant
+    before = {name: pl.true_pen_pose(name) for name in pl.pens}
+    session.robot.step(240)
+    assert pl.parked_pens() == sorted(pl.pens)
+    for name in pl.pens:
+        assert _rack_contacts(session, name) == 0
+        assert pl.true_pen_pose(name).distance_to(before[name]) < 1e-5
+
+
+def test_a_teleported_pen_is_released_and_falls_back_into_its_slot(session: Session) -> None:
+    pl = session.plant
+    session.robot.step(240)
+    slot = pl.true_pen_pose("green")
+    pl.set_pen_pose("green", Pose(slot.position + [0.0, 0.0, 0.004], slot.quaternion))
+    assert "green" not in pl.parked_pens()
+    session.robot.step(240)
+    after = pl.true_pen_pose("green")
+    # Gravity, not the parking constraint, brought it down onto the seat again.
+    assert after.distance_to(slot) < 5e-4
+    assert "green" in pl.parked_pens()
+
+
+def test_the_hand_coming_near_releases_the_pen_before_it_can_touch_it(session: Session) -> None:
+    pl, robot, belief = session.plant, session.robot, session.belief
+    robot.step(240)
+    assert "red" in pl.parked_pens()
+    top = pl.true_pen_pose("red").apply([0.0, 0.0, pl.pen_specs["red"].length])
+    # Straight down, over the red pen's top, in small steps.
+    q = robot.joint_positions()
+    released_at = None
+    for height in np.linspace(0.25, 0.03, 45):
+        T = Pose(top + [0.0, 0.0, height], [1.0, 0.0, 0.0, 0.0])
+        q = belief.ik(T, q)
+        robot.command_joints(q)
+        robot.step(24)
+        if released_at is None and "red" not in pl.parked_pens():
+            released_at = height
+            lowest = min(p.getAABB(pl.panda.body, link, physicsClientId=pl.client)[0][2]
+                         for link in GRIPPER_LINKS)
+            gap = lowest - p.getAABB(pl.pens["red"], -1, physicsClientId=pl.client)[1][2]
+            # released while the hand is still most of the margin above the pen (the
+            # overlap test uses bounding boxes, so it may release earlier, never later)
+            assert gap > 0.5 * PARK_MARGIN_M
+    assert released_at is not None
+    assert "red" not in pl.parked_pens()
+    assert _rack_contacts(session, "red") > 0  # back on physics: it rests on the rack again
