@@ -47,6 +47,9 @@ PARK_MARGIN_M = 0.06
 PARK_CHECK_STEPS = 4
 PARK_REST_CHECKS = 6  # consecutive checks at rest before a pen is parked
 PARK_REST_SPEED = (2e-3, 0.05)  # [m/s], [rad/s]
+_ZERO7 = np.zeros(7)
+_ZERO7.setflags(write=False)
+_ZERO7_LIST = [0.0] * 7
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,8 @@ class Plant:
         self.park_enabled = scene.plant.park_resting_pens
         sigma = scene.plant.ft_noise_sigma
         self._wrench_sigma = np.array([sigma] * 3 + [sigma * 0.05] * 3)
+        self._wrench_noise: np.ndarray | None = np.zeros((0, 6)) if sigma > 0 else None
+        self._noise_next = 0
         self.command_arm(self._q_cmd)
         self.step(int(SETTLE_S * self.rate_hz))
 
@@ -167,10 +172,11 @@ class Plant:
     # ---- commands (reached through sim.robot.RobotInterface) ---------------
     def command_arm(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
         self._q_cmd = np.array(q, dtype=float)
-        self._qd_cmd = np.zeros(7) if qd is None else np.array(qd, dtype=float)
+        self._qd_cmd = _ZERO7 if qd is None else np.array(qd, dtype=float)
         p.setJointMotorControlArray(
             self.panda.body, self._arm_joints, p.POSITION_CONTROL,
-            targetPositions=self._q_cmd.tolist(), targetVelocities=self._qd_cmd.tolist(),
+            targetPositions=self._q_cmd.tolist(),
+            targetVelocities=_ZERO7_LIST if qd is None else self._qd_cmd.tolist(),
             forces=self._arm_forces, positionGains=self._arm_kp, velocityGains=self._arm_kd,
             physicsClientId=self.client)
 
@@ -432,9 +438,12 @@ class Plant:
         """Reaction wrench (Fx, Fy, Fz, Mx, My, Mz) at the hand joint [N, N·m], noisy."""
         s = p.getJointState(self.panda.body, HAND_JOINT, physicsClientId=self.client)
         w = np.array(s[2], dtype=float)
-        sigma = self.scene.plant.ft_noise_sigma
-        if sigma > 0:
-            w += self.rng.normal(0.0, 1.0, 6) * self._wrench_sigma
+        if self._wrench_noise is not None:
+            if self._noise_next >= len(self._wrench_noise):  # drawn in blocks: one rng call per 1024
+                self._wrench_noise = self.rng.normal(0.0, 1.0, (1024, 6)) * self._wrench_sigma
+                self._noise_next = 0
+            w += self._wrench_noise[self._noise_next]
+            self._noise_next += 1
         return w
 
     # ---- ground truth (evaluator only) --------------------------------------

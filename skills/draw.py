@@ -12,6 +12,7 @@ the pen so drawing resumes at the next point — never from the stroke's start.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from dataclasses import dataclass
@@ -86,12 +87,17 @@ class _PoseTrack:
             if q[k] @ q[k - 1] < 0.0:
                 q[k] = -q[k]
         self.quat = q
+        # Plain lists and per-segment steps for the lookups done every control step.
+        self._arc = self.arc.tolist()
+        self._last = len(self._arc) - 1
+        self._tips = tips.copy()
+        self._steps = np.diff(tips, axis=0)
         self.start = self.at(0.0)  # the pen pose at the stroke's first point
 
-    def advance(self, s: float, ds: float, max_turn_rad: float) -> float:
+    def advance(self, s: float, ds: float, max_turn_rad: float, here: Pose | None = None) -> float:
         """``s + ds``, shortened so the pen turns by at most ``max_turn_rad`` (at a box edge
-        the tip barely moves while the pen swings round)."""
-        here = self.at(s)
+        the tip barely moves while the pen swings round). ``here`` is ``at(s)`` if known."""
+        here = self.at(s) if here is None else here
         for _ in range(8):
             if here.angle_to(self.at(s + ds)) <= max_turn_rad:
                 break
@@ -99,15 +105,16 @@ class _PoseTrack:
         return s + ds
 
     def index(self, s: float) -> int:
-        return int(min(len(self.arc) - 1, max(0, np.searchsorted(self.arc, s, side="right") - 1)))
+        return min(self._last, max(0, bisect.bisect_right(self._arc, s) - 1))
 
     def at(self, s: float) -> Pose:
         k = self.index(s)
-        if k >= len(self.arc) - 1:
+        if k >= self._last:
             return Pose(self.T[-1, :3, 3], self.quat[-1])
-        span = self.arc[k + 1] - self.arc[k]
-        u = 0.0 if span <= 0 else min(1.0, max(0.0, (s - self.arc[k]) / span))
-        pos = (1 - u) * self.T[k, :3, 3] + u * self.T[k + 1, :3, 3]
+        a0, a1 = self._arc[k], self._arc[k + 1]
+        span = a1 - a0
+        u = 0.0 if span <= 0 else min(1.0, max(0.0, (s - a0) / span))
+        pos = self._tips[k] + u * self._steps[k]
         return Pose(pos, _slerp(self.quat[k], self.quat[k + 1], u))
 
 
@@ -140,6 +147,7 @@ class DrawWithImpedance(Skill):
         self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
         for key in (keys.REFINE, keys.GRASP_CHOICE):
             self.bb.register_key(key, access=py_trees.common.Access.READ)
+        self._fk_cache: tuple[np.ndarray, Pose] | None = None
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -289,7 +297,7 @@ class DrawWithImpedance(Skill):
                     adm.update(f, dt)
                 else:
                     adm.depth = 0.0
-                s = track.advance(s, prm.speed * dt, prm.max_turn_rate * dt)
+                s = track.advance(s, prm.speed * dt, prm.max_turn_rate * dt, here=T_nom)
                 if s >= track.arc[-1]:
                     phase = "lift"
                     self._log_contact(si, t_contact, start, k)
@@ -301,9 +309,12 @@ class DrawWithImpedance(Skill):
                 if adm.depth <= -prm.approach:
                     return
             T_cmd = Pose(T_nom.position - n * adm.depth, T_nom.quaternion) @ T_pen_tcp
-            q_prev, q_cmd = q_cmd, belief.ik_track(T_cmd, q_cmd)
+            q_new, tcp_new = belief.ik_track_pose(T_cmd, q_cmd, self._fk_cache_for(q_cmd))
+            q_prev, q_cmd = q_cmd, q_new
+            if tcp_new is not None:
+                self._fk_cache = (q_cmd, tcp_new)
             if phase == "trace" and prm.detect_errors and ticks % 4 == 0:
-                residual = belief.fk(q_cmd).distance_to(T_cmd)
+                residual = self._fk_of(q_cmd).distance_to(T_cmd)
                 if residual > MAX_IK_RESIDUAL_M:
                     self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
                                f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, start))
@@ -357,10 +368,22 @@ class DrawWithImpedance(Skill):
         encoders (``T_meas``) and the in-hand pose the belief holds, from the commanded one."""
         T_tcp_pen = T_pen_tcp.inverse()
         tip_meas = (T_meas @ T_tcp_pen).position
-        tip_cmd = (self.ctx.belief.fk(q_cmd) @ T_tcp_pen).position
+        tip_cmd = (self._fk_of(q_cmd) @ T_tcp_pen).position
         e = tip_meas - tip_cmd
         n = T_nom.R[:, 2]
         return float(np.linalg.norm(e - n * float(e @ n)))
+
+    def _fk_of(self, q: np.ndarray) -> Pose:
+        """The belief's FK of a joint command, kept for the last command seen: the residual
+        check, the deviation check and the sample of one control step all ask for it."""
+        cached = self._fk_cache
+        if cached is None or cached[0] is not q:
+            cached = self._fk_cache = (q, self.ctx.belief.fk(q))
+        return cached[1]
+
+    def _fk_cache_for(self, q: np.ndarray) -> Pose | None:
+        cached = self._fk_cache
+        return cached[1] if cached is not None and cached[0] is q else None
 
     def _log_contact(self, si: int, t0: float, start: int, k: int) -> None:
         sim0, wall0 = self._loop_start

@@ -40,6 +40,13 @@ class ForceFilterConfig:
     process_sigma: float = 400.0
 
 
+STEADY_GAIN_TOL = 1e-9
+
+
+def _inverse_1x1(S: np.ndarray) -> np.ndarray:
+    return 1.0 / S
+
+
 class ForceFilter:
     """A constant-rate Kalman filter on the axial force: state [f, df/dt]."""
 
@@ -53,17 +60,32 @@ class ForceFilter:
         q = config.process_sigma ** 2
         kf.Q = q * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
         kf.P = np.diag([1.0, 100.0])
+        kf.inv = _inverse_1x1  # filterpy's hook for the innovation inverse; S is 1x1 here
         self._kf = kf
+        self._steady = False
 
     def reset(self, force: float = 0.0) -> None:
         self._kf.x = np.array([[force], [0.0]])
         self._kf.P = np.diag([0.01, 100.0])
+        self._steady = False
 
     def update(self, measured: float) -> float:
-        """Fold in one measurement [N]; return the filtered force [N]."""
-        self._kf.predict()
-        self._kf.update(np.array([[measured]]))
-        return float(self._kf.x[0, 0])
+        """Fold in one measurement [N]; return the filtered force [N].
+
+        The model is time-invariant, so the gain converges; once it changes by less than
+        ``STEADY_GAIN_TOL`` between steps, filterpy's steady-state predict/update take over
+        (the same estimate without the covariance algebra, a third of the cost)."""
+        kf = self._kf
+        z = np.array([[measured]])
+        if self._steady:
+            kf.predict_steadystate()
+            kf.update_steadystate(z)
+        else:
+            K_before = kf.K.copy()
+            kf.predict()
+            kf.update(z)
+            self._steady = bool(np.max(np.abs(kf.K - K_before)) < STEADY_GAIN_TOL)
+        return float(kf.x[0, 0])
 
     @property
     def force(self) -> float:

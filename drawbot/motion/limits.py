@@ -59,6 +59,6 @@ def as_joint_vector(q: npt.ArrayLike, dof: int, what: str = "q") -> np.ndarray:
     arr = np.asarray(q, dtype=float)
     if arr.shape != (dof,):
         raise ValueError(f"{what} must have shape ({dof},), got {arr.shape}")
-    if not math.isfinite(float(arr.sum())):  # nan or inf anywhere makes the sum non-finite
+    if not math.isfinite(sum(arr.tolist())):  # nan or inf anywhere makes the sum non-finite
         raise ValueError(f"{what} must be finite, got {arr}")
     return arr
