@@ -75,3 +75,25 @@ def test_the_tare_turns_with_the_hand_so_weight_is_not_read_as_contact() -> None
     turned = axial_contact_force(reading(R1), turned_tare(tare, R0, R1), axis_hand)
     assert abs(fixed) > 2.5
     assert abs(turned) < 1e-9
+
+
+def test_the_steady_state_update_gives_the_full_kalman_estimate() -> None:
+    """After the gain converges the filter switches to filterpy's steady-state update; the
+    estimate must stay the full filter's, including across a reset and a force step."""
+    from filterpy.kalman import KalmanFilter
+
+    rng = np.random.default_rng(4)
+    dt = 1.0 / 60.0
+    filt = ForceFilter(dt, ForceFilterConfig(measurement_sigma=0.05))
+    ref: KalmanFilter = ForceFilter(dt, ForceFilterConfig(measurement_sigma=0.05))._kf
+    filt.reset(0.0)
+    ref.x, ref.P = np.array([[0.0], [0.0]]), np.diag([0.01, 100.0])
+    z = np.concatenate([np.zeros(50), np.full(300, 3.0)]) + rng.normal(0.0, 0.05, 350)
+    out, full = [], []
+    for v in z:
+        out.append(filt.update(float(v)))
+        ref.predict()
+        ref.update(np.array([[v]]))
+        full.append(float(ref.x[0, 0]))
+    assert filt._steady  # the fast path really ran
+    assert np.max(np.abs(np.array(out) - np.array(full))) < 1e-9
