@@ -8,6 +8,8 @@ faults stay inside :class:`sim.plant.Plant`.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import numpy.typing as npt
 
@@ -27,6 +29,8 @@ class RobotInterface:
         self.dt = plant.dt
         self._encoder_sigma = plant.scene.plant.encoder_noise_sigma
         self._rng = np.random.default_rng([plant.seed, 2])
+        self._first_step_wall: float | None = None
+        self._watching = False
 
     # time
     @property
@@ -35,7 +39,20 @@ class RobotInterface:
 
     def step(self, n: int = 1) -> None:
         """Advance the plant ``n`` control steps of ``dt`` seconds."""
+        if self._watching:
+            self._first_step_wall = time.perf_counter()
+            self._watching = False
         self._plant.step(n)
+
+    def watch_first_step(self) -> None:
+        """Start noting the wall time of the next :meth:`step` (for the run's time split)."""
+        self._first_step_wall = None
+        self._watching = True
+
+    def first_step_wall(self) -> float | None:
+        """perf_counter() at the first step since :meth:`watch_first_step`, or None."""
+        self._watching = False
+        return self._first_step_wall
 
     # arm
     def joint_positions(self) -> np.ndarray:

@@ -11,6 +11,7 @@ the error as ``feedback_message``.
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Generator
 from typing import Any
 
@@ -32,6 +33,7 @@ class Skill(py_trees.behaviour.Behaviour):
         self.params = params
         self._ctx: SkillContext | None = None
         self._run: SkillRun | None = None
+        self._moving = False  # the last update advanced the plant
 
     @property
     def ctx(self) -> SkillContext:
@@ -46,11 +48,18 @@ class Skill(py_trees.behaviour.Behaviour):
 
     def initialise(self) -> None:
         self.feedback_message = ""
+        self._moving = False
         self._run = self.run()
 
     def update(self) -> py_trees.common.Status:
         if self._run is None:
             self._run = self.run()
+        t0 = time.perf_counter()
+        robot = getattr(self._ctx, "robot", None)
+        if not hasattr(robot, "watch_first_step"):
+            robot = None  # a scripted context without a robot interface
+        if robot is not None:
+            robot.watch_first_step()
         try:
             next(self._run)
         except StopIteration:
@@ -64,7 +73,28 @@ class Skill(py_trees.behaviour.Behaviour):
                 self._ctx.log_event("skill_failed", skill=self.name, pen=getattr(self.params, "pen", None),
                                     reason=str(exc))
             return py_trees.common.Status.FAILURE
+        finally:
+            self._book_time(t0, robot)
         return py_trees.common.Status.RUNNING
+
+    def _book_time(self, t0: float, robot: Any) -> None:
+        """Split this update's wall time into planning and executing, per pen.
+
+        Work before the update's first plant step is computation (planning, perception,
+        IK), unless the skill was already moving in its previous update (then it is the
+        control between steps). From the first step on it is execution."""
+        if self._ctx is None or robot is None:
+            return
+        t1 = time.perf_counter()
+        first = robot.first_step_wall()
+        if first is None:
+            planning, executing = t1 - t0, 0.0
+        elif self._moving:
+            planning, executing = 0.0, t1 - t0
+        else:
+            planning, executing = first - t0, t1 - first
+        self._moving = first is not None
+        self._ctx.add_time(getattr(self.params, "pen", None), planning, executing)
 
     def terminate(self, new_status: py_trees.common.Status) -> None:
         if self._run is not None and new_status == py_trees.common.Status.INVALID:

@@ -34,6 +34,8 @@ class SkillContext:
     seed: int = 0
     events: list[dict[str, Any]] = field(default_factory=list)
     samples: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    #: wall seconds per pen ("" for skills of no pen): {"planning": s, "executing": s}
+    timing: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def log_event(self, kind: str, **data: Any) -> None:
         """Record an event (grasp chosen or rejected, inspection, ...) for metrics and the report."""
@@ -45,3 +47,9 @@ class SkillContext:
         """Append one row to a sampled time series (drawing force and deviation, ...), written
         to the run folder's ``samples.json`` for plots."""
         self.samples.setdefault(series, []).append({"t": round(self.robot.sim_time, 4), **data})
+
+    def add_time(self, pen: str | None, planning: float, executing: float) -> None:
+        """Book wall time of one skill update (see :meth:`skills.base.Skill.update`)."""
+        row = self.timing.setdefault(pen or "", {"planning": 0.0, "executing": 0.0})
+        row["planning"] += planning
+        row["executing"] += executing

@@ -128,6 +128,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
+            "timing": _timing(ctx.timing, wall),
             "events": ctx.events,
             "slips": list(getattr(session.plant, "slip_log", [])),  # ground truth: the pen slid in the grip
             "samples": "samples.json" if ctx.samples else None,
@@ -277,8 +278,26 @@ def _under_inverter(node: py_trees.behaviour.Behaviour) -> bool:
     return False
 
 
+def _timing(timing: dict[str, dict[str, float]], wall: float) -> dict[str, Any]:
+    """Wall time split: planning (computation before a skill moves the plant: reasoning,
+    motion planning, perception, mapping), executing (the plant stepping and the control
+    between its steps), and the run's own overhead (set-up, tree ticks, snapshots, renders)."""
+    planning = sum(t["planning"] for t in timing.values())
+    executing = sum(t["executing"] for t in timing.values())
+    return {
+        "planning_s": round(planning, 2),
+        "executing_s": round(executing, 2),
+        "overhead_s": round(max(0.0, wall - planning - executing), 2),
+        "total_s": round(wall, 2),
+        "by_pen": {pen or "-": {"planning_s": round(t["planning"], 2), "executing_s": round(t["executing"], 2)}
+                   for pen, t in sorted(timing.items())},
+    }
+
+
 def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],
               events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per pen, from ground truth and events (deterministic per seed: wall times are in
+    ``metrics["timing"]``)."""
     rows = []
     for row in placement:
         pen = row["pen"]
@@ -295,6 +314,7 @@ def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],
             "in_hand_correction_mm": round(in_hand[-1]["tip_correction_mm"], 3) if in_hand else None,
             "grip_displacements": [{"axial_mm": g["axial_mm"], "tilt_deg": g["tilt_deg"]}
                                    for g in grips if g["pen"] == pen],
+            "invalidated_grasps": sum(1 for e in events if e["kind"] == "grasp_invalidated" and e["pen"] == pen),
         })
     return rows
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -10,32 +11,55 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
     from rich.console import Console
     from rich.table import Table
 
-    console = Console()
-    table = Table(title=f"drawbot-exec: {metrics['tree']} (seed {metrics['seed']})")
-    for col in ("pen", "picks", "grasps", "rejected", "seen pts", "in-hand fix mm", "slot err mm", "tilt deg"):
-        table.add_column(col, justify="right" if col != "pen" else "left")
+    # Piped output (logs, CI) gets a fixed wide console: the tables do not fit 80 columns.
+    console = Console() if sys.stdout.isatty() else Console(width=150)
+    layers = {row["pen"]: row for row in metrics.get("layers", [])}
+    main = Table(title=f"drawbot-exec: {metrics['tree']} (seed {metrics['seed']})")
+    for col in ("pen", "grasps tried", "invalidated", "recoveries", "coverage %", "mean dev mm", "max dev mm",
+                "force in band %", "plan s", "exec s", "total s"):
+        main.add_column(col, justify="right" if col != "pen" else "left")
     for row in metrics["pens"]:
-        table.add_row(row["pen"], str(row["picks"]), ",".join(map(str, row["grasps"])) or "-",
-                      str(row["grasps_rejected"]),
-                      "-" if row["inspection_points"] is None else str(row["inspection_points"]),
-                      "-" if row.get("in_hand_correction_mm") is None else f"{row['in_hand_correction_mm']:.2f}",
-                      f"{row['slot_pos_err_mm']:.2f}", f"{row['tilt_deg']:.2f}")
-    console.print(table)
-    if metrics.get("layers"):
-        drawn = Table(title="drawing (ground truth)")
-        for col in ("pen", "strokes", "planned mm", "coverage %", "mean dev mm", "max dev mm",
-                    "spurious mm", "force in band %", "recoveries"):
-            drawn.add_column(col, justify="right" if col != "pen" else "left")
-        for row in metrics["layers"]:
-            drawn.add_row(row["pen"], str(row["strokes"]), f"{row['planned_mm']:.0f}",
-                          f"{100 * row['coverage']:.1f}", f"{row['mean_dev_mm']:.2f}", f"{row['max_dev_mm']:.2f}",
-                          f"{row['spurious_mm']:.1f}", f"{100 * row['force_in_band']:.1f}", str(row["recoveries"]))
-        console.print(drawn)
-    invalid = [e for e in metrics.get("events", []) if e.get("kind") == "grasp_invalidated"]
+        layer = layers.get(row["pen"])
+        spent = metrics.get("timing", {}).get("by_pen", {}).get(row["pen"], {})
+        plan, run = spent.get("planning_s", 0.0), spent.get("executing_s", 0.0)
+        main.add_row(
+            row["pen"], " ".join(f"#{g}" for g in row["grasps"]) or "-", str(row.get("invalidated_grasps", 0)),
+            "-" if layer is None else str(layer["recoveries"]),
+            "-" if layer is None else f"{100 * layer['coverage']:.1f}",
+            "-" if layer is None else f"{layer['mean_dev_mm']:.2f}",
+            "-" if layer is None else f"{layer['max_dev_mm']:.2f}",
+            "-" if layer is None else f"{100 * layer['force_in_band']:.1f}",
+            f"{plan:.1f}", f"{run:.1f}", f"{plan + run:.1f}")
+    console.print(main)
+    detail = Table(title="pens and ink (ground truth)")
+    for col in ("pen", "picks", "rejected", "seen pts", "in-hand fix mm", "slot err mm", "tilt deg",
+                "strokes", "planned mm", "spurious mm"):
+        detail.add_column(col, justify="right" if col != "pen" else "left")
+    for row in metrics["pens"]:
+        layer = layers.get(row["pen"])
+        detail.add_row(row["pen"], str(row["picks"]), str(row["grasps_rejected"]),
+                       "-" if row["inspection_points"] is None else str(row["inspection_points"]),
+                       "-" if row.get("in_hand_correction_mm") is None else f"{row['in_hand_correction_mm']:.2f}",
+                       f"{row['slot_pos_err_mm']:.2f}", f"{row['tilt_deg']:.2f}",
+                       "-" if layer is None else str(layer["strokes"]),
+                       "-" if layer is None else f"{layer['planned_mm']:.0f}",
+                       "-" if layer is None else f"{layer['spurious_mm']:.1f}")
+    console.print(detail)
+    events = metrics.get("events", [])
+    invalid = [e for e in events if e.get("kind") == "grasp_invalidated"]
     if invalid:
         console.print(f"invalidated grasps ({len(invalid)}):")
         for e in invalid:
             console.print(f"  t={e['sim_time']:.1f} s  {e['pen']}: grasp {e['grasp']}: {e['reason']}", overflow="fold")
+    recoveries = [e for e in events if e.get("kind") in ("recovery", "unrecoverable")]
+    if recoveries:
+        console.print(f"recoveries ({len(recoveries)}):")
+        for e in recoveries[:12]:
+            what = "skipped to" if e["kind"] == "recovery" else "gave up at"
+            console.print(f"  t={e['sim_time']:.1f} s  {e['pen']}: stroke {e.get('stroke')}, {what} point "
+                          f"{e.get('index')}: {e['reason']}", overflow="fold")
+        if len(recoveries) > 12:
+            console.print(f"  ... {len(recoveries) - 12} more in metrics.json and report.html")
     style = "bold green" if metrics["success"] else "bold red"
     verdict = "SUCCESS" if metrics["success"] else (
         "FAILED" if metrics["status"] == "SUCCESS" else metrics["status"])
@@ -46,6 +70,11 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
     bad = [c for c in metrics.get("checks", []) if not c["ok"]]
     console.print(f"checks: {len(metrics.get('checks', [])) - len(bad)}/{len(metrics.get('checks', []))} passed"
                   + ("" if metrics.get("drawing") else "  (this tree draws nothing)"))
+    timing = metrics.get("timing")
+    if timing:
+        console.print(f"time: planning {timing['planning_s']:.1f} s, executing {timing['executing_s']:.1f} s, "
+                      f"run overhead {timing['overhead_s']:.1f} s (set-up, ticks, snapshots, renders), "
+                      f"total {timing['total_s']:.1f} s wall")
     if metrics.get("drawing_realtime_factor"):
         console.print(f"plant while drawing: {metrics['drawing_realtime_factor']:.1f}x real time")
     if metrics.get("failure_reason"):

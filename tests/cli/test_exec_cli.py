@@ -157,3 +157,10 @@ def test_circle_on_the_cylinder_end_to_end(tmp_path: Path) -> None:
         assert (run / name).is_file(), name
     ink = json.loads((run / "ink.json").read_text())
     assert len(ink["pens"]["black"]["points_obj_m"]) == layer["ink_points"] > 100
+    # The time split: computation before motion vs the plant moving, per pen; the parts
+    # and the run's overhead add up to the wall time.
+    timing = metrics["timing"]
+    assert timing["by_pen"]["black"]["planning_s"] > 0 and timing["by_pen"]["black"]["executing_s"] > 0
+    parts = timing["planning_s"] + timing["executing_s"] + timing["overhead_s"]
+    assert abs(parts - timing["total_s"]) < 0.05 and timing["total_s"] <= metrics["wall_time_s"] + 0.01
+    assert "time: planning" in out.stdout and "plant while drawing" in out.stdout
