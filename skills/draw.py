@@ -63,6 +63,16 @@ class DrawParams:
     control_every: int = 4  # plant steps per control step (4: 60 Hz at the plant's 240 Hz)
     use_refined: bool = True  # follow RefineReplan's rolls for the chosen grasp when there are some
     max_contact_depth: float = quantity("length", 0.005)  # contact further past the surface: pen moved
+    # At a sharp edge (the pen turns more than edge_turn within edge_span of tip travel) the pen
+    # is lifted edge_clearance off the surface, swung round in the air and set down again
+    # beyond the edge, instead of rotating about the tip in contact (lift_at_edges false: off).
+    lift_at_edges: bool = True
+    edge_turn: float = quantity("angle", np.radians(25.0))
+    edge_span: float = quantity("length", 0.002)
+    edge_clearance: float = quantity("length", 0.003)
+    # ... and set down this far past the edge: the tip's contact shell (about 1 mm round, see
+    # PROBES.md) landing nearer would sit on the edge line itself and ride along it.
+    edge_landing: float = quantity("length", 0.001)
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -103,6 +113,30 @@ class _PoseTrack:
                 break
             ds *= 0.5
         return s + ds
+
+    def swings(self, min_turn_rad: float, span_m: float) -> list[tuple[float, float]]:
+        """Arc-length intervals (s_a, s_b) where the pen turns by at least ``min_turn_rad``
+        at more than ``min_turn_rad / span_m`` per metre of tip travel: sharp edges."""
+        if min_turn_rad <= 0 or len(self.quat) < 2:
+            return []
+        q = self.quat
+        dots = np.clip(np.abs(np.sum(q[:-1] * q[1:], axis=1)), 0.0, 1.0)
+        turn = 2.0 * np.arccos(dots)
+        travel = np.diff(self.arc)
+        sharp = turn > (min_turn_rad / span_m) * travel + 1e-9
+        out: list[tuple[float, float]] = []
+        i = 0
+        while i < len(sharp):
+            if not sharp[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 < len(sharp) and sharp[j + 1]:
+                j += 1
+            if float(turn[i:j + 1].sum()) >= min_turn_rad:
+                out.append((float(self.arc[i]), float(self.arc[j + 1])))
+            i = j + 1
+        return out
 
     def index(self, s: float) -> int:
         return min(self._last, max(0, bisect.bisect_right(self._arc, s) - 1))
@@ -268,7 +302,9 @@ class DrawWithImpedance(Skill):
         dt = robot.dt * sub
         s, phase, ticks, low_since = 0.0, "approach", 0, None
         self._loop_start = (robot.sim_time, time.perf_counter())
-        t_contact = 0.0
+        t_contact, contact_from = 0.0, start
+        swings = track.swings(prm.edge_turn, prm.edge_span) if prm.lift_at_edges else []
+        swing_end = 0.0
         wrench = robot.wrist_wrench()
         q_prev = q_cmd
         while True:
@@ -287,7 +323,7 @@ class DrawWithImpedance(Skill):
                     self._fail(si, k, progress, f"{MOVED_IN_HAND}: contact {adm.depth * 1e3:.1f} mm past the "
                                f"believed surface at stroke {si} point {k}", kind=MOVED_IN_HAND)
                 if f >= 0.6 * prm.force:
-                    phase, t_contact = "trace", robot.sim_time
+                    phase, t_contact, contact_from = "trace", robot.sim_time, k
                     self.feedback_message = f"stroke {si}: drawing from point {k}"
                 elif adm.saturated:
                     self._fail(si, k + 1, progress, f"force never reached at stroke {si} point {k} "
@@ -297,13 +333,32 @@ class DrawWithImpedance(Skill):
                     adm.update(f, dt)
                 else:
                     adm.depth = 0.0
-                s = track.advance(s, prm.speed * dt, prm.max_turn_rate * dt, here=T_nom)
-                if s >= track.arc[-1]:
+                s_next = track.advance(s, prm.speed * dt, prm.max_turn_rate * dt, here=T_nom)
+                edge = next((w for w in swings if s < w[1] and s_next >= w[0]), None)
+                if edge is not None:  # a sharp edge ahead: stop at it, lift, swing round in the air
+                    s, swing_end, phase = max(s, edge[0]), edge[1], "hop"
+                    self._log_contact(si, t_contact, contact_from, k)
+                    self.feedback_message = f"stroke {si}: over the edge at point {k}"
+                else:
+                    s = s_next
+                if phase != "trace":
+                    pass
+                elif s >= track.arc[-1]:
                     phase = "lift"
-                    self._log_contact(si, t_contact, start, k)
+                    self._log_contact(si, t_contact, contact_from, k)
                 elif check:
                     low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_meas, T_pen_tcp, progress,
-                                            t_contact, start)
+                                            t_contact, contact_from)
+            elif phase == "hop":
+                adm.depth = max(-prm.edge_clearance, adm.depth - prm.lift_speed * dt)
+                if adm.depth <= -prm.edge_clearance:
+                    phase = "swing"
+            elif phase == "swing":
+                s = track.advance(s, prm.speed * dt, 2.0 * prm.max_turn_rate * dt, here=T_nom)
+                if s >= swing_end:
+                    s = min(track.arc[-1], swing_end + prm.edge_landing)
+                    phase, low_since = "approach", None
+                    filt.reset(0.0)
             else:
                 adm.depth -= prm.lift_speed * dt
                 if adm.depth <= -prm.approach:
@@ -317,7 +372,7 @@ class DrawWithImpedance(Skill):
                 residual = self._fk_of(q_cmd).distance_to(T_cmd)
                 if residual > MAX_IK_RESIDUAL_M:
                     self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
-                               f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, start))
+                               f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, contact_from))
             if ticks % max(1, SAMPLE_EVERY // sub) == 0:
                 self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_meas, T_pen_tcp, track)
             wrench = np.zeros(6)

@@ -35,7 +35,8 @@ EXPERIMENTS: dict[str, str] = {
     "inhand_mesh": "in-hand estimation, circle on the cylinder (mesh)",
     "inhand_cloud": "in-hand estimation, circle on the cylinder (point cloud)",
     "impedance": "impedance, star on a cylinder displaced 3 mm",
-    "recovery": "error recovery, circle across a box edge",
+    "recovery": "error recovery, circle across a box edge (traced round the edge in contact)",
+    "edge_lift": "lifting the pen over the edge, circle across a box edge (recovery on in both)",
 }
 ARMS = ("on", "off")
 #: The paper's ablation outcomes, for the side-by-side column (section VI.C, figures).
@@ -44,7 +45,17 @@ PAPER = {
     "inhand_cloud": "as for the mesh",
     "impedance": "a star tip lost without impedance",
     "recovery": "drawing broke off at the edge without recovery",
+    "edge_lift": "(not in the paper: it turns the pen round the edge in contact)",
 }
+#: Arms that are another experiment's tree (run once, reported under both names).
+TREE_OF: dict[tuple[str, str], str] = {
+    ("edge_lift", "on"): "../circle_box_edge",  # every craft on: the task tree itself
+    ("edge_lift", "off"): "recovery_on",
+}
+
+
+def _tree(experiment: str, arm: str) -> str:
+    return TREE_OF.get((experiment, arm), f"{experiment}_{arm}")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,9 +70,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trees", type=Path, default=TREES, help=argparse.SUPPRESS)
 
 
-def _run_arm(trees: Path, experiment: str, arm: str, seed: int, out: Path) -> dict[str, Any]:
-    folder = out / f"{experiment}_{arm}"
-    m, status, wall, last = run_tree(trees / f"{experiment}_{arm}.yaml", seed, folder)
+def _run_tree(trees: Path, name: str, seed: int, out: Path) -> tuple[Any, ...]:
+    folder = out / Path(name).name
+    return (folder, *run_tree(trees / f"{name}.yaml", seed, folder))
+
+
+def _arm_row(experiment: str, arm: str, result: tuple[Any, ...]) -> dict[str, Any]:
+    folder, m, status, wall, last = result
     row: dict[str, Any] = {"experiment": experiment, "arm": arm, "coverage": 0.0, "mean_dev_mm": None,
                            "max_dev_mm": None, "force_in_band": None, "recoveries": 0, "success": False,
                            "exit": status, "wall_s": round(wall, 1), "run": str(folder), "reason": ""}
@@ -150,15 +165,18 @@ def _plot(experiment: str, rows: dict[str, dict[str, Any]], out: Path) -> Path |
 
 def run(args: argparse.Namespace) -> int:
     experiments = args.only or list(EXPERIMENTS)
-    missing = [f"{e}_{a}.yaml" for e in experiments for a in ARMS if not (args.trees / f"{e}_{a}.yaml").is_file()]
+    missing = [f"{_tree(e, a)}.yaml" for e in experiments for a in ARMS
+               if not (args.trees / f"{_tree(e, a)}.yaml").is_file()]
     if missing:
         raise ConfigError(f"ablation trees missing in {args.trees}: {', '.join(missing)}")
     if args.jobs < 1:
         raise ConfigError("--jobs must be at least 1")
     args.out.mkdir(parents=True, exist_ok=True)
     jobs = [(e, a) for e in experiments for a in ARMS]
+    names = list(dict.fromkeys(_tree(e, a) for e, a in jobs))  # a tree shared by two arms runs once
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(lambda ea: _run_arm(args.trees, ea[0], ea[1], args.seed, args.out), jobs))
+        results = dict(zip(names, pool.map(lambda n: _run_tree(args.trees, n, args.seed, args.out), names)))
+    rows = [_arm_row(e, a, results[_tree(e, a)]) for e, a in jobs]
     print(f"ablations (seed {args.seed}); ground truth from each run folder under {args.out}")
     print(f"{'experiment':<14} {'arm':<4} {'ok':>3} {'coverage':>9} {'mean dev':>9} {'max dev':>8} "
           f"{'in band':>8} {'recov':>6} {'rt x':>5} {'wall s':>7}  paper / reason")

@@ -6,13 +6,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-from drawbot.bench.ablations import ARMS, EXPERIMENTS, TREES
+from drawbot.bench.ablations import ARMS, EXPERIMENTS, TREES, _tree
 
 
 def test_every_experiment_has_a_tree_per_arm() -> None:
     for experiment in EXPERIMENTS:
         for arm in ARMS:
-            assert (TREES / f"{experiment}_{arm}.yaml").is_file(), f"{experiment}_{arm}.yaml"
+            assert (TREES / f"{_tree(experiment, arm)}.yaml").is_file(), _tree(experiment, arm)
 
 
 def test_missing_trees_are_one_line_and_exit_2(tmp_path: Path) -> None:

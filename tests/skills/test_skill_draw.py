@@ -149,3 +149,57 @@ def test_contact_far_past_the_believed_surface_asks_for_a_new_in_hand_estimate()
         assert [e["kind"] for e in ctx.events if e["kind"] in ("draw_error", "unrecoverable")] == \
             ["draw_error", "unrecoverable"]
         assert len(session.plant.ink.traces["red"].points_obj) < 50  # barely touched before stopping
+
+
+def test_the_pen_is_lifted_over_a_sharp_edge_and_set_down_beyond_it() -> None:
+    """A circle across a box edge: at each crossing the pen leaves the surface, swings round
+    in the air and lands on the other face; the ink covers both faces without a recovery."""
+    from drawbot.config.scene import TargetSpec
+
+    scene = SceneConfig(target=TargetSpec(shape="box", size=(0.1, 0.1, 0.1), position=(0.56, -0.12),
+                                          yaw=np.radians(45.0)))
+    with Session(scene, FaultsConfig(grasp=NO_GRASP_FAULT), seed=2) as session:
+        ctx = context(session)
+        draw = DrawWithImpedance("draw", DrawParams(pen="black"))
+        tree = py_trees.composites.Sequence("job", memory=True, children=[
+            MapStrokes("map", MapStrokesParams(artwork="circle", size=0.04, height=0.076, pens=("black",))),
+            Pick("pick", PickParams(pen="black")), draw])
+        history = tick_tree(tree, ctx)
+        assert history[-1]["job"] == Status.SUCCESS and history[-1]["draw"] == Status.SUCCESS
+        rows = ctx.samples["draw"]
+        swing = [r for r in rows if r["phase"] == "swing"]
+        assert swing, ("no swing over the edge", sorted({r["phase"] for r in rows}), [e for e in ctx.events if e["kind"] == "contact"])
+        assert max(r["force_n"] for r in swing) < 0.6 * 3.0  # in the air, not pressing
+        assert max(r["depth_mm"] for r in swing) <= -2.9  # held off the surface by the clearance
+        turned = [r["turn_deg"] for r in swing]
+        assert max(turned) - min(turned) > 60.0  # the pen turned round the edge while off it
+        contacts = [e for e in ctx.events if e["kind"] == "contact"]
+        assert len(contacts) == 3  # face, other face, first face again: two crossings
+        assert not [e for e in ctx.events if e["kind"] in ("draw_error", "recovery")]
+        coverage, mean_dev, share = _layer_quality(session, ctx, "black")
+        assert coverage >= 0.97 and mean_dev <= 0.5 and share >= 0.95, (coverage, mean_dev, share)
+
+
+def test_sharp_turns_are_found_and_gentle_curves_are_not() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from skills.draw import _PoseTrack
+
+    def track(angles_deg: np.ndarray, step_m: float) -> _PoseTrack:
+        T = np.tile(np.eye(4), (len(angles_deg), 1, 1))
+        T[:, :3, :3] = Rotation.from_euler("y", np.asarray(angles_deg)[:, None], degrees=True).as_matrix()
+        T[:, 0, 3] = np.arange(len(angles_deg)) * step_m
+        return _PoseTrack(T)
+
+    # 90 deg over 0.5 mm between 1 mm-spaced points: one edge, where it is.
+    edge = np.concatenate([np.zeros(10), np.linspace(2, 90, 45), np.full(10, 90.0)])
+    steps = np.concatenate([np.full(9, 1e-3), np.full(45, 0.5e-3 / 45), np.full(10, 1e-3)])
+    T = np.tile(np.eye(4), (len(edge), 1, 1))
+    T[:, :3, :3] = Rotation.from_euler("y", edge[:, None], degrees=True).as_matrix()
+    T[:, 0, 3] = np.concatenate([[0.0], np.cumsum(steps)])
+    (s_a, s_b), = _PoseTrack(T).swings(np.radians(25.0), 0.002)
+    assert abs(s_a - 9e-3) < 1e-6 and abs(s_b - 9.5e-3) < 1e-6
+    # A 40 mm cylinder's curvature (1.4 deg/mm) and a 10 deg kink are drawn in contact.
+    assert track(np.degrees(np.arange(60) * 1e-3 / 0.04), 1e-3).swings(np.radians(25.0), 0.002) == []
+    kink = np.concatenate([np.zeros(10), np.full(10, 10.0)])
+    assert track(kink, 1e-3).swings(np.radians(25.0), 0.002) == []

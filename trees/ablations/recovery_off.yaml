@@ -1,6 +1,7 @@
 name: recovery_off
 description: >
-  Error detection and recovery off (ablation): a circle across the vertical edge of a box.
+  Error detection and recovery off (ablation): a circle across the vertical edge of a box,
+  traced in contact round the edge (edge lifting off), as in the paper.
 include:
   - ../common/draw_cycle.yaml
 scene:
@@ -18,5 +19,5 @@ tree:
       - DetectScene: {}
       - MapStrokes: {artwork: circle, size: 40mm, height: 76mm, pens: [black]}
       - subtree: draw_cycle
-        with: {pen: black, detect_errors: false}
+        with: {pen: black, detect_errors: false, edge_lift: false}
       - MoveToJoints: {name: home}

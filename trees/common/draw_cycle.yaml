@@ -20,6 +20,7 @@ subtrees:
       in_hand: true        # apply the in-hand estimate (false: an ablation)
       impedance: true      # force control along the normal (false: position only)
       detect_errors: true  # error detection and recovery (false: an ablation)
+      edge_lift: true      # lift the pen over sharp edges instead of turning it in contact
     root:
       sequence:
         name: "${pen} pen"
@@ -71,7 +72,7 @@ subtrees:
                                                     name: draw, or recover
                                                     memory: true
                                                     children:
-                                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors}
+                                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift}
                                                       - success_is_failure:
                                                           name: "recover, then draw on"
                                                           child:
@@ -123,7 +124,7 @@ subtrees:
                               name: draw, or recover and skip
                               memory: true
                               children:
-                                - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, use_refined: false}
+                                - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, use_refined: false}
                                 - success_is_failure:
                                     name: "recover, then draw on"
                                     child:
