@@ -295,9 +295,12 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     elif spec.shape == "helmet":  # convex: its hull is exact, and contacts are smoother than a trimesh's
         col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(), physicsClientId=client)
     else:
+        # Internal-edge filtering: without it a tip sliding over the triangle mesh is knocked
+        # by the edges between triangles (contact normals of the edge, not the face).
         col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
                                      indices=mesh.faces.reshape(-1).tolist(),
-                                     flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=client)
+                                     flags=p.GEOM_FORCE_CONCAVE_TRIMESH | p.GEOM_CONCAVE_INTERNAL_EDGE,
+                                     physicsClientId=client)
     vis = _smooth_visual(client, mesh, spec.colour)
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
