@@ -54,6 +54,10 @@ TREE_OF: dict[tuple[str, str], str] = {
 }
 
 
+#: 'on' arms that still switch a craft off (recovery on, edge lifting off: the paper's set-up).
+NOT_ALL_CRAFTS = {("recovery", "on")}
+
+
 def _tree(experiment: str, arm: str) -> str:
     return TREE_OF.get((experiment, arm), f"{experiment}_{arm}")
 
@@ -78,6 +82,7 @@ def _run_tree(trees: Path, name: str, seed: int, out: Path) -> tuple[Any, ...]:
 def _arm_row(experiment: str, arm: str, result: tuple[Any, ...]) -> dict[str, Any]:
     folder, m, status, wall, last = result
     row: dict[str, Any] = {"experiment": experiment, "arm": arm, "coverage": 0.0, "mean_dev_mm": None,
+                           "coverage_landed": 0.0, "mean_dev_landed_mm": None,
                            "max_dev_mm": None, "force_in_band": None, "recoveries": 0, "success": False,
                            "exit": status, "wall_s": round(wall, 1), "run": str(folder), "reason": ""}
     if m is None:
@@ -86,6 +91,9 @@ def _arm_row(experiment: str, arm: str, result: tuple[Any, ...]) -> dict[str, An
     layers = m.get("layers") or []
     if layers:
         row.update(coverage=min(x["coverage"] for x in layers),
+                   coverage_landed=min(x.get("coverage_landed", x["coverage"]) for x in layers),
+                   mean_dev_landed_mm=round(float(np.mean([x.get("mean_dev_landed_mm", x["mean_dev_mm"])
+                                                           for x in layers])), 3),
                    mean_dev_mm=round(float(np.mean([x["mean_dev_mm"] for x in layers])), 3),
                    max_dev_mm=max(x["max_dev_mm"] for x in layers),
                    force_in_band=min(x["force_in_band"] for x in layers),
@@ -178,8 +186,10 @@ def run(args: argparse.Namespace) -> int:
         results = dict(zip(names, pool.map(lambda n: _run_tree(args.trees, n, args.seed, args.out), names)))
     rows = [_arm_row(e, a, results[_tree(e, a)]) for e, a in jobs]
     print(f"ablations (seed {args.seed}); ground truth from each run folder under {args.out}")
+    print("coverage / mean dev: against the plan on the object; 'landed': against the plan as it lands on "
+          "the object where it really is (differs only when the target moved after perception)")
     print(f"{'experiment':<14} {'arm':<4} {'ok':>3} {'coverage':>9} {'mean dev':>9} {'max dev':>8} "
-          f"{'in band':>8} {'recov':>6} {'rt x':>5} {'wall s':>7}  paper / reason")
+          f"{'landed':>8} {'l. dev':>7} {'in band':>8} {'recov':>6} {'rt x':>5} {'wall s':>7}  paper / reason")
     for r in rows:
         def num(v: Any, fmt: str) -> str:
             return "-" if v is None else format(v, fmt)
@@ -188,6 +198,7 @@ def run(args: argparse.Namespace) -> int:
             note = (note + "; " if note else "") + r["reason"][:70]
         print(f"{r['experiment']:<14} {r['arm']:<4} {'yes' if r['success'] else 'no':>3} "
               f"{100 * r['coverage']:8.1f}% {num(r['mean_dev_mm'], '9.3f')} {num(r['max_dev_mm'], '8.3f')} "
+              f"{100 * r['coverage_landed']:7.1f}% {num(r['mean_dev_landed_mm'], '7.3f')} "
               f"{num(None if r['force_in_band'] is None else 100 * r['force_in_band'], '7.1f')}% "
               f"{r['recoveries']:6d} {num(r.get('realtime'), '5.1f')} {r['wall_s']:7.1f}  {note}")
     plots = args.plots or args.out
@@ -196,16 +207,22 @@ def run(args: argparse.Namespace) -> int:
         path = _plot(e, arms, plots)
         if path is not None:
             print(f"plot: {path}")
-    on = [r for r in rows if r["arm"] == "on"]
-    ok = all(r["coverage"] >= 0.98 and (r["mean_dev_mm"] or 0.0) <= 0.5 for r in on)
-    print(f"targets, every 'on' arm: coverage >= 98 % and mean deviation <= 0.5 mm: {'met' if ok else 'missed'}")
+    # "Every craft on": the 'on' arms, except recovery's, which traces the edge in contact.
+    on = [r for r in rows if r["arm"] == "on" and (r["experiment"], r["arm"]) not in NOT_ALL_CRAFTS]
+    ok_object = all(r["coverage"] >= 0.98 and (r["mean_dev_mm"] or 0.0) <= 0.5 for r in on)
+    ok = all(r["coverage_landed"] >= 0.98 and (r["mean_dev_landed_mm"] or 0.0) <= 0.5 for r in on)
+    print(f"targets, every craft on ({', '.join(r['experiment'] for r in on)}): coverage >= 98 % and mean deviation <= 0.5 mm: landed "
+          f"{'met' if ok else 'missed'}, on the object {'met' if ok_object else 'missed'}")
     imp = {r["arm"]: r for r in rows if r["experiment"] == "impedance"}
     if "on" in imp and imp["on"]["force_in_band"] is not None:
-        met = imp["on"]["force_in_band"] >= 0.95 and imp["on"]["coverage"] >= 0.98
-        print(f"impedance on with the target 3 mm off: force in band {100 * imp['on']['force_in_band']:.1f} % "
-              f"(>= 95 %), coverage {100 * imp['on']['coverage']:.1f} % (>= 98 %): {'met' if met else 'missed'}")
+        on_ = imp["on"]
+        met = on_["force_in_band"] >= 0.95 and on_["coverage_landed"] >= 0.98
+        print(f"impedance on with the target 3 mm off: force in band {100 * on_['force_in_band']:.1f} % "
+              f"(>= 95 %), landed coverage {100 * on_['coverage_landed']:.1f} % (>= 98 %): "
+              f"{'met' if met else 'missed'}; on the object {100 * on_['coverage']:.1f} % (the 3 mm the "
+              f"camera did not see shift the ink by up to 3 mm x sin(angle round the cylinder))")
     if args.json is not None:
         keys = ("experiment", "arm", "coverage", "mean_dev_mm", "max_dev_mm", "force_in_band", "recoveries",
-                "success", "exit", "wall_s", "run")
+                "coverage_landed", "mean_dev_landed_mm", "success", "exit", "wall_s", "run")
         args.json.write_text(json.dumps([{k: r[k] for k in keys} for r in rows], indent=2))
     return 0 if ok else 1
