@@ -235,6 +235,22 @@ class BeliefChecks:
             return None
         return self._reason(q, ignore=(), touch_m=touch_m)
 
+    def closed_hand(self, q: npt.ArrayLike) -> str | None:
+        """The fingers closed on the pen where it stands (the pick): None when they touch
+        nothing but that pen, else the reason (as Pick's own check before it closes)."""
+        self._set_mode("hold")
+        T = self.belief.pen_estimates[self.pen]
+        p.resetBasePositionAndOrientation(self.pen_body, *(T @ self._T_pen_com).as_tuple(),
+                                          physicsClientId=self.client)
+        self._reset(np.asarray(q, dtype=float))
+        p.performCollisionDetection(physicsClientId=self.client)
+        self.checks += 1
+        b = self.belief
+        hits = sorted({f"{b._link_name(self.robot, cp[3])} vs {b._body_name(cp[2], cp[4])}"
+                       for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client)
+                       if cp[8] < 0.0 and cp[2] != self.pen_body})  # sorted: contact order varies
+        return hits[0] if hits else None
+
     def _reason(self, q: npt.ArrayLike, ignore: tuple[str, ...], touch_m: float = 0.0) -> str:
         b = self.belief
         hits: list[str] = []

@@ -128,6 +128,7 @@ class GraspReasoner:
         T_lift = T_pick.copy()
         T_lift[:, 2, 3] += pb.lift_m
         self._global_stage(ch, "pick", T_pick, [pb.q_home], held=False, progress=0.0)
+        self._closing_stage(ch, progress=0.5 / n_keys)
         self._local_stage(ch, "pre-pick", T_pre, "pick", held=False, progress=1 / n_keys)
         self._local_stage(ch, "lift", T_lift, "pick", held=True, progress=2 / n_keys)
         for s, seq in enumerate(pb.strokes):
@@ -137,6 +138,17 @@ class GraspReasoner:
             if not ch.alive.any():
                 return
         self._inspection_stage(ch, pb, progress=(n_keys - 1) / n_keys)
+
+    def _closing_stage(self, ch: _Chunk, progress: float) -> None:
+        """The fingers closing at the pick must touch the pen alone (not the rack or a
+        neighbour); skipped for scene checks without a closed-hand check."""
+        closed_hand = getattr(self.checks, "closed_hand", None)
+        if closed_hand is None:
+            return
+        for r in self._rows(ch):
+            hit = closed_hand(ch.q[r]["pick"])
+            if hit is not None:
+                ch.fail(r, "closing", f"closing the fingers would touch more than the pen ({hit})", progress)
 
     def _rows(self, ch: _Chunk) -> np.ndarray:
         return np.flatnonzero(ch.alive)

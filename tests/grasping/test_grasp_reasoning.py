@@ -77,7 +77,9 @@ def test_a_grasp_inside_the_rack_is_rejected_at_the_pick(world: dict[str, Any]) 
     low = min(g.height_m for g in world["grasps"])
     blocked = [v for v in world["result"].verdicts if v.grasp.height_m == low and "rack" in v.reason]
     assert blocked, [v.reason for v in world["result"].verdicts if v.grasp.height_m == low]
-    assert all("at the pick pose" in v.reason and v.stage == "pick" for v in blocked)
+    # Either the open hand already hits the rack at the pick pose, or the fingers would as they close.
+    assert all(("at the pick pose" in v.reason and v.stage == "pick")
+               or ("closing the fingers" in v.reason and v.stage == "closing") for v in blocked)
 
 
 def test_the_planned_motion_is_free_when_densely_rechecked_and_within_limits(world: dict[str, Any]) -> None:
