@@ -184,3 +184,23 @@ def test_two_strokes_get_a_pen_up_transition_between_them(world: dict[str, Any])
     T0, T1 = world["chain"].fk(up[0]), world["chain"].fk(up[-1])
     axis = parts[0].rolled(v.rolls[0])[-1][:3, 2]
     np.testing.assert_allclose(T1[:3, 3] - T0[:3, 3], pb.hover_m * axis, atol=1e-4)  # lifted along the axis
+
+
+def test_the_closing_check_agrees_with_picks_own(world: dict[str, Any]) -> None:
+    """Pick closes the belief's fingers on the barrel at the pick pose and rejects a grasp
+    whose fingers touch anything else; the reasoner must reject the same grasps, and no
+    common grasp may fail Pick's check."""
+    b, res = world["belief"], world["result"]
+    spec = b.pen_specs[PEN]
+
+    def pick_check(q: np.ndarray) -> list[str]:
+        b.set_gripper(spec.barrel_radius)
+        return b.collisions(q, ignore_pens=(PEN,))
+
+    with world["checks"].restored():
+        closing = [v for v in res.rejected if v.stage == "closing"]
+        assert closing  # in the rack, some grasps clear it open but not closed
+        for v in closing:
+            assert pick_check(v.q["pick"]), v.reason
+        for v in res.common:
+            assert not pick_check(v.q["pick"]), v.grasp.index
