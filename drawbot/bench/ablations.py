@@ -146,9 +146,9 @@ def _plot(experiment: str, rows: dict[str, dict[str, Any]], out: Path) -> Path |
             samples = (_load(folders[arm], "samples.json") or {}).get("draw", [])
             trace = [s for s in samples if s["phase"] == "trace"]
             ax.plot([s["index"] for s in trace], [s["dev_mm"] for s in trace], ".", ms=2.5,
-                    color=colours[arm], label=f"recovery {arm}")
+                    color=colours[arm], label=f"{experiment.replace('_', ' ')} {arm}")
             ax2.plot([s["index"] for s in trace], [s["turn_deg"] for s in trace], ".", ms=2.5,
-                     color=colours[arm], label=f"recovery {arm}")
+                     color=colours[arm], label=f"{experiment.replace('_', ' ')} {arm}")
             metrics = _load(folders[arm], "metrics.json") or {}
             errors = [e for e in metrics.get("events", []) if e["kind"] == "draw_error"]
             if errors:
