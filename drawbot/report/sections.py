@@ -61,6 +61,8 @@ def header(run: RunFolder) -> str:
         ("failure reason", escape(str(m.get("failure_reason") or "–"))),
         ("sim time", _num(m.get("sim_time_s"), "{:.2f} s")),
         ("wall time", _num(m.get("wall_time_s"), "{:.1f} s")),
+        ("time split", _time_split(m.get("timing"))),
+        ("plant while drawing", _num(m.get("drawing_realtime_factor"), "{:.1f}x real time")),
         ("ticks", escape(str(m.get("ticks", "–")))),
         ("snapshots", escape(str(len((run.timeline or {}).get("snapshots", [])) or m.get("snapshots", "–")))),
         ("folder", escape(str(run.run_dir))),
@@ -70,6 +72,14 @@ def header(run: RunFolder) -> str:
     notes_html = f'<div class="notes"><b>Absent from this folder</b><ul>{notes}</ul></div>' if notes else ""
     return (f'<header><h1>drawbot run: {title} {badge}</h1><dl class="facts">{dl}</dl>{notes_html}'
             f"{checks(m.get('checks'))}</header>")
+
+
+def _time_split(timing: dict[str, Any] | None) -> str:
+    """Planning / executing / run overhead wall seconds (older runs have none)."""
+    if not timing:
+        return "–"
+    return escape(f"planning {timing.get('planning_s', 0.0):.1f} s, executing {timing.get('executing_s', 0.0):.1f} s, "
+                  f"overhead {timing.get('overhead_s', 0.0):.1f} s")
 
 
 def checks(items: Sequence[dict[str, Any]] | None) -> str:
