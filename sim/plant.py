@@ -225,7 +225,11 @@ class Plant:
                 lo, hi = p.getAABB(body, -1, physicsClientId=c)
                 lo, hi = [v - PARK_MARGIN_M for v in lo], [v + PARK_MARGIN_M for v in hi]
             near = p.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
-            crowded = not self.park_enabled or any(b in intruders for b, _ in near)
+            # Bounding boxes first (one broad-phase query), then the exact distance for the
+            # bodies they flag: an elbow's box is large, the elbow itself may be far.
+            crowded = not self.park_enabled or any(
+                p.getClosestPoints(b, body, PARK_MARGIN_M, physicsClientId=c)
+                for b in {b for b, _ in near if b in intruders})
             if parked is not None:
                 if crowded:
                     self._unpark(name)
