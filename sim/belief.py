@@ -180,74 +180,62 @@ class Belief:
         """IK that stays on the seed's branch: damped least squares on the TCP Jacobian,
         starting at ``seed``. For tracking paths in small steps (no branch flips).
         Raises PlanningFailed with the residual when it does not converge."""
-        c = self.world.client
         q = np.asarray(seed, dtype=float).copy()
-        zeros = [0.0] * 9
-        fingers = self.panda.finger_positions().tolist()
         target_p, target_q = T_world_tcp.position, T_world_tcp.quaternion
-        W = _IK_WEIGHTS
-        damp = damping**2 * np.eye(6)
+        fingers = self.panda.finger_positions().tolist()
         for _ in range(iterations):
-            self.panda.set_q(q)
-            s = p.getLinkState(self.panda.body, TCP_LINK, computeForwardKinematics=True, physicsClientId=c)
-            e_p = target_p - s[4]
-            e_r = _rotvec_between(np.asarray(s[5]), target_q)
+            pos, quat = self._tcp_at(q)
+            e_p, e_r = target_p - pos, _rotvec_between(quat, target_q)
             if float(e_p @ e_p) < tol_m * tol_m and float(e_r @ e_r) < tol_rad * tol_rad:
                 return q
-            lin, ang = p.calculateJacobian(self.panda.body, TCP_LINK, [0.0, 0.0, 0.0], q.tolist() + fingers,
-                                           zeros, zeros, physicsClientId=c)
-            J = np.array(lin + ang)[:, :7]
-            Jw = W[:, None] * J
-            dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + damp, W * np.concatenate([e_p, e_r]))
-            step = float(np.max(np.abs(dq)))
-            if step > max_step_rad:
-                dq *= max_step_rad / step
-            q = np.clip(q + dq, self.panda.lower, self.panda.upper)
+            q = self._dls_step(q, e_p, e_r, fingers, damping, max_step_rad)
         pose = self.fk(q)
         raise PlanningFailed(
             f"local IK did not converge: residual {pose.distance_to(T_world_tcp) * 1e3:.2f} mm, "
             f"{np.degrees(pose.angle_to(T_world_tcp)):.2f} deg")
 
-    def ik_track(self, T_world_tcp: Pose, seed: npt.ArrayLike, iterations: int = 4,
-                 tol_m: float = 1e-4, tol_rad: float = 1e-3) -> np.ndarray:
-        """Best-effort IK for control loops, never raising (the caller watches the residual):
-        damped least-squares steps from ``seed`` (the previous command) until within
-        ``tol_m`` / ``tol_rad``, at most ``iterations``; the last step is not re-checked."""
-        return self.ik_track_pose(T_world_tcp, seed, iterations=iterations, tol_m=tol_m, tol_rad=tol_rad)[0]
-
     def ik_track_pose(self, T_world_tcp: Pose, seed: npt.ArrayLike, seed_tcp: Pose | None = None, *,
                       iterations: int = 4, tol_m: float = 1e-4, tol_rad: float = 1e-3,
                       damping: float = 0.01, max_step_rad: float = 0.05) -> tuple[np.ndarray, Pose | None]:
-        """:meth:`ik_track`, also returning T_world_tcp at the answer when it was computed
-        (None when the last step was not re-checked). ``seed_tcp``, the TCP at ``seed`` when
-        the caller knows it, saves one forward kinematics."""
-        c, body = self.world.client, self.panda.body
+        """Best-effort IK for control loops, never raising (the caller watches the residual):
+        :meth:`ik_local`'s steps from ``seed`` (the previous command) until within ``tol_m`` /
+        ``tol_rad``, at most ``iterations``; the last step is not re-checked. Also returns
+        T_world_tcp at the answer when it was computed (None when not). ``seed_tcp``, the TCP
+        at ``seed`` when the caller knows it, saves one forward kinematics."""
         q = np.asarray(seed, dtype=float)
         target_p, target_q = T_world_tcp.position, T_world_tcp.quaternion
         fingers = self.panda.finger_positions().tolist()
-        zeros = [0.0] * 9
-        lower, upper = self.panda.lower, self.panda.upper
         for i in range(iterations):
             if i == 0 and seed_tcp is not None:
                 pos, quat = seed_tcp.position, seed_tcp.quaternion
             else:
-                self.panda.set_q(q)
-                s = p.getLinkState(body, TCP_LINK, computeForwardKinematics=True, physicsClientId=c)
-                pos, quat = np.asarray(s[4]), np.asarray(s[5])
-            e_p = target_p - pos
-            e_r = _rotvec_between(quat, target_q)
+                pos, quat = self._tcp_at(q)
+            e_p, e_r = target_p - pos, _rotvec_between(quat, target_q)
             if float(e_p @ e_p) < tol_m * tol_m and float(e_r @ e_r) < tol_rad * tol_rad:
                 return q, (seed_tcp if i == 0 and seed_tcp is not None else Pose(pos, quat))
-            lin, ang = p.calculateJacobian(body, TCP_LINK, [0.0, 0.0, 0.0], q.tolist() + fingers,
-                                           zeros, zeros, physicsClientId=c)
-            Jw = _IK_WEIGHTS[:, None] * np.array(lin + ang)[:, :7]
-            dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + _DAMPING_EYE * damping**2,
-                                        _IK_WEIGHTS * np.concatenate([e_p, e_r]))
-            step = float(np.abs(dq).max())
-            if step > max_step_rad:
-                dq *= max_step_rad / step
-            q = np.minimum(np.maximum(q + dq, lower), upper)
+            q = self._dls_step(q, e_p, e_r, fingers, damping, max_step_rad)
         return q, None
+
+    def _tcp_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(position, quaternion) of the TCP with the arm set to ``q``."""
+        self.panda.set_q(q)
+        s = p.getLinkState(self.panda.body, TCP_LINK, computeForwardKinematics=True,
+                           physicsClientId=self.world.client)
+        return np.asarray(s[4]), np.asarray(s[5])
+
+    def _dls_step(self, q: np.ndarray, e_p: np.ndarray, e_r: np.ndarray, fingers: list[float],
+                  damping: float, max_step_rad: float) -> np.ndarray:
+        """One damped least-squares step toward the TCP error (e_p [m], e_r [rad]), the largest
+        joint change capped at ``max_step_rad``, clipped to the joint limits."""
+        zeros = [0.0] * 9
+        lin, ang = p.calculateJacobian(self.panda.body, TCP_LINK, [0.0, 0.0, 0.0], q.tolist() + fingers,
+                                       zeros, zeros, physicsClientId=self.world.client)
+        Jw = _IK_WEIGHTS[:, None] * np.array(lin + ang)[:, :7]
+        dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + _DAMPING_EYE * damping**2, _IK_WEIGHTS * np.concatenate([e_p, e_r]))
+        step = float(np.abs(dq).max())
+        if step > max_step_rad:
+            dq *= max_step_rad / step
+        return np.minimum(np.maximum(q + dq, self.panda.lower), self.panda.upper)
 
     def _random_q(self, seed_q: np.ndarray, attempt: int) -> np.ndarray:
         spread = min(1.0, 0.3 * attempt)
