@@ -122,12 +122,12 @@ class Plant:
         self._hold: _Hold | None = None
         self._grip_candidate_steps = 0
         self.grip_log: list[dict[str, float | str]] = []
-        self.slip_log: list[dict[str, float | str]] = []
+        self.slip_log: list[dict[str, float | str | list[str]]] = []
         from sim.ink import InkRecorder
 
         self.ink = InkRecorder(self, scene.plant.ink_threshold)
-        # pen -> (constraint, parked COM pose, its bounding box grown by the margin)
-        self._parked: dict[str, tuple[int, Pose, tuple[list[float], list[float]]]] = {}
+        # pen -> (constraint, its bounding box grown by the margin: a parked pen does not move)
+        self._parked: dict[str, tuple[int, tuple[list[float], list[float]]]] = {}
         self._rest_checks = {name: 0 for name in self.pens}
         self.park_enabled = scene.plant.park_resting_pens
         sigma = scene.plant.ft_noise_sigma
@@ -220,7 +220,7 @@ class Plant:
                 continue
             parked = self._parked.get(name)
             if parked is not None:
-                lo, hi = parked[2]
+                lo, hi = parked[1]
             else:
                 lo, hi = p.getAABB(body, -1, physicsClientId=c)
                 lo, hi = [v - PARK_MARGIN_M for v in lo], [v + PARK_MARGIN_M for v in hi]
@@ -259,11 +259,11 @@ class Plant:
         p.changeConstraint(cid, maxForce=100.0, physicsClientId=c)
         for other, link in self._contact_partners(body):
             p.setCollisionFilterPair(body, other, -1, link, 0, physicsClientId=c)
-        self._parked[pen] = (cid, Pose(pos, orn), zone)
+        self._parked[pen] = (cid, zone)
 
     def _unpark(self, pen: str) -> None:
         c, body = self.client, self.pens[pen]
-        cid, _, _ = self._parked.pop(pen)
+        cid, _ = self._parked.pop(pen)
         p.removeConstraint(cid, physicsClientId=c)
         for other, link in self._contact_partners(body):
             p.setCollisionFilterPair(body, other, -1, link, 1, physicsClientId=c)
