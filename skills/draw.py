@@ -339,16 +339,14 @@ class DrawWithImpedance(Skill):
                     s, swing_end, phase = max(s, edge[0]), edge[1], "hop"
                     self._log_contact(si, t_contact, contact_from, k)
                     self.feedback_message = f"stroke {si}: over the edge at point {k}"
+                elif s_next >= track.arc[-1]:
+                    s, phase = s_next, "lift"
+                    self._log_contact(si, t_contact, contact_from, k)
                 else:
                     s = s_next
-                if phase != "trace":
-                    pass
-                elif s >= track.arc[-1]:
-                    phase = "lift"
-                    self._log_contact(si, t_contact, contact_from, k)
-                elif check:
-                    low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_meas, T_pen_tcp, progress,
-                                            t_contact, contact_from)
+                    if check:
+                        low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_meas, T_pen_tcp,
+                                                progress, t_contact, contact_from)
             elif phase == "hop":
                 adm.depth = max(-prm.edge_clearance, adm.depth - prm.lift_speed * dt)
                 if adm.depth <= -prm.edge_clearance:
