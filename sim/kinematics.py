@@ -245,18 +245,12 @@ class BeliefChecks:
         self._reset(np.asarray(q, dtype=float))
         p.performCollisionDetection(physicsClientId=self.client)
         self.checks += 1
-        b = self.belief
-        hits = sorted({f"{b._link_name(self.robot, cp[3])} vs {b._body_name(cp[2], cp[4])}"
-                       for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client)
-                       if cp[8] < 0.0 and cp[2] != self.pen_body})  # sorted: contact order varies
-        return hits[0] if hits else None
+        hits = self._robot_hits({self.pen_body})
+        return sorted(set(hits))[0] if hits else None  # sorted: contact order varies
 
     def _reason(self, q: npt.ArrayLike, ignore: tuple[str, ...], touch_m: float = 0.0) -> str:
         b = self.belief
-        hits: list[str] = []
-        for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
-            if cp[8] < 0.0 and not any(cp[2] == b.pens[n] for n in ignore):
-                hits.append(f"{b._link_name(self.robot, cp[3])} vs {b._body_name(cp[2], cp[4])}")
+        hits = self._robot_hits({b.pens[n] for n in ignore})
         if self._mode == "hold":
             for cp in p.getContactPoints(bodyA=self.pen_body, physicsClientId=self.client):
                 if cp[2] == self.target and cp[8] > -touch_m:
@@ -264,6 +258,15 @@ class BeliefChecks:
                 if cp[8] < 0.0 and not (cp[2] == self.robot and cp[4] in GRIPPER_LINKS):
                     hits.append(f"held pen '{self.pen}' vs {b._body_name(cp[2], cp[4])}")
         return sorted(set(hits))[0] if hits else "collision"
+
+
+    def _robot_hits(self, ignore: set[int]) -> list[str]:
+        """"link vs body" of every penetrating contact of the arm, bodies in ``ignore`` aside
+        (after a collision detection at the configuration in question)."""
+        b = self.belief
+        return [f"{b._link_name(self.robot, cp[3])} vs {b._body_name(cp[2], cp[4])}"
+                for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client)
+                if cp[8] < 0.0 and cp[2] not in ignore]
 
 
 def _configs(Q: npt.ArrayLike) -> np.ndarray:
