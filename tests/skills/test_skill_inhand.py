@@ -62,4 +62,7 @@ def test_a_pen_that_is_not_held_fails_with_the_reason(session: Session) -> None:
         py_trees.composites.Sequence("seq", memory=True, children=[estimate]), context(session)
     )
     assert [h["estimate"] for h in history] == [Status.FAILURE]
-    assert f"the robot holds '{held}'" in estimate.feedback_message
+    # The reason names what the hand holds: the module's pick test may or may not have run
+    # before this one on the same test worker.
+    expected = f"the robot holds '{held}'" if held is not None else "the robot holds nothing"
+    assert expected in estimate.feedback_message
