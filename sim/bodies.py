@@ -42,6 +42,10 @@ _TABLE_URDF_TOP = 0.625  # top of table/table.urdf above its base frame
 
 #: Height [m] of the Stanford bunny at ``scale`` = 1.
 BUNNY_HEIGHT = 0.15
+#: Collision margin of triangle-mesh targets [m]. PyBullet's default of 1 mm puts the contact
+#: on a 1 mm shell around every triangle; where the bunny's faces fold, the tip's contact
+#: jumped 1-2 mm ahead of the apex onto the next face's shell (see ``spawn_target``).
+TRIMESH_MARGIN_M = 1e-4
 _MESH_DIR: Path | None = None
 
 
@@ -57,8 +61,10 @@ class Target:
     mesh: TriangleMesh
     T_world_object: Pose
     #: collides as a mesh (triangle mesh or convex hull), whose contacts PyBullet reports on a
-    #: shell about 1 mm outside it; primitives (cylinder, box, sphere) are exact
+    #: shell ``margin_m`` outside it; primitives (cylinder, box, sphere) are exact
     mesh_collision: bool = False
+    #: the collision margin of a mesh target [m] (PyBullet's default is 1 mm)
+    margin_m: float = 0.001
 
 
 def spawn_table(client: int) -> int:
@@ -304,9 +310,13 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     vis = _smooth_visual(client, mesh, spec.colour)
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
+    trimesh_collision = spec.shape not in ("cylinder", "box", "sphere", "helmet")
+    if trimesh_collision:
+        p.changeDynamics(body, -1, collisionMargin=TRIMESH_MARGIN_M, physicsClientId=client)
+    margin = float(p.getDynamicsInfo(body, -1, physicsClientId=client)[-1])
     log.debug("target %s: %d faces, height %.4f m", spec.shape, len(mesh.faces), hi[2] - lo[2])
     return Target(body_id=body, mesh=mesh, T_world_object=T_world_object,
-                  mesh_collision=spec.shape not in ("cylinder", "box", "sphere"))
+                  mesh_collision=spec.shape not in ("cylinder", "box", "sphere"), margin_m=margin)
 
 
 def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:

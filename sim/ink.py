@@ -24,11 +24,11 @@ if TYPE_CHECKING:
 
 TIP_ZONE_M = 0.006
 #: PyBullet reports contacts with a mesh target (concave triangle mesh or convex hull) on a
-#: shell about 1 mm outside the mesh (its collision margin; measured here: a cone comes to
-#: rest with the contact point 1.0 mm above a trimesh plate and above a convex-hull plate,
-#: 0.0 mm above a box primitive). Ink lands on the surface itself, so such contact points are
-#: moved back along the contact normal by this much.
-MESH_MARGIN_M = 0.001
+#: shell of its collision margin outside the mesh (measured here: a cone comes to rest with
+#: the contact point 1.0 mm above a trimesh plate and above a convex-hull plate at the default
+#: margin, 0.09 mm above the trimesh plate at a 0.1 mm margin, 0.0 mm above a box primitive).
+#: Ink lands on the surface itself, so such contact points are moved back along the contact
+#: normal by the target's margin (``Target.margin_m``).
 
 
 @dataclass
@@ -53,7 +53,7 @@ class InkRecorder:
         self.threshold_n = threshold_n
         self.traces = {s.name: InkTrace(s.name, s.colour) for s in plant.scene.pens}
         self.force_log: list[tuple[float, str, float]] = []  # (sim time, held pen, tip force)
-        self.surface_offset_m = MESH_MARGIN_M if plant.target.mesh_collision else 0.0
+        self.surface_offset_m = plant.target.margin_m if plant.target.mesh_collision else 0.0
         self._pen_of = {body: name for name, body in plant.pens.items()}
         # Each pen's apex and axis in its centre-of-mass frame (constant for a rigid body).
         self._apex_in_com: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
