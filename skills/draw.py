@@ -73,6 +73,10 @@ class DrawParams:
     # ... and set down this far past the edge: the tip's contact shell (about 1 mm round, see
     # PROBES.md) landing nearer would sit on the edge line itself and ride along it.
     edge_landing: float = quantity("length", 0.001)
+    # ... after holding still in the air this long and taring the wrist sensor again: the swing
+    # leaves the reading off by up to 1.5 N (the pen's weight seen from a new hand orientation,
+    # and the swing's own accelerations), enough to pass for contact 3 mm above the surface.
+    edge_settle: float = quantity("time", 0.15)
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -115,13 +119,15 @@ class _PoseTrack:
         return s + ds
 
     def swings(self, min_turn_rad: float, span_m: float) -> list[tuple[float, float]]:
-        """Arc-length intervals (s_a, s_b) where the pen turns by at least ``min_turn_rad``
-        at more than ``min_turn_rad / span_m`` per metre of tip travel: sharp edges."""
+        """Arc-length intervals (s_a, s_b) where the pen's axis tilts by at least ``min_turn_rad``
+        at more than ``min_turn_rad / span_m`` per metre of tip travel: sharp edges.
+
+        Only the axis counts: a roll about the pen's own axis (the hand unwinding on a
+        closed curve) turns the pen in place, with the tip where it is."""
         if min_turn_rad <= 0 or len(self.quat) < 2:
             return []
-        q = self.quat
-        dots = np.clip(np.abs(np.sum(q[:-1] * q[1:], axis=1)), 0.0, 1.0)
-        turn = 2.0 * np.arccos(dots)
+        axis = self.T[:, :3, 2]
+        turn = np.arccos(np.clip(np.sum(axis[:-1] * axis[1:], axis=1), -1.0, 1.0))
         travel = np.diff(self.arc)
         sharp = turn > (min_turn_rad / span_m) * travel + 1e-9
         out: list[tuple[float, float]] = []
@@ -305,6 +311,7 @@ class DrawWithImpedance(Skill):
         t_contact, contact_from = 0.0, start
         swings = track.swings(prm.edge_turn, prm.edge_span) if prm.lift_at_edges else []
         swing_end = 0.0
+        settle: list[np.ndarray] = []  # wrist readings while settling after a swing
         wrench = robot.wrist_wrench()
         q_prev = q_cmd
         while True:
@@ -355,6 +362,12 @@ class DrawWithImpedance(Skill):
                 s = track.advance(s, prm.speed * dt, 2.0 * prm.max_turn_rate * dt, here=T_nom)
                 if s >= swing_end:
                     s = min(track.arc[-1], swing_end + prm.edge_landing)
+                    phase, settle = "settle", []
+            elif phase == "settle":  # hold in the air over the landing point, then tare again
+                settle.append(wrench)
+                if len(settle) * dt >= prm.edge_settle:
+                    tare = np.mean(settle[len(settle) // 2:], axis=0)
+                    self._R_hand_tare = R_hand
                     phase, low_since = "approach", None
                     filt.reset(0.0)
             else:
