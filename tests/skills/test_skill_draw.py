@@ -203,3 +203,10 @@ def test_sharp_turns_are_found_and_gentle_curves_are_not() -> None:
     assert track(np.degrees(np.arange(60) * 1e-3 / 0.04), 1e-3).swings(np.radians(25.0), 0.002) == []
     kink = np.concatenate([np.zeros(10), np.full(10, 10.0)])
     assert track(kink, 1e-3).swings(np.radians(25.0), 0.002) == []
+    # A 40 deg roll about the pen's own axis in 0.5 mm (the hand unwinding on a closed curve)
+    # turns the pen in place: no edge.
+    roll = np.tile(np.eye(4), (20, 1, 1))
+    roll[:, :3, :3] = Rotation.from_euler("z", np.concatenate([np.zeros(10), np.full(10, 40.0)])[:, None],
+                                          degrees=True).as_matrix()
+    roll[:, 0, 3] = np.concatenate([np.arange(10) * 1e-3, 9e-3 + 0.5e-3 + np.arange(10) * 1e-3])
+    assert _PoseTrack(roll).swings(np.radians(25.0), 0.002) == []
