@@ -17,6 +17,8 @@ tree:
       - MoveToJoints: {name: home}
       - DetectScene: {}
       - MapStrokes: {artwork: circle, size: 25mm, height: 85mm, pens: [red]}
+      # 5 mm/s: the bunny's 13 mm facets fold by up to 30 deg; faster, the tip
+      # bounced off the folds (coverage 91.8 % at 10 mm/s, 100 % at 5 mm/s, seed 0).
       - subtree: draw_cycle
-        with: {pen: red, speed: 10mm/s}
+        with: {pen: red, speed: 5mm/s}
       - MoveToJoints: {name: home}
