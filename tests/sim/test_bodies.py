@@ -17,6 +17,7 @@ from drawbot.geometry.pose import Pose
 from drawbot.pen_model import pen_mesh
 from sim.bodies import (
     BUNNY_HEIGHT,
+    TRIMESH_MARGIN_M,
     pen_pose,
     set_pen_pose,
     spawn_pen,
@@ -198,3 +199,21 @@ def test_bad_targets_give_config_errors(scratch: int, tmp_path: Path) -> None:
         spawn_target(scratch, TargetSpec(shape="mesh"))
     with pytest.raises(ConfigError, match="scale must be positive"):
         spawn_target(scratch, TargetSpec(shape="bunny", scale=0.0))
+
+
+def test_a_tip_on_a_triangle_mesh_target_touches_within_its_small_margin(scratch: int, tmp_path: Path) -> None:
+    """Triangle-mesh targets collide with a 0.1 mm margin (PyBullet's default shell is 1 mm):
+    a cone resting apex-down on a mesh plate touches it that close to the mesh itself."""
+    path = tmp_path / "plate.obj"
+    trimesh.creation.box(extents=(0.1, 0.1, 0.01)).export(path)
+    t = spawn_target(scratch, TargetSpec(shape="mesh", mesh=str(path), position=(0.8, 0.3)))
+    assert t.mesh_collision and t.margin_m == pytest.approx(TRIMESH_MARGIN_M)
+    cone = trimesh.creation.cone(radius=0.004, height=0.016)
+    cone.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [1.0, 0.0, 0.0]))  # apex down
+    col = p.createCollisionShape(p.GEOM_MESH, vertices=cone.vertices.tolist(), physicsClientId=scratch)
+    tip = p.createMultiBody(0.02, col, -1, [0.8, 0.3, 0.03], physicsClientId=scratch)
+    step(scratch, 2.0)
+    contacts = p.getContactPoints(bodyA=t.body_id, bodyB=tip, physicsClientId=scratch)
+    assert contacts
+    heights = [cp[5][2] - 0.01 for cp in contacts]  # above the plate's top face
+    assert max(abs(h) for h in heights) < 1.5 * TRIMESH_MARGIN_M, heights
