@@ -84,6 +84,17 @@ def _link_cover(path: str, T_link_mesh: tuple[float, ...], k: int) -> SphereSet:
     return cover_convex(V, k, LINK_MARGIN_M).transformed(np.array(T_link_mesh).reshape(4, 4))
 
 
+def link_cover(client: int, body: int, link: int, k: int) -> SphereSet:
+    """``k`` spheres covering a Panda link's collision mesh (grown by :data:`LINK_MARGIN_M`),
+    in the link's URDF frame."""
+    dyn = p.getDynamicsInfo(body, link, physicsClientId=client)
+    shapes = p.getCollisionShapeData(body, link, physicsClientId=client)
+    if len(shapes) != 1 or shapes[0][2] != p.GEOM_MESH or tuple(shapes[0][3]) != (1.0, 1.0, 1.0):
+        raise ValueError(f"Panda link {link}: expected one unscaled collision mesh, got {shapes}")
+    T = (Pose(dyn[3], dyn[4]) @ Pose(shapes[0][5], shapes[0][6])).matrix()
+    return _link_cover(shapes[0][4].decode(), tuple(T.reshape(-1).round(12)), k)
+
+
 def link_hull_vertices(client: int, body: int, link: int) -> np.ndarray:
     """(N, 3) the vertices of ``link``'s collision meshes in its URDF frame."""
     dyn = p.getDynamicsInfo(body, link, physicsClientId=client)
@@ -126,12 +137,7 @@ def _build_panda_spheres(belief: Belief, chain: SerialChain) -> PandaSpheres:
     body = panda.body
     links: dict[int, SphereSet] = {}
     for link, k in LINK_SPHERES.items():
-        dyn = p.getDynamicsInfo(body, link, physicsClientId=c)
-        shapes = p.getCollisionShapeData(body, link, physicsClientId=c)
-        if len(shapes) != 1 or shapes[0][2] != p.GEOM_MESH or tuple(shapes[0][3]) != (1.0, 1.0, 1.0):
-            raise ValueError(f"Panda link {link}: expected one unscaled collision mesh, got {shapes}")
-        T = (Pose(dyn[3], dyn[4]) @ Pose(shapes[0][5], shapes[0][6])).matrix()
-        links[link] = _link_cover(shapes[0][4].decode(), tuple(T.reshape(-1).round(12)), k)
+        links[link] = link_cover(c, body, link, k)
     q, fingers = panda.q(), panda.finger_positions()
     try:
         panda.set_q(np.zeros(7))

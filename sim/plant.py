@@ -27,6 +27,7 @@ from drawbot.config.scene import FaultsConfig, SceneConfig
 from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
+from sim.culling import TargetCulling
 from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
                        HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
 from sim.world import World
@@ -130,6 +131,10 @@ class Plant:
         self._parked: dict[str, tuple[int, tuple[list[float], list[float]]]] = {}
         self._rest_checks = {name: 0 for name in self.pens}
         self.park_enabled = scene.plant.park_resting_pens
+        self.culling = (TargetCulling(self) if scene.plant.cull_far_links and self.target.mesh_collision
+                        else None)
+        if self.culling is not None:
+            self.culling.update()
         sigma = scene.plant.ft_noise_sigma
         self._wrench_sigma = np.array([sigma] * 3 + [sigma * 0.05] * 3)
         self._wrench_noise: np.ndarray | None = np.zeros((0, 6)) if sigma > 0 else None
@@ -204,6 +209,8 @@ class Plant:
             elif self._hold is not None:
                 self._update_hold()
             self.ink.update()
+            if self.culling is not None and self.steps >= self.culling.next_step:
+                self.culling.update()
             if self.steps % PARK_CHECK_STEPS == 0:
                 self._update_parking()
 

@@ -138,6 +138,8 @@ class PlantSpec:
     encoder_noise_sigma: float = quantity("angle", 0.0)
     #: hold pens at rest in place while the robot is away (sim/plant.py, "parking")
     park_resting_pens: bool = True
+    #: switch off the collisions of arm links far from a mesh target (sim/culling.py)
+    cull_far_links: bool = True
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,217 @@
+"""Arm links far from a mesh target do not collide with it.
+
+On a triangle-mesh target every arm link whose bounding box overlaps some
+triangles' boxes runs a convex-against-triangle test for each of them, every
+step, however far the link itself is: while drawing on the bunny, the hand 8 mm
+from it cost 517 of the 774 µs of a plant step. :class:`TargetCulling` switches a
+link's collision pair with the target off while the link certainly cannot touch
+it before the next check, and on again otherwise; PyBullet applies no contact
+force at a positive distance, so the physics is the same.
+
+"Certainly" rests on two lower bounds of a link's distance to the target:
+
+- spheres covering the link (the belief's broad-phase cover,
+  :func:`sim.broadphase.link_cover`) against a grid of distances to the target
+  (:data:`GRID_STEP_M` cells, built once from points no farther than
+  :data:`POINT_SPACING_M` from any point of the surface);
+- where the spheres cannot tell (nearer than :data:`EXACT_RANGE_M`), an exact
+  gap from PyBullet's closest points, less how far any point of the link has
+  moved since (its spheres' centres, and its turn times their radii).
+
+A link is left off while that distance exceeds how far it can move before the
+next check: ``v T + a T^2 / 2``, with v its speed bound (centre of mass plus spin
+times reach) and a :data:`MAX_ACCEL`. The next check comes when the first link
+that is off could have closed its distance (between :data:`CULL_CHECK_STEPS` and
+:data:`MAX_INTERVAL_STEPS` steps), so one exact query stands for many steps while
+the hand moves slowly, as it does while drawing.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pybullet as p
+import trimesh
+from scipy.spatial import cKDTree
+
+from drawbot.geometry import Pose
+from sim.broadphase import LINK_SPHERES, link_cover
+
+if TYPE_CHECKING:
+    from sim.plant import Plant
+
+#: Plant steps between checks, at least and at most; the grid reaches this far [m] round the
+#: target (farther counts as that far).
+CULL_CHECK_STEPS = 2
+MAX_INTERVAL_STEPS = 48
+GRID_REACH_M = 0.3
+#: The target's surface is sampled by the vertices of its mesh subdivided to edges this long [m];
+#: every surface point lies within one edge of such a vertex.
+POINT_SPACING_M = 0.005
+#: Cell size [m] of the distance grid around the target.
+GRID_STEP_M = 0.01
+#: Bound on the acceleration of any point of an arm link [m/s^2] (Franka's Cartesian limit for
+#: the Panda's flange is 13 m/s^2), and the gap [m] kept in hand when a link is left off after
+#: an exact check.
+MAX_ACCEL = 13.0
+EXACT_PAD_M = 0.002
+#: An exact check finds links this far [m] or nearer; steps before a link found touching is
+#: checked exactly again, and the longest one exact check stands for.
+EXACT_RANGE_M = 0.02
+EXACT_RETRY_STEPS = 8
+EXACT_MAX_STEPS = 240
+
+
+class TargetCulling:
+    """Keeps the collision pairs (arm link, target) on only where the link may be near the target."""
+
+    def __init__(self, plant: Plant) -> None:
+        c, arm = plant.client, plant.panda.body
+        self.plant = plant
+        self.links = [link for link in LINK_SPHERES if p.getCollisionShapeData(arm, link, physicsClientId=c)]
+        self._child_links = [link for link in self.links if link >= 0]
+        covers = [link_cover(c, arm, link, LINK_SPHERES[link]) for link in self.links]
+        self._local = np.vstack([cv.centres for cv in covers])  # (S, 3) sphere centres, link frames
+        owner = np.concatenate([np.full(len(cv.radii), i) for i, cv in enumerate(covers)])
+        self._owner = owner
+        self._starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+        slack = POINT_SPACING_M + 0.5 * np.sqrt(3.0) * GRID_STEP_M
+        # a sphere centre d from the nearest grid value is at least d - slack from the surface
+        self._slack = np.concatenate([cv.radii for cv in covers]) + slack
+        self.next_step = 0  # the plant step of the next update
+        # reach of each link about its centre of mass (spheres in the URDF frame, COM offset there)
+        self._reach_com = {}
+        for link, cv in zip(self.links, covers):
+            com = np.asarray(p.getDynamicsInfo(arm, link, physicsClientId=c)[3])
+            self._reach_com[link] = float(np.max(np.linalg.norm(cv.centres - com, axis=1) + cv.radii))
+        self._build_grid(GRID_REACH_M)
+        self._T_target: Pose | None = None
+        self._R_ow, self._p_ow = np.eye(3), np.zeros(3)
+        self.enabled = dict.fromkeys(self.links, True)
+        self._ends = np.r_[self._starts[1:], len(owner)]
+        self._radii = np.concatenate([cv.radii for cv in covers])
+        self._base_offset = 1 if self.links[0] == -1 else 0  # link i's row in getLinkStates: i - this
+        # Each near link's last exact check: its gap less the pad [m], its spheres' centres and its
+        # orientation then, and the step after which it is checked again even if it has not moved.
+        self._gap: dict[int, float] = {}
+        self._ref_world = np.zeros((len(owner), 3))
+        self._ref_quat: dict[int, tuple[float, ...]] = {}
+        self._expires: dict[int, int] = {}
+        self.exact_checks = 0
+
+    def _build_grid(self, reach: float) -> None:
+        """Distances [m] from cell centres to the target's surface points, over its box grown by
+        ``reach`` (object frame); beyond the box every link is far."""
+        mesh = self.plant.target.mesh
+        v, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge=POINT_SPACING_M)
+        lo, hi = mesh.vertices.min(axis=0) - reach, mesh.vertices.max(axis=0) + reach
+        shape = np.ceil((hi - lo) / GRID_STEP_M).astype(int) + 1
+        axes = [lo[i] + GRID_STEP_M * np.arange(shape[i]) for i in range(3)]
+        cells = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        d, _ = cKDTree(np.asarray(v, dtype=float)).query(cells, k=1, distance_upper_bound=2.0 * reach)
+        grid = np.minimum(d, 2.0 * reach).reshape(tuple(shape))
+        # The border cells are at least ``reach`` from the mesh: a point off the grid reads one.
+        grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = 2.0 * reach
+        self._grid, self._grid_lo, self._grid_max = grid, lo, shape - 1
+
+    def _distances(self, points_obj: np.ndarray) -> np.ndarray:
+        """Distance [m] to the target's surface points at the nearest cell centre (off the grid:
+        a border cell's, farther than any link reaches)."""
+        idx = np.rint((points_obj - self._grid_lo) * (1.0 / GRID_STEP_M)).astype(int)
+        np.clip(idx, 0, self._grid_max, out=idx)
+        return self._grid[idx[:, 0], idx[:, 1], idx[:, 2]]
+
+    def update(self) -> None:
+        """Switch each link's pair with the target on or off for where the arm is now."""
+        plant = self.plant
+        c, arm, target, step = plant.client, plant.panda.body, plant.target.body_id, plant.steps
+        states = p.getLinkStates(arm, self._child_links, computeLinkVelocity=True,
+                                 computeForwardKinematics=True, physicsClientId=c)
+        pos = [s[4] for s in states]
+        quat = [s[5] for s in states]
+        if self.links[0] == -1:
+            base = p.getBasePositionAndOrientation(arm, physicsClientId=c)
+            pos.insert(0, base[0])
+            quat.insert(0, base[1])
+        if self._T_target is not plant.T_world_target:  # the target moved (a fault): invert once
+            self._T_target = plant.T_world_target
+            inv = self._T_target.inverse()
+            self._R_ow, self._p_ow = inv.R.T.copy(), inv.position.copy()
+        R = _matrices(quat)[self._owner]  # (S, 3, 3): each sphere's link
+        world = np.einsum("sij,sj->si", R, self._local) + np.asarray(pos)[self._owner]
+        d = self._distances(world @ self._R_ow + self._p_ow)
+        lower = np.minimum.reduceat(d - self._slack, self._starts)  # each link's distance, at least
+        dt = plant.dt
+        t_min = CULL_CHECK_STEPS * dt
+        horizon = MAX_INTERVAL_STEPS * dt  # until a link that is off could touch
+        shift = None  # how far each sphere's centre moved since its link's last exact check
+        for i, link in enumerate(self.links):
+            if link >= 0:
+                s = states[i - self._base_offset]
+                speed = (math.sqrt(sum(x * x for x in s[6]))
+                         + math.sqrt(sum(x * x for x in s[7])) * self._reach_com[link])
+            else:
+                speed = 0.0
+            clear = float(lower[i])
+            if clear < EXACT_RANGE_M:  # the spheres cannot tell: the exact gap, less the motion since
+                gap = self._gap.get(link)
+                if gap is not None and step < self._expires[link]:
+                    if shift is None:
+                        shift = np.sqrt(np.sum((world - self._ref_world) ** 2, axis=1))
+                    a, b = self._starts[i], self._ends[i]
+                    dot = abs(sum(u * v for u, v in zip(self._ref_quat[link], quat[i])))
+                    turn = 2.0 * math.acos(min(1.0, dot))
+                    gap -= float(np.max(shift[a:b] + turn * self._radii[a:b]))
+                if gap is None or step >= self._expires[link] or gap <= _travel(speed, t_min):
+                    gap = self._exact(i, link, world, quat[i], step)
+                clear = max(clear, gap)
+            else:
+                self._gap.pop(link, None)
+            on = clear <= _travel(speed, t_min)
+            if not on:
+                horizon = min(horizon, _time_to_travel(speed, clear))
+            if on != self.enabled[link]:
+                p.setCollisionFilterPair(arm, target, link, -1, int(on), physicsClientId=c)
+                self.enabled[link] = on
+        self.next_step = step + max(CULL_CHECK_STEPS, int(horizon / dt))
+
+    def _exact(self, i: int, link: int, world: np.ndarray, quat: tuple[float, ...], step: int) -> float:
+        """The link's gap to the target less the pad [m], from PyBullet's closest points; where
+        the link is now is kept, to bound how far it moves from here."""
+        plant = self.plant
+        self.exact_checks += 1
+        pts = p.getClosestPoints(plant.panda.body, plant.target.body_id, EXACT_RANGE_M,
+                                 linkIndexA=link, physicsClientId=plant.client)
+        gap = min((cp[8] for cp in pts), default=EXACT_RANGE_M) - EXACT_PAD_M
+        a, b = self._starts[i], self._ends[i]
+        self._ref_world[a:b] = world[a:b]
+        self._gap[link], self._ref_quat[link] = gap, tuple(quat)
+        self._expires[link] = step + (EXACT_RETRY_STEPS if gap <= 0.0 else EXACT_MAX_STEPS)
+        return gap
+
+    def culled(self) -> list[int]:
+        """The links whose pair with the target is off now."""
+        return [link for link, on in self.enabled.items() if not on]
+
+
+def _matrices(quats: list[tuple[float, ...]]) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of N unit quaternions (x, y, z, w); plain floats, since
+    numpy's per-call cost on a dozen quaternions is several times the arithmetic."""
+    rows = []
+    for x, y, z, w in quats:
+        rows.append(((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+                     (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+                     (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y))))
+    return np.array(rows)
+
+
+def _travel(speed: float, t: float) -> float:
+    """How far [m] a point moving at ``speed`` can get in ``t`` [s], accelerating at MAX_ACCEL."""
+    return speed * t + 0.5 * MAX_ACCEL * t * t
+
+
+def _time_to_travel(speed: float, dist: float) -> float:
+    """The time [s] a point moving at ``speed`` needs to cover ``dist`` [m] at MAX_ACCEL."""
+    return (-speed + math.sqrt(speed * speed + 2.0 * MAX_ACCEL * max(0.0, dist))) / MAX_ACCEL

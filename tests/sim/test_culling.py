@@ -1,0 +1,76 @@
+"""Culling: arm links far from a mesh target have their collision pair with it off, and any
+link that could touch it before the next check has it on. Ground truth from PyBullet's
+closest points (which ignore the pair filter)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from drawbot.config.scene import FaultsConfig, SceneConfig, TargetSpec
+from sim.panda import HAND_LINK, TCP_LINK
+from sim.plant import Plant
+
+
+@pytest.fixture(scope="module")
+def plant() -> Iterator[Plant]:
+    pl = Plant(SceneConfig(target=TargetSpec(shape="bunny", position=(0.55, -0.12))), FaultsConfig())
+    yield pl
+    pl.world.close()
+
+
+def _hand_over_target(pl: Plant, height_m: float) -> None:
+    """Teleport the arm so that the gripper points down ``height_m`` above the bunny's top."""
+    world = pl.T_world_target.apply(pl.target.mesh.vertices)
+    top = world[np.argmax(world[:, 2])] + np.array([0.0, 0.0, height_m])
+    down = p.getQuaternionFromEuler([np.pi, 0.0, 0.0])
+    c, arm = pl.client, pl.panda.body
+    for _ in range(3):  # IK from the last answer converges in a few rounds
+        q = p.calculateInverseKinematics(arm, TCP_LINK, top.tolist(), down, maxNumIterations=200,
+                                         physicsClientId=c)
+        pl.panda.set_q(np.asarray(q[:7]))
+
+
+def _true_gap(pl: Plant, link: int) -> float:
+    pts = p.getClosestPoints(pl.panda.body, pl.target.body_id, 1.0, linkIndexA=link, physicsClientId=pl.client)
+    return min((cp[8] for cp in pts), default=1.0)
+
+
+def test_far_links_are_culled_and_a_link_at_the_target_is_not(plant: Plant) -> None:
+    cull = plant.culling
+    assert cull is not None
+    _hand_over_target(plant, 0.25)
+    cull.update()
+    assert _true_gap(plant, HAND_LINK) > 0.1
+    assert HAND_LINK in cull.culled()
+    assert cull.next_step > plant.steps + 2  # nothing near: the next check can wait
+    # The hand pressed into the bunny's top: its pair is on, and PyBullet sees the contact.
+    _hand_over_target(plant, -0.05)  # the fingers reach 40 mm below the hand
+    cull.update()
+    assert _true_gap(plant, HAND_LINK) < 0.0
+    assert cull.enabled[HAND_LINK]
+    p.performCollisionDetection(physicsClientId=plant.client)
+    assert p.getContactPoints(plant.panda.body, plant.target.body_id, linkIndexA=HAND_LINK,
+                              physicsClientId=plant.client)
+
+
+@pytest.mark.parametrize("height_m", [0.12, 0.06, 0.03, 0.015, 0.008, 0.004])
+def test_every_link_that_is_off_is_clear_of_the_target(plant: Plant, height_m: float) -> None:
+    """At rest, a link may be off only if its true gap exceeds what it could travel before
+    the next check (with the speed bound at zero: MAX_ACCEL over the interval)."""
+    from sim.culling import MAX_ACCEL
+
+    cull = plant.culling
+    assert cull is not None
+    _hand_over_target(plant, height_m)
+    cull.update()
+    t = (cull.next_step - plant.steps) * plant.dt
+    for link in cull.culled():
+        assert _true_gap(plant, link) > 0.5 * MAX_ACCEL * t * t, (link, height_m)
+    # A link within 1 mm of the bunny is always on.
+    for link in cull.links:
+        if _true_gap(plant, link) < 0.001:
+            assert cull.enabled[link], (link, height_m)
