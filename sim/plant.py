@@ -16,6 +16,7 @@ slides along its axis and tilts about the grasp point, blended in over 0.2 s.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,7 @@ from drawbot.config.scene import FaultsConfig, SceneConfig
 from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
-from sim.culling import TargetCulling
+from sim.culling import MAX_ACCEL, TargetCulling
 from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
                        HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
 from sim.world import World
@@ -38,14 +39,19 @@ SETTLE_S = 0.5
 DISPLACEMENT_BLEND_S = 0.2
 CLEAR_STEPS = 6
 SLIP_SATURATION = 0.98  # fraction of the grip's force cap at which the pen slips in the hand
-# Parking: a pen at rest with neither the robot nor the held pen within PARK_MARGIN_M of its
-# bounding box is held in place by a fixed constraint and its contacts with the rack, table,
+# Parking: a pen at rest with neither the robot nor the held pen within the parking margin of
+# its bounding box is held in place by a fixed constraint and its contacts with the rack, table,
 # target and other pens are switched off; the robot (or the held pen) coming that close
 # releases it again. Contacts of four resting pens with the rack were about 60 % of a plant
-# step; a parked pen costs nothing. Checked every PARK_CHECK_STEPS steps: at 1.5 m/s the hand
-# moves 25 mm between checks, well inside the margin.
-PARK_MARGIN_M = 0.06
+# step; a parked pen costs nothing. Checked every PARK_CHECK_STEPS steps; the margin is
+# PARK_MIN_MARGIN_M plus how far the robot could move before the next check (its fastest
+# point, accelerating at MAX_ACCEL): 15 mm while it draws, 44 mm at 1.5 m/s. A fixed 60 mm
+# kept a rack pen on physics while the forearm passed 28 mm from it, drawing on the helmet.
+PARK_MIN_MARGIN_M = 0.015
 PARK_CHECK_STEPS = 4
+#: No point of an arm link (or of a pen in the hand) is farther than this from the link's
+#: centre of mass [m]: a point moves at most |v| + |w| times this.
+PARK_LINK_REACH_M = 0.3
 PARK_REST_CHECKS = 6  # consecutive checks at rest before a pen is parked
 PARK_REST_SPEED = (2e-3, 0.05)  # [m/s], [rad/s]
 _ZERO7 = np.zeros(7)
@@ -127,10 +133,11 @@ class Plant:
         from sim.ink import InkRecorder
 
         self.ink = InkRecorder(self, scene.plant.ink_threshold)
-        # pen -> (constraint, its bounding box grown by the margin: a parked pen does not move)
+        # pen -> (constraint, its bounding box: a parked pen does not move)
         self._parked: dict[str, tuple[int, tuple[list[float], list[float]]]] = {}
         self._rest_checks = {name: 0 for name in self.pens}
         self.park_enabled = scene.plant.park_resting_pens
+        self._all_links = list(range(p.getNumJoints(self.panda.body, physicsClientId=c)))
         self.culling = (TargetCulling(self) if scene.plant.cull_far_links and self.target.mesh_collision
                         else None)
         if self.culling is not None:
@@ -215,9 +222,20 @@ class Plant:
                 self._update_parking()
 
     # ---- parking resting pens ----------------------------------------------
+    def park_margin(self) -> float:
+        """The parking margin now [m]: PARK_MIN_MARGIN_M plus how far the robot's fastest point
+        can get before the next check."""
+        states = p.getLinkStates(self.panda.body, self._all_links, computeLinkVelocity=True,
+                                 physicsClientId=self.client)
+        speed = max(math.sqrt(sum(x * x for x in s[6])) + math.sqrt(sum(x * x for x in s[7])) * PARK_LINK_REACH_M
+                    for s in states)
+        t = PARK_CHECK_STEPS * self.dt
+        return PARK_MIN_MARGIN_M + speed * t + 0.5 * MAX_ACCEL * t * t
+
     def _update_parking(self) -> None:
         c = self.client
         held = self._hold.pen if self._hold is not None else None
+        margin = self.park_margin()
         intruders = {self.panda.body}
         if held is not None:
             intruders.add(self.pens[held])
@@ -226,16 +244,13 @@ class Plant:
                 self._rest_checks[name] = 0
                 continue
             parked = self._parked.get(name)
-            if parked is not None:
-                lo, hi = parked[1]
-            else:
-                lo, hi = p.getAABB(body, -1, physicsClientId=c)
-                lo, hi = [v - PARK_MARGIN_M for v in lo], [v + PARK_MARGIN_M for v in hi]
+            box_lo, box_hi = parked[1] if parked is not None else p.getAABB(body, -1, physicsClientId=c)
+            lo, hi = [v - margin for v in box_lo], [v + margin for v in box_hi]
             near = p.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
             # Bounding boxes first (one broad-phase query), then the exact distance for the
             # bodies they flag: an elbow's box is large, the elbow itself may be far.
             crowded = not self.park_enabled or any(
-                p.getClosestPoints(b, body, PARK_MARGIN_M, physicsClientId=c)
+                p.getClosestPoints(b, body, margin, physicsClientId=c)
                 for b in {b for b, _ in near if b in intruders})
             if parked is not None:
                 if crowded:
@@ -249,7 +264,7 @@ class Plant:
                        and w[0] ** 2 + w[1] ** 2 + w[2] ** 2 < PARK_REST_SPEED[1] ** 2)
             self._rest_checks[name] = self._rest_checks[name] + 1 if at_rest else 0
             if self._rest_checks[name] >= PARK_REST_CHECKS:
-                self._park(name, (lo, hi))
+                self._park(name, (list(box_lo), list(box_hi)))
 
     def _contact_partners(self, body: int) -> list[tuple[int, int]]:
         """(body, link) pairs a parked pen stops touching: everything but the robot."""

@@ -15,7 +15,7 @@ from skilltest import make_session  # noqa: E402
 
 from drawbot.geometry import Pose  # noqa: E402
 from sim.panda import GRIPPER_LINKS  # noqa: E402
-from sim.plant import PARK_MARGIN_M  # noqa: E402
+from sim.plant import PARK_MIN_MARGIN_M  # noqa: E402
 from sim.session import Session  # noqa: E402
 
 
@@ -59,10 +59,12 @@ def test_the_hand_coming_near_releases_the_pen_before_it_can_touch_it(session: S
     robot.step(240)
     assert "red" in pl.parked_pens()
     top = pl.true_pen_pose("red").apply([0.0, 0.0, pl.pen_specs["red"].length])
-    # Straight down, over the red pen's top, in small steps.
+    # Fingers closed, straight down onto the red pen's top, in small steps.
+    robot.gripper_close()
+    robot.step(120)
     q = robot.joint_positions()
     released_at = None
-    for height in np.linspace(0.25, 0.03, 45):
+    for height in np.linspace(0.25, 0.0, 51):
         T = Pose(top + [0.0, 0.0, height], [1.0, 0.0, 0.0, 0.0])
         q = belief.ik(T, q)
         robot.command_joints(q)
@@ -72,9 +74,11 @@ def test_the_hand_coming_near_releases_the_pen_before_it_can_touch_it(session: S
             lowest = min(p.getAABB(pl.panda.body, link, physicsClientId=pl.client)[0][2]
                          for link in GRIPPER_LINKS)
             gap = lowest - p.getAABB(pl.pens["red"], -1, physicsClientId=pl.client)[1][2]
-            # released while the hand is still most of the margin above the pen (the
+            # released while the hand is still most of the (slow-motion) margin above the pen (the
             # overlap test uses bounding boxes, so it may release earlier, never later)
-            assert gap > 0.5 * PARK_MARGIN_M
+            assert gap > 0.5 * PARK_MIN_MARGIN_M
+            assert not p.getContactPoints(pl.panda.body, pl.pens["red"], physicsClientId=pl.client)
+            break
     assert released_at is not None
     assert "red" not in pl.parked_pens()
     assert _rack_contacts(session, "red") > 0  # back on physics: it rests on the rack again
