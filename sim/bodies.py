@@ -224,10 +224,14 @@ def _primitive_mesh(spec: TargetSpec) -> TriangleMesh:
     return TriangleMesh(v, np.asarray(m.faces))
 
 
-def _helmet_mesh(size: tuple[float, float, float], n_ring: int = 48, n_around: int = 128) -> trimesh.Trimesh:
+def _helmet_mesh(size: tuple[float, float, float], n_ring: int = 24, n_around: int = 64) -> trimesh.Trimesh:
     """A helmet-like shell resting on its rim: a squarish ellipsoidal dome (``size`` = width x,
     length y, height z; front toward +y, the back slightly flattened), closed at the bottom.
-    Convex, so it collides as its own hull."""
+    Convex, so it collides as its own hull.
+
+    24 rings of 64 (1,537 vertices): trees/circle_helmet_cloud.yaml drew at 8.4x real time
+    against 6.4x with 48 of 128 (6,145), the hull's contact tests being most of a step, with
+    the same coverage (100 %) and deviation (0.35 against 0.37 mm)."""
     a, b, h = 0.5 * size[0], 0.5 * size[1], size[2]
     k = 2.3
     t = np.linspace(0.0, 2 * np.pi, n_around, endpoint=False)
