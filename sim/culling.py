@@ -197,14 +197,8 @@ class TargetCulling:
 
 
 def _matrices(quats: list[tuple[float, ...]]) -> np.ndarray:
-    """(N, 3, 3) rotation matrices of N unit quaternions (x, y, z, w); plain floats, since
-    numpy's per-call cost on a dozen quaternions is several times the arithmetic."""
-    rows = []
-    for x, y, z, w in quats:
-        rows.append(((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
-                     (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
-                     (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y))))
-    return np.array(rows)
+    """(N, 3, 3) rotation matrices of N unit quaternions (x, y, z, w)."""
+    return np.array([p.getMatrixFromQuaternion(q) for q in quats]).reshape(-1, 3, 3)
 
 
 def _travel(speed: float, t: float) -> float:

@@ -48,6 +48,7 @@ SLIP_SATURATION = 0.98  # fraction of the grip's force cap at which the pen slip
 # point, accelerating at MAX_ACCEL): 15 mm while it draws, 44 mm at 1.5 m/s. A fixed 60 mm
 # kept a rack pen on physics while the forearm passed 28 mm from it, drawing on the helmet.
 PARK_MIN_MARGIN_M = 0.015
+PARK_MAX_MARGIN_M = 0.1  # the margin at 4.9 m/s, beyond any Panda motion
 PARK_CHECK_STEPS = 4
 #: No point of an arm link (or of a pen in the hand) is farther than this from the link's
 #: centre of mass [m]: a point moves at most |v| + |w| times this.
@@ -230,12 +231,12 @@ class Plant:
         speed = max(math.sqrt(sum(x * x for x in s[6])) + math.sqrt(sum(x * x for x in s[7])) * PARK_LINK_REACH_M
                     for s in states)
         t = PARK_CHECK_STEPS * self.dt
-        return PARK_MIN_MARGIN_M + speed * t + 0.5 * MAX_ACCEL * t * t
+        return min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + speed * t + 0.5 * MAX_ACCEL * t * t)
 
     def _update_parking(self) -> None:
         c = self.client
         held = self._hold.pen if self._hold is not None else None
-        margin = self.park_margin()
+        margin: float | None = None  # worked out only when something is near a pen at all
         intruders = {self.panda.body}
         if held is not None:
             intruders.add(self.pens[held])
@@ -245,13 +246,14 @@ class Plant:
                 continue
             parked = self._parked.get(name)
             box_lo, box_hi = parked[1] if parked is not None else p.getAABB(body, -1, physicsClientId=c)
-            lo, hi = [v - margin for v in box_lo], [v + margin for v in box_hi]
-            near = p.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
+            lo, hi = [v - PARK_MAX_MARGIN_M for v in box_lo], [v + PARK_MAX_MARGIN_M for v in box_hi]
+            near = {b for b, _ in p.getOverlappingObjects(lo, hi, physicsClientId=c) or () if b in intruders}
             # Bounding boxes first (one broad-phase query), then the exact distance for the
             # bodies they flag: an elbow's box is large, the elbow itself may be far.
+            if near and margin is None:
+                margin = self.park_margin()
             crowded = not self.park_enabled or any(
-                p.getClosestPoints(b, body, margin, physicsClientId=c)
-                for b in {b for b, _ in near if b in intruders})
+                p.getClosestPoints(b, body, margin, physicsClientId=c) for b in near)
             if parked is not None:
                 if crowded:
                     self._unpark(name)
