@@ -247,13 +247,14 @@ class Plant:
             parked = self._parked.get(name)
             box_lo, box_hi = parked[1] if parked is not None else p.getAABB(body, -1, physicsClientId=c)
             lo, hi = [v - PARK_MAX_MARGIN_M for v in box_lo], [v + PARK_MAX_MARGIN_M for v in box_hi]
-            near = {b for b, _ in p.getOverlappingObjects(lo, hi, physicsClientId=c) or () if b in intruders}
+            near = {(b, link) for b, link in p.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
+                    if b in intruders}
             # Bounding boxes first (one broad-phase query), then the exact distance for the
-            # bodies they flag: an elbow's box is large, the elbow itself may be far.
+            # links they flag: an elbow's box is large, the elbow itself may be far.
             if near and margin is None:
                 margin = self.park_margin()
             crowded = not self.park_enabled or any(
-                p.getClosestPoints(b, body, margin, physicsClientId=c) for b in near)
+                p.getClosestPoints(b, body, margin, linkIndexA=link, physicsClientId=c) for b, link in near)
             if parked is not None:
                 if crowded:
                     self._unpark(name)
