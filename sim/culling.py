@@ -112,13 +112,14 @@ class TargetCulling:
         cells = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         d, _ = cKDTree(np.asarray(v, dtype=float)).query(cells, k=1, distance_upper_bound=2.0 * reach)
         grid = np.minimum(d, 2.0 * reach).reshape(tuple(shape))
-        # The border cells are at least ``reach`` from the mesh: a point off the grid reads one.
-        grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = 2.0 * reach
+        # The border cells, and every point beyond them, are at least ``reach`` from the mesh's
+        # box: a point off the grid reads a border cell, which says just that.
+        grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = reach
         self._grid, self._grid_lo, self._grid_max = grid, lo, shape - 1
 
     def _distances(self, points_obj: np.ndarray) -> np.ndarray:
         """Distance [m] to the target's surface points at the nearest cell centre (off the grid:
-        a border cell's, farther than any link reaches)."""
+        a border cell's, GRID_REACH_M)."""
         idx = np.rint((points_obj - self._grid_lo) * (1.0 / GRID_STEP_M)).astype(int)
         np.clip(idx, 0, self._grid_max, out=idx)
         return self._grid[idx[:, 0], idx[:, 1], idx[:, 2]]

@@ -74,3 +74,26 @@ def test_every_link_that_is_off_is_clear_of_the_target(plant: Plant, height_m: f
     for link in cull.links:
         if _true_gap(plant, link) < 0.001:
             assert cull.enabled[link], (link, height_m)
+
+
+def test_the_distance_grid_never_overstates_a_distance(plant: Plant) -> None:
+    """A cell's value, less half its diagonal, is at most the true distance from any point it
+    stands for to the surface points; points off the grid read a lower bound too."""
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    from sim.culling import GRID_STEP_M, POINT_SPACING_M
+
+    cull = plant.culling
+    assert cull is not None
+    mesh = plant.target.mesh
+    v, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge=POINT_SPACING_M)
+    rng = np.random.default_rng(0)
+    centre = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
+    pts = np.vstack([centre + rng.uniform(-0.6, 0.6, size=(5000, 3)),  # inside and beyond the grid
+                     centre + rng.uniform(-0.12, 0.12, size=(2000, 3))])  # near the bunny
+    true, _ = cKDTree(v).query(pts)
+    bound = cull._distances(pts) - 0.5 * np.sqrt(3.0) * GRID_STEP_M
+    assert np.all(bound <= true + 1e-9)
+    near = true < 0.1
+    assert near.sum() > 100 and np.all(true[near] - bound[near] < 0.02)  # tight where it matters
