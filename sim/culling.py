@@ -149,12 +149,7 @@ class TargetCulling:
         horizon = MAX_INTERVAL_STEPS * dt  # until a link that is off could touch
         shift = None  # how far each sphere's centre moved since its link's last exact check
         for i, link in enumerate(self.links):
-            if link >= 0:
-                s = states[i - self._base_offset]
-                speed = (math.sqrt(sum(x * x for x in s[6]))
-                         + math.sqrt(sum(x * x for x in s[7])) * self._reach_com[link])
-            else:
-                speed = 0.0
+            speed = point_speed(states[i - self._base_offset], self._reach_com[link]) if link >= 0 else 0.0
             clear = float(lower[i])
             if clear < EXACT_RANGE_M:  # the spheres cannot tell: the exact gap, less the motion since
                 gap = self._gap.get(link)
@@ -165,14 +160,14 @@ class TargetCulling:
                     dot = abs(sum(u * v for u, v in zip(self._ref_quat[link], quat[i])))
                     turn = 2.0 * math.acos(min(1.0, dot))
                     gap -= float(np.max(shift[a:b] + turn * self._radii[a:b]))
-                if gap is None or step >= self._expires[link] or gap <= _travel(speed, t_min):
+                if gap is None or step >= self._expires[link] or gap <= travel(speed, t_min):
                     gap = self._exact(i, link, world, quat[i], step)
                 clear = max(clear, gap)
             else:
                 self._gap.pop(link, None)
-            on = clear <= _travel(speed, t_min)
+            on = clear <= travel(speed, t_min)
             if not on:
-                horizon = min(horizon, _time_to_travel(speed, clear))
+                horizon = min(horizon, time_to_travel(speed, clear))
             if on != self.enabled[link]:
                 p.setCollisionFilterPair(arm, target, link, -1, int(on), physicsClientId=c)
                 self.enabled[link] = on
@@ -202,11 +197,19 @@ def _matrices(quats: list[tuple[float, ...]]) -> np.ndarray:
     return np.array([p.getMatrixFromQuaternion(q) for q in quats]).reshape(-1, 3, 3)
 
 
-def _travel(speed: float, t: float) -> float:
+def point_speed(link_state: tuple, reach_m: float) -> float:
+    """A bound [m/s] on the speed of any point within ``reach_m`` of a link's centre of mass:
+    its linear speed plus its spin times the reach (``link_state`` is a row of
+    ``getLinkStates(..., computeLinkVelocity=True)``)."""
+    (vx, vy, vz), (wx, wy, wz) = link_state[6], link_state[7]
+    return math.sqrt(vx * vx + vy * vy + vz * vz) + math.sqrt(wx * wx + wy * wy + wz * wz) * reach_m
+
+
+def travel(speed: float, t: float) -> float:
     """How far [m] a point moving at ``speed`` can get in ``t`` [s], accelerating at MAX_ACCEL."""
     return speed * t + 0.5 * MAX_ACCEL * t * t
 
 
-def _time_to_travel(speed: float, dist: float) -> float:
+def time_to_travel(speed: float, dist: float) -> float:
     """The time [s] a point moving at ``speed`` needs to cover ``dist`` [m] at MAX_ACCEL."""
     return (-speed + math.sqrt(speed * speed + 2.0 * MAX_ACCEL * max(0.0, dist))) / MAX_ACCEL

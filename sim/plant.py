@@ -16,7 +16,6 @@ slides along its axis and tilts about the grasp point, blended in over 0.2 s.
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +27,7 @@ from drawbot.config.scene import FaultsConfig, SceneConfig
 from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
-from sim.culling import MAX_ACCEL, TargetCulling
+from sim.culling import TargetCulling, point_speed, travel
 from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
                        HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
 from sim.world import World
@@ -45,7 +44,7 @@ SLIP_SATURATION = 0.98  # fraction of the grip's force cap at which the pen slip
 # releases it again. Contacts of four resting pens with the rack were about 60 % of a plant
 # step; a parked pen costs nothing. Checked every PARK_CHECK_STEPS steps; the margin is
 # PARK_MIN_MARGIN_M plus how far the robot could move before the next check (its fastest
-# point, accelerating at MAX_ACCEL): 15 mm while it draws, 44 mm at 1.5 m/s. A fixed 60 mm
+# point, accelerating at sim.culling.MAX_ACCEL): 15 mm while it draws, 44 mm at 1.5 m/s. A fixed 60 mm
 # kept a rack pen on physics while the forearm passed 28 mm from it, drawing on the helmet.
 PARK_MIN_MARGIN_M = 0.015
 PARK_MAX_MARGIN_M = 0.1  # the margin at 4.9 m/s, beyond any Panda motion
@@ -228,10 +227,8 @@ class Plant:
         can get before the next check."""
         states = p.getLinkStates(self.panda.body, self._all_links, computeLinkVelocity=True,
                                  physicsClientId=self.client)
-        speed = max(math.sqrt(sum(x * x for x in s[6])) + math.sqrt(sum(x * x for x in s[7])) * PARK_LINK_REACH_M
-                    for s in states)
-        t = PARK_CHECK_STEPS * self.dt
-        return min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + speed * t + 0.5 * MAX_ACCEL * t * t)
+        speed = max(point_speed(s, PARK_LINK_REACH_M) for s in states)
+        return min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + travel(speed, PARK_CHECK_STEPS * self.dt))
 
     def _update_parking(self) -> None:
         c = self.client
