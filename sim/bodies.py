@@ -314,13 +314,13 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     vis = _smooth_visual(client, mesh, spec.colour)
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
-    trimesh_collision = spec.shape not in ("cylinder", "box", "sphere", "helmet")
-    if trimesh_collision:
+    mesh_collision = spec.shape not in ("cylinder", "box", "sphere")
+    if mesh_collision and spec.shape != "helmet":  # the triangle mesh of the last branch
         p.changeDynamics(body, -1, collisionMargin=TRIMESH_MARGIN_M, physicsClientId=client)
     margin = float(p.getDynamicsInfo(body, -1, physicsClientId=client)[-1])
     log.debug("target %s: %d faces, height %.4f m", spec.shape, len(mesh.faces), hi[2] - lo[2])
     return Target(body_id=body, mesh=mesh, T_world_object=T_world_object,
-                  mesh_collision=spec.shape not in ("cylinder", "box", "sphere"), margin_m=margin)
+                  mesh_collision=mesh_collision, margin_m=margin)
 
 
 def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:
