@@ -25,6 +25,7 @@ from scipy.spatial.transform import Rotation
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
 from drawbot.control.force import ForceFilter, ForceFilterConfig, axial_contact_force, turned_tare
+from drawbot.control.touch import TouchConfig, TouchEstimate, rate_limited
 from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
@@ -77,6 +78,15 @@ class DrawParams:
     # leaves the reading off by up to 1.5 N (the pen's weight seen from a new hand orientation,
     # and the swing's own accelerations), enough to pass for contact 3 mm above the surface.
     edge_settle: float = quantity("time", 0.15)
+    # Touch localization (drawbot.control.touch): each contact in the force band says how far
+    # the real surface is from the believed one along the normal; the target's offset
+    # estimated from them shifts the rest of the drawing (this pen's and the next pens'), so
+    # it lands where it was planned on the object. The shift moves at most localize_rate
+    # while in contact; a first contact that moves it across the surface by more than
+    # relocate_above lifts the pen, shifts it in the air and sets it down again.
+    localize: bool = True  # needs impedance: position control does not find the surface
+    localize_rate: float = quantity("speed", 0.005)
+    relocate_above: float = quantity("length", 0.0003)
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -185,9 +195,11 @@ class DrawWithImpedance(Skill):
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.DRAWING, access=py_trees.common.Access.READ)
         self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
+        self.bb.register_key(keys.TOUCH, access=py_trees.common.Access.WRITE)
         for key in (keys.REFINE, keys.GRASP_CHOICE):
             self.bb.register_key(key, access=py_trees.common.Access.READ)
         self._fk_cache: tuple[np.ndarray, Pose] | None = None
+        self._touch: TouchEstimate | None = None
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -204,6 +216,10 @@ class DrawWithImpedance(Skill):
             return
         progress.update(reason="", kind="")
         _store_progress(self.bb, prm.pen, progress)
+        self._touch = None
+        if prm.localize and prm.impedance:
+            data = self.bb.get(keys.TOUCH) if self.bb.exists(keys.TOUCH) else None
+            self._touch = TouchEstimate.from_dict(data, TouchConfig())
         for si in range(progress["stroke"], len(plan.strokes)):
             start = progress["index"] if si == progress["stroke"] else 0
             stroke = plan.strokes[si]
@@ -277,7 +293,8 @@ class DrawWithImpedance(Skill):
         track = _PoseTrack(T_pens)
         T0 = track.start
         axis0 = T0.R[:, 2]
-        T_pre = Pose(T0.position + prm.approach * axis0, T0.quaternion) @ T_pen_tcp
+        shift = np.zeros(3) if self._touch is None else self._touch.offset  # the target's offset so far
+        T_pre = Pose(T0.position + shift + prm.approach * axis0, T0.quaternion) @ T_pen_tcp
         q_now = robot.joint_positions()
         q_pre = ik_checked(ctx, T_pre, q_first, f"above stroke {si} point {start}")
         self.feedback_message = f"stroke {si}: transfer to point {start}"
@@ -294,19 +311,36 @@ class DrawWithImpedance(Skill):
             measurement_sigma=max(ctx.scene.plant.ft_noise_sigma / math.sqrt(sub), 1e-3)))
         filt.reset(0.0)
         adm = NormalAdmittance(AdmittanceGains(target_n=prm.force, gain=prm.gain), depth=-prm.approach)
-        yield from self._control_loop(si, start, track, T_pen_tcp, tare, axis_hand, filt, adm, q_pre, progress)
+        yield from self._control_loop(si, start, track, T_pen_tcp, tare, axis_hand, filt, adm, q_pre, progress,
+                                      shift)
+        self._store_touch(si)
+
+    def _store_touch(self, si: int) -> None:
+        if self._touch is None:
+            return
+        data = self._touch.to_dict()
+        self.bb.set(keys.TOUCH, data)
+        self.ctx.log_event("touch", pen=self.params.pen, stroke=si, offset_mm=[round(v * 1e3, 3) for v in
+                                                                               data["offset_m"]],
+                           sigma_mm=[round(v * 1e3, 3) for v in data["sigma_m"]], readings=data["readings"],
+                           rejected=data["rejected"])
 
     def _control_loop(self, si: int, start: int, track: _PoseTrack, T_pen_tcp: Pose, tare: np.ndarray,
                       axis_hand: np.ndarray, filt: ForceFilter, adm: NormalAdmittance, q_cmd: np.ndarray,
-                      progress: dict[str, Any]) -> SkillRun:
+                      progress: dict[str, Any], shift: np.ndarray) -> SkillRun:
         """The hybrid loop at the control rate (every ``control_every`` plant steps): filtered
-        force, admittance along the normal, the track along the stroke, IK of the next
-        set-point; between control steps the joint set-point is interpolated every plant step."""
+        force, admittance along the normal, the track along the stroke (shifted by the
+        target's offset from touch), IK of the next set-point; between control steps the
+        joint set-point is interpolated every plant step."""
         ctx, prm = self.ctx, self.params
         robot, belief = ctx.robot, ctx.belief
         sub = max(1, prm.control_every)
         dt = robot.dt * sub
         s, phase, ticks, low_since = 0.0, "approach", 0, None
+        touch = self._touch
+        T_tcp_pen = T_pen_tcp.inverse()
+        hand_key = [round(float(v), 7) for v in (*T_tcp_pen.position, *T_tcp_pen.quaternion)]
+        goal, s_read, relocated = shift, -np.inf, False
         self._loop_start = (robot.sim_time, time.perf_counter())
         t_contact, contact_from = 0.0, start
         swings = track.swings(prm.edge_turn, prm.edge_span) if prm.lift_at_edges else []
@@ -329,7 +363,23 @@ class DrawWithImpedance(Skill):
                     # belief has it in the hand: skipping points will not help, re-estimate.
                     self._fail(si, k, progress, f"{MOVED_IN_HAND}: contact {adm.depth * 1e3:.1f} mm past the "
                                f"believed surface at stroke {si} point {k}", kind=MOVED_IN_HAND)
-                if f >= 0.6 * prm.force:
+                if f >= 0.6 * prm.force and touch is not None and not relocated:
+                    # The first touch of this approach: where is the surface? If the estimate now
+                    # moves the drawing across the surface, lift, shift in the air, land again.
+                    tip = (T_meas @ T_tcp_pen).position
+                    if touch.add(prm.pen, hand_key, n, float(n @ (tip - T_nom.position))):
+                        goal, s_read = touch.offset, s
+                    lateral = goal - shift
+                    lateral = lateral - n * float(lateral @ n)
+                    relocated = True
+                    if float(np.linalg.norm(lateral)) > prm.relocate_above:
+                        phase = "relocate"
+                        ctx.log_event("relocate", pen=prm.pen, stroke=si, index=k,
+                                      offset_mm=[round(float(v) * 1e3, 3) for v in goal],
+                                      across_mm=round(float(np.linalg.norm(lateral)) * 1e3, 3))
+                        self.feedback_message = (f"stroke {si}: the target is {np.linalg.norm(goal) * 1e3:.1f} mm "
+                                                 f"from the belief; moving the drawing")
+                if phase == "approach" and f >= 0.6 * prm.force:
                     phase, t_contact, contact_from = "trace", robot.sim_time, k
                     self.feedback_message = f"stroke {si}: drawing from point {k}"
                 elif adm.saturated:
@@ -358,6 +408,10 @@ class DrawWithImpedance(Skill):
                 adm.depth = max(-prm.edge_clearance, adm.depth - prm.lift_speed * dt)
                 if adm.depth <= -prm.edge_clearance:
                     phase = "swing"
+            elif phase == "relocate":  # up off the surface, then shifted in the air (below), then down
+                adm.depth = max(-prm.edge_clearance, adm.depth - prm.lift_speed * dt)
+                if adm.depth <= -prm.edge_clearance and np.array_equal(shift, goal):
+                    phase, settle = "settle", []
             elif phase == "swing":
                 s = track.advance(s, prm.speed * dt, 2.0 * prm.max_turn_rate * dt, here=T_nom)
                 if s >= swing_end:
@@ -374,7 +428,22 @@ class DrawWithImpedance(Skill):
                 adm.depth -= prm.lift_speed * dt
                 if adm.depth <= -prm.approach:
                     return
-            T_cmd = Pose(T_nom.position - n * adm.depth, T_nom.quaternion) @ T_pen_tcp
+            if touch is not None:
+                if (phase == "trace" and abs(f - prm.force) <= prm.band and s - s_read >= touch.config.spacing):
+                    tip = (T_meas @ T_tcp_pen).position
+                    if touch.add(prm.pen, hand_key, n, float(n @ (tip - T_nom.position))):
+                        goal = touch.offset
+                    s_read = s
+                if phase == "relocate":  # in the air: shift at the lift speed, no depth to keep
+                    if adm.depth <= -prm.edge_clearance:
+                        shift = rate_limited(shift, goal, prm.lift_speed * dt)
+                elif shift is not goal:
+                    moved = rate_limited(shift, goal, prm.localize_rate * dt)
+                    # Keep the tip's height over the surface where it is: only the move across it
+                    # shows in the command (the normal part becomes depth, which the force loop owns).
+                    adm.depth += float(n @ (moved - shift))
+                    shift = goal if np.array_equal(moved, goal) else moved
+            T_cmd = Pose(T_nom.position + shift - n * adm.depth, T_nom.quaternion) @ T_pen_tcp
             q_new, tcp_new = belief.ik_track_pose(T_cmd, q_cmd, self._fk_cache_for(q_cmd))
             q_prev, q_cmd = q_cmd, q_new
             if tcp_new is not None:
@@ -467,6 +536,7 @@ class DrawWithImpedance(Skill):
             self._log_contact(si, contact[0], contact[1], next_index - 1)
         progress.update(stroke=si, index=next_index, reason=reason, kind=kind)
         _store_progress(self.bb, self.params.pen, progress)
+        self._store_touch(si)
         self.ctx.log_event("draw_error", pen=self.params.pen, stroke=si, index=next_index - 1, reason=reason)
         raise ExecutionError(reason)
 

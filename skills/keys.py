@@ -13,6 +13,7 @@ PERCEPTION_FAILURES = "/perception_failures"  # dict[pen | "target", reason]
 IN_HAND = "/in_hand"  # dict[pen, {"T_tcp_pen", "tip_correction_mm", "axis_correction_deg", ...}]
 DRAWING = "/drawing"  # dict[pen, drawbot.drawing.LayerPlan]: what each pen draws, world frame
 DRAW_PROGRESS = "/draw_progress"  # dict[pen, {"stroke", "index", "done", "recoveries", "reason", "kind"}]
+TOUCH = "/touch"  # drawbot.control.touch.TouchEstimate.to_dict(): the target's offset from the belief, from contacts
 GRASP_CANDIDATES = "/grasp_candidates"  # dict[pen, {"common", "rejected", "verdicts", "n_grasps", "time_s", "problem"}]
 GRASP_CHOICE = "/grasp_choice"  # dict[pen, {"grasp": index, "describe", "T_tcp_pen": (pos, quat)}]
 INVALID_GRASPS = "/invalid_grasps"  # dict[pen, {grasp index: reason}]

@@ -85,13 +85,16 @@ def test_a_target_displaced_after_perception_is_still_inked() -> None:
         assert history[-1]["job"] == Status.SUCCESS
         moved = session.plant.T_world_target.distance_to(session.belief.target.T_world_object)
         assert abs(moved - 0.003) < 1e-6
-        # Along the normal the force loop absorbs the error: the ink follows the plan as it
-        # lands on the true surface. Laterally a curved target shifts the drawing by up to
-        # offset * sin(angle from the anchor normal), which only new perception can fix.
-        coverage, dev, in_band = _layer_quality(session, ctx, "red", landed=True)
-        assert coverage >= 0.98 and in_band >= 0.95, (coverage, dev, in_band)
-        strict, _, _ = _layer_quality(session, ctx, "red")
-        assert strict > 0.5
+        # Along the normal the force loop absorbs the error. Across the surface a curved target
+        # would shift the drawing by up to offset * sin(angle from the anchor normal); the
+        # offset estimated from the contacts moves the drawing back onto its planned place.
+        coverage, dev, in_band = _layer_quality(session, ctx, "red")
+        assert coverage >= 0.98 and dev <= 0.3 and in_band >= 0.95, (coverage, dev, in_band)
+        touch = blackboard(keys.TOUCH)
+        estimate = np.array(touch["offset_m"])  # type: ignore[index]
+        assert touch["readings"] > 30  # type: ignore[index]
+        assert np.linalg.norm(estimate[:2] - away) < 0.0006, (estimate, away)
+        assert abs(estimate[2]) < 1e-4  # the side of a cylinder says nothing about height
 
 
 def test_an_error_lifts_skips_the_point_and_continues() -> None:

@@ -1,0 +1,74 @@
+"""The target's offset from contact readings (drawbot.control.touch), on synthetic contacts."""
+
+import numpy as np
+
+from drawbot.control.touch import TouchConfig, TouchEstimate, rate_limited
+
+
+def _cylinder_normals(angles_deg: np.ndarray) -> np.ndarray:
+    a = np.radians(angles_deg)
+    return np.stack([-np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)  # facing -x, like the robot
+
+
+def _readings(est: TouchEstimate, t: np.ndarray, normals: np.ndarray, noise: float = 0.0, seed: int = 0,
+              source: str = "blue", key: object = 1) -> None:
+    rng = np.random.default_rng(seed)
+    for n in normals:
+        est.add(source, key, n, float(n @ t) + rng.normal(0.0, noise))
+
+
+def test_a_translation_seen_from_spread_normals_is_recovered() -> None:
+    t = np.array([0.0029, -0.0006, 0.0])
+    est = TouchEstimate()
+    _readings(est, t, _cylinder_normals(np.linspace(-25, 25, 200)), noise=0.0002)
+    assert np.linalg.norm(est.offset - t) < 1e-4, est.offset
+    assert est.readings == 200 and est.rejected == 0
+    # The cylinder's side says nothing about height: that stays at the prior, and says so.
+    assert abs(est.offset[2]) < 1e-9 and abs(est.sigma[2] - est.config.prior_sigma) < 1e-9
+    assert est.sigma[0] < 1e-4
+
+
+def test_one_normal_gives_the_least_offset_that_explains_it() -> None:
+    t = np.array([0.003, 0.001, 0.0])
+    est = TouchEstimate()
+    n = np.array([-1.0, 0.0, 0.0])
+    _readings(est, t, [n] * 20)
+    # Only the part along n is observable; across it the prior keeps the estimate at zero.
+    assert abs(est.offset[0] - 0.003) < 1e-5 and abs(est.offset[1]) < 1e-9
+
+
+def test_a_reading_far_from_the_prediction_is_gated_out_but_an_unseen_direction_is_not() -> None:
+    est = TouchEstimate(TouchConfig(gate=0.002))
+    _readings(est, np.array([0.003, 0.0, 0.0]), [np.array([-1.0, 0.0, 0.0])] * 30)
+    # The same normal reading 5 mm off: not a rigid offset (an edge, a pen that slid).
+    assert not est.add("blue", 1, [-1.0, 0.0, 0.0], 0.002)
+    assert est.rejected == 1
+    # A normal at right angles to every reading so far: nothing predicts it, so it is taken.
+    assert est.add("blue", 1, [0.0, 0.0, 1.0], 0.004)
+    assert abs(est.offset[2] - 0.004) < 2e-4
+
+
+def test_readings_taken_with_an_old_in_hand_pose_are_dropped() -> None:
+    est = TouchEstimate()
+    _readings(est, np.array([0.003, 0.0, 0.0]), [np.array([-1.0, 0.0, 0.0])] * 10, source="red", key="a")
+    _readings(est, np.array([0.001, 0.0, 0.0]), [np.array([-1.0, 0.0, 0.0])] * 10, source="blue", key="a")
+    assert abs(est.offset[0] - 0.002) < 1e-5
+    est.forget_unless("red", "b")  # red's in-hand pose was estimated again
+    assert set(est.sources) == {"blue"} and abs(est.offset[0] - 0.001) < 1e-5
+    est.forget_unless("blue", "a")  # unchanged: kept
+    assert est.readings == 10
+
+
+def test_the_estimate_survives_the_blackboard() -> None:
+    est = TouchEstimate()
+    _readings(est, np.array([0.002, -0.001, 0.0]), _cylinder_normals(np.linspace(-30, 30, 40)))
+    back = TouchEstimate.from_dict(est.to_dict())
+    assert np.allclose(back.offset, est.offset) and back.readings == est.readings
+    assert TouchEstimate.from_dict(None).readings == 0
+
+
+def test_rate_limited_moves_at_most_the_step() -> None:
+    a, b = np.zeros(3), np.array([0.003, 0.004, 0.0])
+    step = rate_limited(a, b, 0.001)
+    assert abs(np.linalg.norm(step) - 0.001) < 1e-12 and np.allclose(step / 0.001, b / 0.005)
+    assert np.array_equal(rate_limited(a, b, 0.01), b)
