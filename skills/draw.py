@@ -320,10 +320,10 @@ class DrawWithImpedance(Skill):
             return
         data = self._touch.to_dict()
         self.bb.set(keys.TOUCH, data)
-        self.ctx.log_event("touch", pen=self.params.pen, stroke=si, offset_mm=[round(v * 1e3, 3) for v in
-                                                                               data["offset_m"]],
-                           sigma_mm=[round(v * 1e3, 3) for v in data["sigma_m"]], readings=data["readings"],
-                           rejected=data["rejected"])
+        self.ctx.log_event("touch", pen=self.params.pen, stroke=si,
+                           offset_mm=[round(v * 1e3, 3) for v in data["offset_m"]],
+                           sigma_mm=[round(v * 1e3, 3) for v in data["sigma_m"]], near_weight=data["near_weight"],
+                           readings=data["readings"], rejected=data["rejected"])
 
     def _control_loop(self, si: int, start: int, track: _PoseTrack, T_pen_tcp: Pose, tare: np.ndarray,
                       axis_hand: np.ndarray, filt: ForceFilter, adm: NormalAdmittance, q_cmd: np.ndarray,
@@ -366,8 +366,8 @@ class DrawWithImpedance(Skill):
                 if f >= 0.6 * prm.force and touch is not None and not relocated:
                     # The first touch of this approach: where is the surface? If the estimate now
                     # moves the drawing across the surface, lift, shift in the air, land again.
-                    tip = (T_meas @ T_tcp_pen).position
-                    if touch.add(prm.pen, hand_key, n, float(n @ (tip - T_nom.position))):
+                    T_tip = T_meas @ T_tcp_pen
+                    if touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2]):
                         goal, s_read = touch.offset, s
                     lateral = goal - shift
                     lateral = lateral - n * float(lateral @ n)
@@ -430,8 +430,8 @@ class DrawWithImpedance(Skill):
                     return
             if touch is not None:
                 if (phase == "trace" and abs(f - prm.force) <= prm.band and s - s_read >= touch.config.spacing):
-                    tip = (T_meas @ T_tcp_pen).position
-                    if touch.add(prm.pen, hand_key, n, float(n @ (tip - T_nom.position))):
+                    T_tip = T_meas @ T_tcp_pen
+                    if touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2]):
                         goal = touch.offset
                     s_read = s
                 if phase == "relocate":  # in the air: shift at the lift speed, no depth to keep

@@ -216,13 +216,14 @@ def run(args: argparse.Namespace) -> int:
     imp = {r["arm"]: r for r in rows if r["experiment"] == "impedance"}
     if "on" in imp and imp["on"]["force_in_band"] is not None:
         on_ = imp["on"]
-        met = on_["force_in_band"] >= 0.95 and on_["coverage_landed"] >= 0.98
+        met = on_["force_in_band"] >= 0.95 and on_["coverage"] >= 0.98
         print(f"impedance on with the target 3 mm off: force in band {100 * on_['force_in_band']:.1f} % "
-              f"(>= 95 %), landed coverage {100 * on_['coverage_landed']:.1f} % (>= 98 %): "
-              f"{'met' if met else 'missed'}; on the object {100 * on_['coverage']:.1f} % (the 3 mm the "
-              f"camera did not see shift the ink by up to 3 mm x sin(angle round the cylinder))")
+              f"(>= 95 %), coverage on the object {100 * on_['coverage']:.1f} % (>= 98 %): "
+              f"{'met' if met else 'missed'}; landed {100 * on_['coverage_landed']:.1f} % (without the "
+              f"offset found by touch, the 3 mm the camera did not see shift the ink across the cylinder "
+              f"by up to 3 mm x sin(angle round it))")
     if args.json is not None:
         keys = ("experiment", "arm", "coverage", "mean_dev_mm", "max_dev_mm", "force_in_band", "recoveries",
                 "coverage_landed", "mean_dev_landed_mm", "success", "exit", "wall_s", "run")
         args.json.write_text(json.dumps([{k: r[k] for k in keys} for r in rows], indent=2))
-    return 0 if ok else 1
+    return 0 if ok and ok_object else 1

@@ -2,22 +2,36 @@
 
 While the pen draws under force control, each contact says how far past (or
 short of) the believed surface the real one is, along the believed normal n:
-``z = n · (tip_measured − tip_planned)``. If the target is translated by t
-from where the belief has it (perception's error, or the object moved after
-perception looked), then, for a locally flat surface, ``z = n · t``. Contacts
-with different normals pin t down in more directions; a Gaussian prior on t
-(zero, ``prior_sigma`` per axis) keeps the directions no contact has seen at
-zero. The estimate is the posterior mean of that linear-Gaussian model, kept
-in information form (Λ t = η), so it costs a 3×3 solve per update and merges
-contacts from any number of strokes and pens.
+``z = n · (tip_measured − tip_planned)``. Two things make z non-zero:
 
-Why it matters: along the normal the admittance loop finds the surface by
-itself, but on a curved target a translation also moves the drawing across
-the surface, by |t| sin(angle between the normals). On the impedance
-experiment (a 40 mm cylinder 3 mm further than perception saw it, a 35 mm
-star) that lateral shift reaches 1.3 mm at the star's tips, more than the
-1 mm coverage radius. Shifting the rest of the drawing by the estimate puts
-it where it was planned on the object.
+- the target is translated by t from where the belief has it (perception's
+  error, or the object moved after perception looked): for a locally flat
+  surface that adds ``n · t``;
+- the pen sits in the hand by c further along its axis a than the in-hand
+  estimate says: that adds ``c (n · a)``, with c one unknown per pen and
+  in-hand estimate.
+
+With the pen held along the normal (n · a ≈ 1) the two look alike to touch:
+on a box, an in-hand error of 0.6 mm reads exactly like the box 0.6 mm off
+along both face normals. Which explanation is right matters, because only t
+moves the drawing across the surface (on a curved target, by |t| sin(angle
+between the normals)). The model decides it the way the priors say:
+
+- c is small (``hand_sigma``: the in-hand estimate's axial accuracy);
+- t is, most likely (``near_weight``), as small as perception's error
+  (``near_sigma``); otherwise it can be anything up to ``far_sigma``.
+
+For each of those two priors on t the posterior of (t, c...) is Gaussian (a
+linear-Gaussian model in information form); the two are weighted by how well
+each explains the readings (their marginal likelihoods). A reading of 0.6 mm
+is then the pen's, or perception's error, which the force loop absorbs along
+the normal and which cannot be told apart: the estimate moves the drawing by
+the 'far' explanation only, weighted by how likely it is. A reading of 3 mm is
+the target's.
+
+On the impedance experiment (a 40 mm cylinder 3 mm further than perception saw
+it, a 35 mm star) the lateral shift the estimate removes reaches 1.3 mm at the
+star's tips, more than the 1 mm coverage radius.
 """
 
 from __future__ import annotations
@@ -31,13 +45,16 @@ import numpy.typing as npt
 
 @dataclass(frozen=True)
 class TouchConfig:
-    """Prior spread of the target's offset [m], noise of one contact reading [m], minimum
-    tip travel between readings [m] (readings closer than that see the same patch of
-    surface and are not independent), and the gate [m]: a reading further than that (plus
-    three standard deviations of the prediction) from what the estimate predicts is not a
-    rigid offset (an edge, a fold, a pen that moved in the hand) and is left out."""
+    """Priors [m] (see the module), the noise of one contact reading [m], the least tip travel
+    between readings [m] (readings closer than that see the same patch of surface and are not
+    independent), and the gate [m]: a reading further than that (plus three standard
+    deviations of the prediction) from what the estimate predicts is not a rigid offset (an
+    edge, a fold, a pen that slid) and is left out."""
 
-    prior_sigma: float = 0.005
+    near_sigma: float = 0.0003
+    near_weight: float = 0.8
+    far_sigma: float = 0.005
+    hand_sigma: float = 0.0005
     reading_sigma: float = 0.0003
     spacing: float = 0.0005
     gate: float = 0.002
@@ -45,11 +62,15 @@ class TouchConfig:
 
 @dataclass
 class _Source:
-    """The readings of one source (a pen, with the in-hand pose they were measured with)."""
+    """Sufficient statistics of one source's readings (a pen, with the in-hand pose ``key``
+    they were measured with): state (t, c), reading h · (t, c) with h = (n, n · a)."""
 
     key: Any
-    information: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
-    vector: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tt: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    tc: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    cc: float = 0.0
+    bt: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    bc: float = 0.0
     readings: int = 0
 
 
@@ -57,74 +78,121 @@ class TouchEstimate:
     """The posterior of the target's offset t [m, world frame] from contact readings.
 
     Readings are kept per source (the pen that touched, and the in-hand pose it was
-    believed to sit at): a reading is only as good as the tip position it was taken
-    with, so when a pen's in-hand pose is estimated again its old readings are dropped
-    (:meth:`forget_unless`), and the others stay."""
+    believed to sit at): when a pen's in-hand pose is estimated again its old readings
+    are dropped (:meth:`forget_unless`), and the others stay."""
 
     def __init__(self, config: TouchConfig | None = None) -> None:
         self.config = config or TouchConfig()
         self.sources: dict[str, _Source] = {}
         self.rejected = 0
+        self._cache: tuple[np.ndarray, np.ndarray, float] | None = None
 
     @property
     def readings(self) -> int:
         return sum(src.readings for src in self.sources.values())
 
-    def _posterior(self) -> tuple[np.ndarray, np.ndarray]:
-        info = np.eye(3) / self.config.prior_sigma ** 2
-        vec = np.zeros(3)
-        for src in self.sources.values():
-            info = info + src.information
-            vec = vec + src.vector
-        return info, vec
+    def _system(self) -> tuple[np.ndarray, np.ndarray]:
+        """Information matrix and vector of the readings over (t, c_1 .. c_S)."""
+        srcs = list(self.sources.values())
+        dim = 3 + len(srcs)
+        H, b = np.zeros((dim, dim)), np.zeros(dim)
+        for i, src in enumerate(srcs):
+            j = 3 + i
+            H[:3, :3] += src.tt
+            H[:3, j] = H[j, :3] = src.tc
+            H[j, j] = src.cc
+            b[:3] += src.bt
+            b[j] = src.bc
+        return H, b
+
+    def _solve(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """(posterior mean of t, its covariance, weight of the 'near' prior)."""
+        if self._cache is None:
+            cfg = self.config
+            H, b = self._system()
+            dim = len(b)
+            fits = []
+            for sigma_t, prior_w in ((cfg.near_sigma, cfg.near_weight), (cfg.far_sigma, 1.0 - cfg.near_weight)):
+                prior = np.diag([sigma_t ** -2] * 3 + [cfg.hand_sigma ** -2] * (dim - 3))
+                info = prior + H
+                mean = np.linalg.solve(info, b)
+                # log marginal likelihood, up to the terms both priors share
+                _, logdet_info = np.linalg.slogdet(info)
+                log_ml = 0.5 * float(b @ mean) - 0.5 * logdet_info + 0.5 * float(np.sum(np.log(np.diag(prior))))
+                fits.append((np.log(prior_w) + log_ml, mean[:3], np.linalg.inv(info)[:3, :3]))
+            top = max(f[0] for f in fits)
+            w = np.array([np.exp(f[0] - top) for f in fits])
+            w /= w.sum()
+            # Under the 'near' prior the target is where perception saw it, within perception's
+            # error, and how the readings split between that error and the pen's cannot be told:
+            # the force loop absorbs both, so only the 'far' explanation moves the drawing.
+            mean_t = w[1] * fits[1][1]
+            cov = sum(wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits))
+            self._cache = (mean_t, np.asarray(cov), float(w[0]))
+        return self._cache
 
     @property
     def offset(self) -> np.ndarray:
-        """The posterior mean of the offset [m]."""
-        info, vec = self._posterior()
-        return np.linalg.solve(info, vec)
+        """The posterior mean of the target's offset [m]."""
+        return self._solve()[0].copy()
 
     @property
     def sigma(self) -> np.ndarray:
-        """Posterior standard deviation [m] along world x, y, z."""
-        return np.sqrt(np.diag(np.linalg.inv(self._posterior()[0])))
+        """Posterior standard deviation of the offset [m] along world x, y, z."""
+        return np.sqrt(np.diag(self._solve()[1]))
+
+    @property
+    def near_weight(self) -> float:
+        """How likely it is now that the target is where perception saw it (within its error)."""
+        return self._solve()[2]
 
     def predict(self, normal: npt.ArrayLike) -> float:
-        """The reading the estimate expects at a contact with this normal [m]."""
-        return float(np.asarray(normal, dtype=float) @ self.offset)
+        """The reading the estimate expects at a contact with this normal [m] (the pen's
+        own share, c, is not in it)."""
+        return float(np.asarray(normal, dtype=float) @ self._solve()[0])
 
     def forget_unless(self, source: str, key: Any) -> None:
         """Drop ``source``'s readings if they were taken with another ``key`` (in-hand pose)."""
         src = self.sources.get(source)
         if src is not None and src.key != key:
             del self.sources[source]
+            self._cache = None
 
-    def add(self, source: str, key: Any, normal: npt.ArrayLike, reading_m: float) -> bool:
+    def add(self, source: str, key: Any, normal: npt.ArrayLike, reading_m: float,
+            pen_axis: npt.ArrayLike | None = None) -> bool:
         """Fold in one reading ``z = n · (tip_measured − tip_planned)`` taken by ``source``
-        with in-hand pose ``key``; False when gated out."""
+        with in-hand pose ``key`` and the pen along ``pen_axis`` (default: along n); False
+        when gated out."""
+        cfg = self.config
         n = np.asarray(normal, dtype=float)
         n = n / np.linalg.norm(n)
+        a = n if pen_axis is None else np.asarray(pen_axis, dtype=float) / np.linalg.norm(pen_axis)
         self.forget_unless(source, key)
-        info, vec = self._posterior()
-        cov = np.linalg.inv(info)
-        spread = float(np.sqrt(n @ cov @ n))  # how uncertain the prediction is along n
-        if abs(reading_m - float(n @ (cov @ vec))) > self.config.gate + 3.0 * spread:
+        mean_t, cov_t, _ = self._solve()
+        spread = float(np.sqrt(n @ cov_t @ n + cfg.hand_sigma ** 2))
+        if abs(reading_m - float(n @ mean_t)) > cfg.gate + 3.0 * spread:
             self.rejected += 1
             return False
         src = self.sources.setdefault(source, _Source(key))
-        w = 1.0 / self.config.reading_sigma ** 2
-        src.information = src.information + w * np.outer(n, n)
-        src.vector = src.vector + w * reading_m * n
+        w = 1.0 / cfg.reading_sigma ** 2
+        na = float(n @ a)
+        src.tt = src.tt + w * np.outer(n, n)
+        src.tc = src.tc + w * na * n
+        src.cc += w * na * na
+        src.bt = src.bt + w * reading_m * n
+        src.bc += w * reading_m * na
         src.readings += 1
+        self._cache = None
         return True
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for the blackboard and the run's events."""
         return {"offset_m": [round(float(v), 6) for v in self.offset],
                 "sigma_m": [round(float(v), 6) for v in self.sigma],
+                "near_weight": round(self.near_weight, 4),
                 "readings": self.readings, "rejected": self.rejected,
-                "sources": {name: {"key": src.key, "readings": src.readings,
-                                   "information": src.information.tolist(), "vector": src.vector.tolist()}
+                "sources": {name: {"key": src.key, "readings": src.readings, "tt": src.tt.tolist(),
+                                   "tc": src.tc.tolist(), "cc": src.cc, "bt": src.bt.tolist(), "bc": src.bc}
                             for name, src in self.sources.items()}}
 
     @classmethod
@@ -132,9 +200,10 @@ class TouchEstimate:
         est = cls(config)
         if data:
             est.rejected = int(data.get("rejected", 0))
-            for name, src in data.get("sources", {}).items():
-                est.sources[name] = _Source(src["key"], np.array(src["information"], dtype=float),
-                                            np.array(src["vector"], dtype=float), int(src["readings"]))
+            for name, s in data.get("sources", {}).items():
+                est.sources[name] = _Source(s["key"], np.array(s["tt"], dtype=float), np.array(s["tc"], dtype=float),
+                                            float(s["cc"]), np.array(s["bt"], dtype=float), float(s["bc"]),
+                                            int(s["readings"]))
         return est
 
 

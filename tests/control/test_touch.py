@@ -21,11 +21,25 @@ def test_a_translation_seen_from_spread_normals_is_recovered() -> None:
     t = np.array([0.0029, -0.0006, 0.0])
     est = TouchEstimate()
     _readings(est, t, _cylinder_normals(np.linspace(-25, 25, 200)), noise=0.0002)
-    assert np.linalg.norm(est.offset - t) < 1e-4, est.offset
-    assert est.readings == 200 and est.rejected == 0
-    # The cylinder's side says nothing about height: that stays at the prior, and says so.
-    assert abs(est.offset[2]) < 1e-9 and abs(est.sigma[2] - est.config.prior_sigma) < 1e-9
-    assert est.sigma[0] < 1e-4
+    assert np.linalg.norm(est.offset - t) < 2.5e-4, est.offset  # the pen's share blurs it a little
+    assert est.readings == 200 and est.rejected == 0 and est.near_weight < 0.01
+    # The cylinder's side says nothing about height: that stays at zero, and says so.
+    assert abs(est.offset[2]) < 1e-9 and est.sigma[2] > 0.004
+    assert est.sigma[0] < 1e-3  # against 5 mm before any reading
+
+
+def test_a_small_reading_is_the_pen_and_a_large_one_the_target() -> None:
+    """On a box the pen sitting 0.6 mm deeper in the hand and the box 0.6 mm nearer read the
+    same on both faces; the priors make it the pen's (the shift stays small), while 3 mm
+    is more than an in-hand error could be and is the target's."""
+    faces = [np.array([-1.0, 0.0, 0.0])] * 50 + [np.array([0.0, -1.0, 0.0])] * 50
+    pen = TouchEstimate()
+    for n in faces:
+        pen.add("black", 1, n, 0.0006)
+    assert pen.near_weight > 0.95 and np.linalg.norm(pen.offset) < 0.0002, pen.offset
+    box = TouchEstimate()
+    _readings(box, np.array([0.003, 0.0, 0.0]), faces)
+    assert box.near_weight < 0.01 and np.linalg.norm(box.offset - [0.003, 0.0, 0.0]) < 1e-4, box.offset
 
 
 def test_one_normal_gives_the_least_offset_that_explains_it() -> None:
@@ -33,8 +47,9 @@ def test_one_normal_gives_the_least_offset_that_explains_it() -> None:
     est = TouchEstimate()
     n = np.array([-1.0, 0.0, 0.0])
     _readings(est, t, [n] * 20)
-    # Only the part along n is observable; across it the prior keeps the estimate at zero.
-    assert abs(est.offset[0] - 0.003) < 1e-5 and abs(est.offset[1]) < 1e-9
+    # Only the part along n is observable (less the pen's small share); across it the
+    # estimate stays at zero.
+    assert abs(est.offset[0] - 0.003) < 5e-5 and abs(est.offset[1]) < 1e-9
 
 
 def test_a_reading_far_from_the_prediction_is_gated_out_but_an_unseen_direction_is_not() -> None:
@@ -45,16 +60,16 @@ def test_a_reading_far_from_the_prediction_is_gated_out_but_an_unseen_direction_
     assert est.rejected == 1
     # A normal at right angles to every reading so far: nothing predicts it, so it is taken.
     assert est.add("blue", 1, [0.0, 0.0, 1.0], 0.004)
-    assert abs(est.offset[2] - 0.004) < 2e-4
+    assert est.offset[2] > 0.002
 
 
 def test_readings_taken_with_an_old_in_hand_pose_are_dropped() -> None:
     est = TouchEstimate()
     _readings(est, np.array([0.003, 0.0, 0.0]), [np.array([-1.0, 0.0, 0.0])] * 10, source="red", key="a")
-    _readings(est, np.array([0.001, 0.0, 0.0]), [np.array([-1.0, 0.0, 0.0])] * 10, source="blue", key="a")
-    assert abs(est.offset[0] - 0.002) < 1e-5
+    _readings(est, np.array([0.005, 0.0, 0.0]), [np.array([-1.0, 0.0, 0.0])] * 10, source="blue", key="a")
+    assert 0.0035 < est.offset[0] < 0.0045  # the two pens disagree: each keeps its own share
     est.forget_unless("red", "b")  # red's in-hand pose was estimated again
-    assert set(est.sources) == {"blue"} and abs(est.offset[0] - 0.001) < 1e-5
+    assert set(est.sources) == {"blue"}
     est.forget_unless("blue", "a")  # unchanged: kept
     assert est.readings == 10
 

@@ -21,6 +21,7 @@ subtrees:
       impedance: true      # force control along the normal (false: position only)
       detect_errors: true  # error detection and recovery (false: an ablation)
       edge_lift: true      # lift the pen over sharp edges instead of turning it in contact
+      localize: true       # shift the drawing by the target's offset found by touch
     root:
       sequence:
         name: "${pen} pen"
@@ -72,7 +73,7 @@ subtrees:
                                                     name: draw, or recover
                                                     memory: true
                                                     children:
-                                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift}
+                                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize}
                                                       - success_is_failure:
                                                           name: "recover, then draw on"
                                                           child:
@@ -124,7 +125,7 @@ subtrees:
                               name: draw, or recover and skip
                               memory: true
                               children:
-                                - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, use_refined: false}
+                                - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize, use_refined: false}
                                 - success_is_failure:
                                     name: "recover, then draw on"
                                     child:
