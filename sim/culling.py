@@ -20,10 +20,13 @@ force at a positive distance, so the physics is the same.
 
 A link is left off while that distance exceeds how far it can move before the
 next check: ``v T + a T^2 / 2``, with v its speed bound (centre of mass plus spin
-times reach) and a :data:`MAX_ACCEL`. The next check comes when the first link
-that is off could have closed its distance (between :data:`CULL_CHECK_STEPS` and
+times reach) and a :data:`MAX_ACCEL`. Each link is checked again when it could
+have closed its distance (between :data:`CULL_CHECK_STEPS` and
 :data:`MAX_INTERVAL_STEPS` steps), so one exact query stands for many steps while
-the hand moves slowly, as it does while drawing.
+the hand moves slowly, as it does while drawing, and the links far away are
+looked at every :data:`MAX_INTERVAL_STEPS` steps only (a check took 255 µs of
+Python for all eleven links while the hand's four near ones needed one every
+six steps).
 """
 
 from __future__ import annotations
@@ -46,12 +49,15 @@ if TYPE_CHECKING:
 #: target (farther counts as that far).
 CULL_CHECK_STEPS = 2
 MAX_INTERVAL_STEPS = 48
+#: A check also takes the links due within this many steps after it.
+CULL_BATCH_STEPS = 3
 GRID_REACH_M = 0.3
 #: The target's surface is sampled by the vertices of its mesh subdivided to edges this long [m];
 #: every surface point lies within one edge of such a vertex.
 POINT_SPACING_M = 0.005
 #: Cell size [m] of the distance grid around the target.
 GRID_STEP_M = 0.01
+GRID_INV = 1.0 / GRID_STEP_M
 #: Bound on the acceleration of any point of an arm link [m/s^2] (Franka's Cartesian limit for
 #: the Panda's flange is 13 m/s^2), and the gap [m] kept in hand when a link is left off after
 #: an exact check.
@@ -88,15 +94,19 @@ class TargetCulling:
             self._reach_com[link] = float(np.max(np.linalg.norm(cv.centres - com, axis=1) + cv.radii))
         self._build_grid(GRID_REACH_M)
         self._T_target: Pose | None = None
-        self._R_ow, self._p_ow = np.eye(3), np.zeros(3)
+        self._ow: tuple[float, ...] = ()  # the world-to-object transform: 3x3 row-major, then the offset
         self.enabled = dict.fromkeys(self.links, True)
         self._ends = np.r_[self._starts[1:], len(owner)]
-        self._radii = np.concatenate([cv.radii for cv in covers])
+        # per link (row of ``links``): its spheres' centres (link frame), radii and slack
+        self._local_of = [[tuple(v) for v in self._local[a:b].tolist()] for a, b in zip(self._starts, self._ends)]
+        self._radii_of = [cv.radii.tolist() for cv in covers]
+        self._slack_of = [self._slack[a:b].tolist() for a, b in zip(self._starts, self._ends)]
+        self._due = [0] * len(self.links)  # the plant step of each link's next check
         self._base_offset = 1 if self.links[0] == -1 else 0  # link i's row in getLinkStates: i - this
         # Each near link's last exact check: its gap less the pad [m], its spheres' centres and its
         # orientation then, and the step after which it is checked again even if it has not moved.
         self._gap: dict[int, float] = {}
-        self._ref_world = np.zeros((len(owner), 3))
+        self._ref_world: dict[int, list[tuple[float, float, float]]] = {}
         self._ref_quat: dict[int, tuple[float, ...]] = {}
         self._expires: dict[int, int] = {}
         self.exact_checks = 0
@@ -116,73 +126,105 @@ class TargetCulling:
         # box: a point off the grid reads a border cell, which says just that.
         grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = reach
         self._grid, self._grid_lo, self._grid_max = grid, lo, shape - 1
+        self._grid_flat = grid.ravel().tolist()  # for _grid_distance (C order: x, then y, then z)
+        self._grid_lo_f = tuple(lo.tolist())
+        self._grid_max_f = tuple((shape - 1).tolist())
 
     def _distances(self, points_obj: np.ndarray) -> np.ndarray:
         """Distance [m] to the target's surface points at the nearest cell centre (off the grid:
         a border cell's, GRID_REACH_M)."""
         idx = np.rint((points_obj - self._grid_lo) * (1.0 / GRID_STEP_M)).astype(int)
-        np.clip(idx, 0, self._grid_max, out=idx)
+        np.minimum(np.maximum(idx, 0, out=idx), self._grid_max, out=idx)  # (np.clip costs 5x more)
         return self._grid[idx[:, 0], idx[:, 1], idx[:, 2]]
 
     def update(self) -> None:
-        """Switch each link's pair with the target on or off for where the arm is now."""
+        """Every link afresh (at the start, and after the arm was set somewhere)."""
+        self._update(list(range(len(self.links))))
+
+    def update_due(self) -> None:
+        """The links whose check is due, with those due within the next CULL_BATCH_STEPS (one
+        query for all of them costs less than one each)."""
+        soon = self.plant.steps + CULL_BATCH_STEPS
+        self._update([i for i, due in enumerate(self._due) if due <= soon])
+
+    def _update(self, rows: list[int]) -> None:
+        """Switch the pairs of links ``rows`` (indices into ``links``) on or off for where the arm
+        is now, and schedule each one's next check. Plain floats: a few links of two to four
+        spheres each, where numpy's per-call overhead was four fifths of the time."""
         plant = self.plant
         c, arm, target, step = plant.client, plant.panda.body, plant.target.body_id, plant.steps
-        states = p.getLinkStates(arm, self._child_links, computeLinkVelocity=True,
-                                 computeForwardKinematics=True, physicsClientId=c)
-        pos = [s[4] for s in states]
-        quat = [s[5] for s in states]
-        if self.links[0] == -1:
+        links = [self.links[i] for i in rows]
+        child = [link for link in links if link >= 0]
+        states = list(p.getLinkStates(arm, child, computeLinkVelocity=True, computeForwardKinematics=True,
+                                      physicsClientId=c)) if child else []
+        if links[0] == -1:
             base = p.getBasePositionAndOrientation(arm, physicsClientId=c)
-            pos.insert(0, base[0])
-            quat.insert(0, base[1])
+            states.insert(0, (None, None, None, None, base[0], base[1]))
         if self._T_target is not plant.T_world_target:  # the target moved (a fault): invert once
             self._T_target = plant.T_world_target
             inv = self._T_target.inverse()
-            self._R_ow, self._p_ow = inv.R.T.copy(), inv.position.copy()
-        R = _matrices(quat)[self._owner]  # (S, 3, 3): each sphere's link
-        world = np.einsum("sij,sj->si", R, self._local) + np.asarray(pos)[self._owner]
-        d = self._distances(world @ self._R_ow + self._p_ow)
-        lower = np.minimum.reduceat(d - self._slack, self._starts)  # each link's distance, at least
+            self._ow = (*inv.R.ravel().tolist(), *inv.position.tolist())
         dt = plant.dt
         t_min = CULL_CHECK_STEPS * dt
-        horizon = MAX_INTERVAL_STEPS * dt  # until a link that is off could touch
-        shift = None  # how far each sphere's centre moved since its link's last exact check
-        for i, link in enumerate(self.links):
-            speed = point_speed(states[i - self._base_offset], self._reach_com[link]) if link >= 0 else 0.0
-            clear = float(lower[i])
-            if clear < EXACT_RANGE_M:  # the spheres cannot tell: the exact gap, less the motion since
-                gap = self._gap.get(link)
-                if gap is not None and step < self._expires[link]:
-                    if shift is None:
-                        shift = np.sqrt(np.sum((world - self._ref_world) ** 2, axis=1))
-                    a, b = self._starts[i], self._ends[i]
-                    dot = abs(sum(u * v for u, v in zip(self._ref_quat[link], quat[i])))
-                    turn = 2.0 * math.acos(min(1.0, dot))
-                    gap -= float(np.max(shift[a:b] + turn * self._radii[a:b]))
-                if gap is None or step >= self._expires[link] or gap <= travel(speed, t_min):
-                    gap = self._exact(i, link, world, quat[i], step)
-                clear = max(clear, gap)
+        for i, link, state in zip(rows, links, states):
+            (px, py, pz), quat = state[4], state[5]
+            r = p.getMatrixFromQuaternion(quat)  # row-major 3x3
+            world = [(r[0] * x + r[1] * y + r[2] * z + px, r[3] * x + r[4] * y + r[5] * z + py,
+                      r[6] * x + r[7] * y + r[8] * z + pz) for x, y, z in self._local_of[i]]
+            speed = point_speed(state, self._reach_com[link]) if link >= 0 else 0.0
+            gap = self._gap.get(link)
+            if gap is not None and step < self._expires[link]:  # the last exact gap, less the motion since
+                dot = abs(sum(u * v for u, v in zip(self._ref_quat[link], quat)))
+                turn = 2.0 * math.acos(min(1.0, dot))
+                gap -= max(math.dist(w, w0) + turn * rad
+                           for w, w0, rad in zip(world, self._ref_world[link], self._radii_of[i]))
             else:
-                self._gap.pop(link, None)
+                gap = None
+            if gap is not None and gap > travel(speed, t_min):
+                clear = gap  # enough to stay off: the spheres need not be looked up
+            else:
+                clear = min(self._grid_distance(x, y, z) - k for (x, y, z), k in zip(world, self._slack_of[i]))
+                if clear < EXACT_RANGE_M:  # the spheres cannot tell: measure the gap
+                    if gap is None or gap <= travel(speed, t_min):
+                        gap = self._exact(link, world, quat, step)
+                    clear = max(clear, gap)
+                else:
+                    self._gap.pop(link, None)
             on = clear <= travel(speed, t_min)
-            if not on:
-                horizon = min(horizon, time_to_travel(speed, clear))
+            # An off link is checked again when it could have closed its distance; an on one
+            # soon, to switch it off once it has left.
+            wait = EXACT_RETRY_STEPS if on else int(time_to_travel(speed, clear) / dt)
+            self._due[i] = step + min(MAX_INTERVAL_STEPS, max(CULL_CHECK_STEPS, wait))
             if on != self.enabled[link]:
                 p.setCollisionFilterPair(arm, target, link, -1, int(on), physicsClientId=c)
                 self.enabled[link] = on
-        self.next_step = step + max(CULL_CHECK_STEPS, int(horizon / dt))
+        self.next_step = min(self._due)
 
-    def _exact(self, i: int, link: int, world: np.ndarray, quat: tuple[float, ...], step: int) -> float:
+    def _grid_distance(self, x: float, y: float, z: float) -> float:
+        """:meth:`_distances` of one world point, in plain floats."""
+        o = self._ow
+        ox = o[0] * x + o[1] * y + o[2] * z + o[9]
+        oy = o[3] * x + o[4] * y + o[5] * z + o[10]
+        oz = o[6] * x + o[7] * y + o[8] * z + o[11]
+        (lx, ly, lz), (mx, my, mz) = self._grid_lo_f, self._grid_max_f
+        ix = min(mx, max(0, round((ox - lx) * GRID_INV)))
+        iy = min(my, max(0, round((oy - ly) * GRID_INV)))
+        iz = min(mz, max(0, round((oz - lz) * GRID_INV)))
+        return self._grid_flat[(ix * (my + 1) + iy) * (mz + 1) + iz]
+
+    def due(self, link: int) -> int:
+        """The plant step at which ``link`` is checked again."""
+        return self._due[self.links.index(link)]
+
+    def _exact(self, link: int, world: list[tuple[float, float, float]], quat: tuple[float, ...], step: int) -> float:
         """The link's gap to the target less the pad [m], from PyBullet's closest points; where
-        the link is now is kept, to bound how far it moves from here."""
+        the link is now (its spheres' centres ``world``) is kept, to bound how far it moves from here."""
         plant = self.plant
         self.exact_checks += 1
         pts = p.getClosestPoints(plant.panda.body, plant.target.body_id, EXACT_RANGE_M,
                                  linkIndexA=link, physicsClientId=plant.client)
         gap = min((cp[8] for cp in pts), default=EXACT_RANGE_M) - EXACT_PAD_M
-        a, b = self._starts[i], self._ends[i]
-        self._ref_world[a:b] = world[a:b]
+        self._ref_world[link] = world
         self._gap[link], self._ref_quat[link] = gap, tuple(quat)
         self._expires[link] = step + (EXACT_RETRY_STEPS if gap <= 0.0 else EXACT_MAX_STEPS)
         return gap

@@ -217,7 +217,7 @@ class Plant:
                 self._update_hold()
             self.ink.update()
             if self.culling is not None and self.steps >= self.culling.next_step:
-                self.culling.update()
+                self.culling.update_due()
             if self.steps % PARK_CHECK_STEPS == 0:
                 self._update_parking()
 

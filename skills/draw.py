@@ -42,6 +42,9 @@ MAX_IK_RESIDUAL_M = 0.001
 MOVED_IN_HAND = "the pen has moved in the hand"
 SAMPLE_EVERY = 12  # plant steps between rows of the drawing series (20 Hz at 240 Hz)
 MAX_JOINT_STEP_RAD = 0.35  # between the roll check's samples (about 1/60 of the stroke)
+PROBE_MAX_SINK_M = 0.002  # a probe whose tip moves further along the normal while held reads nothing
+PROBE_FLAT_SPAN_M = 0.005  # probes go where the normal is steady this far either way ...
+PROBE_FLAT_TURN_RAD = math.radians(20.0)  # ... within this angle (not at an edge or a fold)
 ROLLS_RAD = tuple(np.radians(a) for a in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180))
 
 
@@ -81,12 +84,20 @@ class DrawParams:
     # Touch localization (drawbot.control.touch): each contact in the force band says how far
     # the real surface is from the believed one along the normal; the target's offset
     # estimated from them shifts the rest of the drawing (this pen's and the next pens'), so
-    # it lands where it was planned on the object. The shift moves at most localize_rate
-    # while in contact; a first contact that moves it across the surface by more than
-    # relocate_above lifts the pen, shifts it in the air and sets it down again.
+    # it lands where it was planned on the object. In contact, the shift moves the tip across
+    # the surface at most localize_rate; a first contact that moves it across the surface by
+    # more than relocate_above lifts the pen, shifts it in the air and sets it down again.
     localize: bool = True  # needs impedance: position control does not find the surface
-    localize_rate: float = quantity("speed", 0.005)
+    localize_rate: float = quantity("speed", 0.002)
     relocate_above: float = quantity("length", 0.0003)
+    # Before the first stroke on a target nothing has touched yet, the pen touches it at up to
+    # probe_points points of the drawing whose normals differ most from the first point's (by
+    # at least probe_min_angle), holding probe_dwell at the target force: a translation shows
+    # across the surface only through normals that differ, which the first millimetres of a
+    # stroke do not have.
+    probe_points: int = 2
+    probe_min_angle: float = quantity("angle", np.radians(8.0))
+    probe_dwell: float = quantity("time", 0.25)
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -168,6 +179,29 @@ class _PoseTrack:
         return Pose(pos, _slerp(self.quat[k], self.quat[k + 1], u))
 
 
+def _axes(stroke: StrokePlan) -> np.ndarray:
+    """(N, 3) the pen's axis at each point: the direction it presses along (at an edge the
+    pen turns over many points where the surface normal jumps once)."""
+    return np.asarray(stroke.poses.rolled(0.0))[:, :3, 2]
+
+
+def _flat_points(stroke: StrokePlan) -> tuple[list[int], list[float]]:
+    """Indices of the stroke's points whose pen axis is within PROBE_FLAT_TURN_RAD of every axis
+    within PROBE_FLAT_SPAN_M of arc length either way, and how far [m] each is from the
+    nearest point that is not."""
+    pts, nrm = np.asarray(stroke.points_m), _axes(stroke)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    lo = np.searchsorted(arc, arc - PROBE_FLAT_SPAN_M, side="left")
+    hi = np.searchsorted(arc, arc + PROBE_FLAT_SPAN_M, side="right")
+    cos_min = math.cos(PROBE_FLAT_TURN_RAD)
+    flat = np.array([float(np.min(nrm[lo[k]:hi[k]] @ nrm[k])) >= cos_min for k in range(len(arc))])
+    rough = arc[~flat]
+    idx = np.flatnonzero(flat)
+    margin = (np.min(np.abs(arc[idx][:, None] - rough[None, :]), axis=1) if len(rough)
+              else np.minimum(arc[idx], arc[-1] - arc[idx]) + PROBE_FLAT_SPAN_M)
+    return idx.tolist(), margin.tolist()
+
+
 def _slerp(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
     """Spherical interpolation between unit quaternions in one hemisphere."""
     d = min(1.0, float(a @ b))
@@ -200,6 +234,7 @@ class DrawWithImpedance(Skill):
             self.bb.register_key(key, access=py_trees.common.Access.READ)
         self._fk_cache: tuple[np.ndarray, Pose] | None = None
         self._touch: TouchEstimate | None = None
+        self._tip_in_tcp: tuple[Pose, np.ndarray] | None = None
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -220,6 +255,8 @@ class DrawWithImpedance(Skill):
         if prm.localize and prm.impedance:
             data = self.bb.get(keys.TOUCH) if self.bb.exists(keys.TOUCH) else None
             self._touch = TouchEstimate.from_dict(data, TouchConfig())
+        if self._touch is not None and self._touch.readings == 0 and prm.probe_points > 0:
+            yield from self._probe(plan, progress)
         for si in range(progress["stroke"], len(plan.strokes)):
             start = progress["index"] if si == progress["stroke"] else 0
             stroke = plan.strokes[si]
@@ -230,6 +267,78 @@ class DrawWithImpedance(Skill):
         progress.update(done=True, reason="")
         _store_progress(self.bb, prm.pen, progress)
         self.feedback_message = f"'{prm.pen}': {len(plan.strokes)} strokes drawn"
+
+    def _probe_points(self, plan: LayerPlan, progress: dict[str, Any]) -> list[tuple[int, int]]:
+        """(stroke, index) of the points to probe: greedily, the one whose normal makes the
+        largest smallest angle with the first point's and those already chosen; none on a
+        drawing with sharp edges."""
+        si0 = progress["stroke"]
+        if si0 >= len(plan.strokes):
+            return []
+        prm = self.params
+        if any(_PoseTrack(st.poses.rolled(0.0)).swings(prm.edge_turn, prm.edge_span) for st in plan.strokes[si0:]):
+            return []  # sharp edges: a contact reading there is no plane's, and edges hide among the points
+        first = _axes(plan.strokes[si0])
+        chosen = [first[min(progress["index"], len(first) - 1)]]
+        cands: list[tuple[int, int]] = []
+        margins: list[float] = []
+        axes = []
+        for si in range(si0, len(plan.strokes)):
+            idx, margin = _flat_points(plan.strokes[si])
+            cands += [(si, k) for k in idx]
+            margins += margin
+            axes.append(_axes(plan.strokes[si])[idx])
+        if not cands:
+            return []
+        normals = np.vstack(axes)
+        out: list[tuple[int, int]] = []
+        for _ in range(self.params.probe_points):
+            angle = np.arccos(np.clip(np.max(np.stack([normals @ n for n in chosen]), axis=0), -1.0, 1.0))
+            if float(angle.max()) < self.params.probe_min_angle:
+                break
+            # Of the points within 2 degrees of the widest angle, the one furthest from an edge.
+            near_best = np.flatnonzero(angle >= angle.max() - math.radians(2.0))
+            best = int(near_best[np.argmax(np.asarray(margins)[near_best])])
+            out.append(cands[best])
+            chosen.append(normals[best])
+        return out
+
+    def _probe(self, plan: LayerPlan, progress: dict[str, Any]) -> SkillRun:
+        """Touch the target at the probe points (no drawing: the progress is kept as it was).
+
+        A probe that finds the surface far past the belief fails the drawing as its first
+        contact would (the pen has moved in the hand: re-estimate it), at the point drawing
+        was to start; any other failure lifts the pen and drawing goes on without the probes."""
+        kept = dict(progress)
+        points = self._probe_points(plan, progress)
+        if not points:
+            return
+        for si, k in points:
+            self.feedback_message = f"touching the target at stroke {si} point {k} to find it"
+            try:
+                yield from self._draw_stroke(si, plan.strokes[si], k, progress, probe=True)
+            except ExecutionError as exc:
+                failure = dict(progress)
+                progress.clear()
+                progress.update(kept)
+                if failure.get("kind") == MOVED_IN_HAND:
+                    progress.update(reason=failure["reason"], kind=MOVED_IN_HAND)
+                    _store_progress(self.bb, self.params.pen, progress)
+                    raise
+                _store_progress(self.bb, self.params.pen, progress)
+                self.ctx.log_event("probe_failed", pen=self.params.pen, stroke=si, index=k, reason=str(exc))
+                yield from self._lift_off()
+                break
+        self._store_touch(kept["stroke"], "probe")
+
+    def _lift_off(self) -> SkillRun:
+        """The pen straight up along its axis, by the approach distance."""
+        ctx = self.ctx
+        q0 = ctx.robot.joint_positions()
+        T_tcp = ctx.belief.fk(q0)
+        axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
+        T_up = Pose(T_tcp.position + self.params.approach * axis, T_tcp.quaternion)
+        yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(self.params.pen,)).trajectory, "lift off")
 
     def _refined(self, si: int) -> tuple[np.ndarray, np.ndarray] | None:
         """(rolls (N,), joint path (N, 7)) of stroke ``si`` from RefineReplan, when it refined
@@ -279,7 +388,8 @@ class DrawWithImpedance(Skill):
                                  f"{start}: " + "; ".join(reasons[:12]))
         return best[1], best[2]
 
-    def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any]) -> SkillRun:
+    def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any],
+                     probe: bool = False) -> SkillRun:
         ctx, prm = self.ctx, self.params
         robot, belief = ctx.robot, ctx.belief
         T_pen_tcp = belief.attachment.T_tcp_pen.inverse()  # type: ignore[union-attr]
@@ -312,26 +422,28 @@ class DrawWithImpedance(Skill):
         filt.reset(0.0)
         adm = NormalAdmittance(AdmittanceGains(target_n=prm.force, gain=prm.gain), depth=-prm.approach)
         yield from self._control_loop(si, start, track, T_pen_tcp, tare, axis_hand, filt, adm, q_pre, progress,
-                                      shift)
-        self._store_touch(si)
+                                      shift, probe)
+        if not probe:
+            self._store_touch(si)
 
-    def _store_touch(self, si: int) -> None:
+    def _store_touch(self, si: int, after: str = "stroke") -> None:
         if self._touch is None:
             return
         data = self._touch.to_dict()
         self.bb.set(keys.TOUCH, data)
-        self.ctx.log_event("touch", pen=self.params.pen, stroke=si,
+        self.ctx.log_event("touch", pen=self.params.pen, stroke=si, after=after,
                            offset_mm=[round(v * 1e3, 3) for v in data["offset_m"]],
                            sigma_mm=[round(v * 1e3, 3) for v in data["sigma_m"]], near_weight=data["near_weight"],
                            readings=data["readings"], rejected=data["rejected"])
 
     def _control_loop(self, si: int, start: int, track: _PoseTrack, T_pen_tcp: Pose, tare: np.ndarray,
                       axis_hand: np.ndarray, filt: ForceFilter, adm: NormalAdmittance, q_cmd: np.ndarray,
-                      progress: dict[str, Any], shift: np.ndarray) -> SkillRun:
+                      progress: dict[str, Any], shift: np.ndarray, probe: bool = False) -> SkillRun:
         """The hybrid loop at the control rate (every ``control_every`` plant steps): filtered
         force, admittance along the normal, the track along the stroke (shifted by the
         target's offset from touch), IK of the next set-point; between control steps the
-        joint set-point is interpolated every plant step."""
+        joint set-point is interpolated every plant step. A ``probe`` holds at the first
+        point at the target force for ``probe_dwell``, takes one contact reading and lifts."""
         ctx, prm = self.ctx, self.params
         robot, belief = ctx.robot, ctx.belief
         sub = max(1, prm.control_every)
@@ -340,7 +452,8 @@ class DrawWithImpedance(Skill):
         touch = self._touch
         T_tcp_pen = T_pen_tcp.inverse()
         hand_key = [round(float(v), 7) for v in (*T_tcp_pen.position, *T_tcp_pen.quaternion)]
-        goal, s_read, relocated = shift, -np.inf, False
+        goal, s_read, relocated = shift, -np.inf, probe  # a probe does not relocate
+        dwell, touched_at = 0.0, 0.0
         self._loop_start = (robot.sim_time, time.perf_counter())
         t_contact, contact_from = 0.0, start
         swings = track.swings(prm.edge_turn, prm.edge_span) if prm.lift_at_edges else []
@@ -385,6 +498,21 @@ class DrawWithImpedance(Skill):
                 elif adm.saturated:
                     self._fail(si, k + 1, progress, f"force never reached at stroke {si} point {k} "
                                f"({adm.depth * 1e3:.0f} mm past the believed surface)")
+            elif phase == "trace" and probe:  # hold at the point, read once in band, lift
+                adm.update(f, dt)
+                dwell += dt
+                if dwell <= dt:
+                    touched_at = adm.depth
+                if abs(adm.depth - touched_at) > PROBE_MAX_SINK_M:  # slid off, or the surface gave way
+                    ctx.log_event("probe_failed", pen=prm.pen, stroke=si, index=k,
+                                  reason=f"the tip sank {(adm.depth - touched_at) * 1e3:.1f} mm while held")
+                    phase = "lift"
+                elif dwell >= prm.probe_dwell and abs(f - prm.force) <= prm.band and touch is not None:
+                    T_tip = T_meas @ T_tcp_pen
+                    touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2])
+                    phase = "lift"
+                elif dwell >= 4.0 * prm.probe_dwell:
+                    phase = "lift"  # the force did not settle: no reading
             elif phase == "trace":
                 if prm.impedance:
                     adm.update(f, dt)
@@ -429,7 +557,8 @@ class DrawWithImpedance(Skill):
                 if adm.depth <= -prm.approach:
                     return
             if touch is not None:
-                if (phase == "trace" and abs(f - prm.force) <= prm.band and s - s_read >= touch.config.spacing):
+                if (phase == "trace" and not probe and abs(f - prm.force) <= prm.band
+                        and s - s_read >= touch.config.spacing):
                     T_tip = T_meas @ T_tcp_pen
                     if touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2]):
                         goal = touch.offset
@@ -438,11 +567,14 @@ class DrawWithImpedance(Skill):
                     if adm.depth <= -prm.edge_clearance:
                         shift = rate_limited(shift, goal, prm.lift_speed * dt)
                 elif shift is not goal:
-                    moved = rate_limited(shift, goal, prm.localize_rate * dt)
-                    # Keep the tip's height over the surface where it is: only the move across it
-                    # shows in the command (the normal part becomes depth, which the force loop owns).
-                    adm.depth += float(n @ (moved - shift))
-                    shift = goal if np.array_equal(moved, goal) else moved
+                    # Along the normal here the shift is taken at once and turned into depth, so the
+                    # command does not move (the force loop owns that direction); across the
+                    # surface, where the tip does move, at most localize_rate.
+                    change = goal - shift
+                    normal = n * float(n @ change)
+                    moved = shift + normal + rate_limited(np.zeros(3), change - normal, prm.localize_rate * dt)
+                    adm.depth += float(n @ normal)
+                    shift = goal if np.allclose(moved, goal, rtol=0.0, atol=1e-9) else moved
             T_cmd = Pose(T_nom.position + shift - n * adm.depth, T_nom.quaternion) @ T_pen_tcp
             q_new, tcp_new = belief.ik_track_pose(T_cmd, q_cmd, self._fk_cache_for(q_cmd))
             q_prev, q_cmd = q_cmd, q_new
@@ -454,7 +586,7 @@ class DrawWithImpedance(Skill):
                     self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
                                f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, contact_from))
             if ticks % max(1, SAMPLE_EVERY // sub) == 0:
-                self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_meas, T_pen_tcp, track)
+                self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_meas, T_pen_tcp, track, shift)
             wrench = np.zeros(6)
             for j in range(1, sub + 1):
                 robot.command_joints(q_prev + (q_cmd - q_prev) * (j / sub))
@@ -468,13 +600,14 @@ class DrawWithImpedance(Skill):
                 yield
 
     def _sample(self, si: int, k: int, phase: str, f: float, depth: float, T_nom: Pose, q_cmd: np.ndarray,
-                T_meas: Pose, T_pen_tcp: Pose, track: _PoseTrack) -> None:
-        """One row of the drawing series: force, tip deviation and how far the pen has turned."""
+                T_meas: Pose, T_pen_tcp: Pose, track: _PoseTrack, shift: np.ndarray) -> None:
+        """One row of the drawing series: force, tip deviation, how far the pen has turned and
+        the shift of the drawing by the target's offset found by touch."""
         turned = float(np.degrees(track.start.angle_to(T_nom)))
         self.ctx.record_sample("draw", pen=self.params.pen, stroke=si, index=k, phase=phase,
                                force_n=round(f, 3), depth_mm=round(depth * 1e3, 3),
                                dev_mm=round(self._deviation(T_nom, q_cmd, T_meas, T_pen_tcp) * 1e3, 4),
-                               turn_deg=round(turned, 2))
+                               turn_deg=round(turned, 2), shift_mm=[round(float(v) * 1e3, 3) for v in shift])
 
     def _check(self, si: int, k: int, f: float, low_since: float | None, T_nom: Pose, q_cmd: np.ndarray,
                T_meas: Pose, T_pen_tcp: Pose, progress: dict[str, Any], t_contact: float, start: int
@@ -501,12 +634,15 @@ class DrawWithImpedance(Skill):
     def _deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_meas: Pose, T_pen_tcp: Pose) -> float:
         """Tangential deviation [m] of the pen tip (the TCP that draws), measured through the
         encoders (``T_meas``) and the in-hand pose the belief holds, from the commanded one."""
-        T_tcp_pen = T_pen_tcp.inverse()
-        tip_meas = (T_meas @ T_tcp_pen).position
-        tip_cmd = (self._fk_of(q_cmd) @ T_tcp_pen).position
-        e = tip_meas - tip_cmd
+        cached = self._tip_in_tcp
+        if cached is None or cached[0] is not T_pen_tcp:  # the tip in the TCP frame, once per stroke
+            cached = self._tip_in_tcp = (T_pen_tcp, T_pen_tcp.inverse().position)
+        tip = cached[1]
+        T_cmd = self._fk_of(q_cmd)
+        e = T_meas.position + T_meas.R @ tip - T_cmd.position - T_cmd.R @ tip
         n = T_nom.R[:, 2]
-        return float(np.linalg.norm(e - n * float(e @ n)))
+        e = e - n * float(e @ n)
+        return math.sqrt(float(e @ e))
 
     def _fk_of(self, q: np.ndarray) -> Pose:
         """The belief's FK of a joint command, kept for the last command seen: the residual

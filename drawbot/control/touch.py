@@ -36,6 +36,7 @@ star's tips, more than the 1 mm coverage radius.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,18 +47,26 @@ import numpy.typing as npt
 @dataclass(frozen=True)
 class TouchConfig:
     """Priors [m] (see the module), the noise of one contact reading [m], the least tip travel
-    between readings [m] (readings closer than that see the same patch of surface and are not
-    independent), and the gate [m]: a reading further than that (plus three standard
-    deviations of the prediction) from what the estimate predicts is not a rigid offset (an
-    edge, a fold, a pen that slid) and is left out."""
+    between readings [m], the gate [m] and the significance.
+
+    The noise of a reading is mostly the belief's own surface error (a mesh fitted to a
+    point cloud is off by a few tenths of a millimetre, differently from place to place),
+    and readings a millimetre apart see the same error: they are taken ``spacing`` apart
+    (at 0.5 mm the circle on the cloud-built helmet gave so many that a 'far' offset of
+    3.8 mm, fitted to the surface's bumps, won over the 'near' one). A reading further than
+    ``gate`` (plus three standard deviations of the prediction) from what the estimate
+    predicts is not a rigid offset (an edge, a fold, a pen that slid) and is left out. Of
+    the 'far' offset only the directions known to ``significance`` standard deviations
+    move the drawing."""
 
     near_sigma: float = 0.0003
     near_weight: float = 0.8
     far_sigma: float = 0.005
     hand_sigma: float = 0.0005
     reading_sigma: float = 0.0003
-    spacing: float = 0.0005
+    spacing: float = 0.003
     gate: float = 0.002
+    significance: float = 2.0
 
 
 @dataclass
@@ -113,20 +122,25 @@ class TouchEstimate:
             dim = len(b)
             fits = []
             for sigma_t, prior_w in ((cfg.near_sigma, cfg.near_weight), (cfg.far_sigma, 1.0 - cfg.near_weight)):
-                prior = np.diag([sigma_t ** -2] * 3 + [cfg.hand_sigma ** -2] * (dim - 3))
-                info = prior + H
-                mean = np.linalg.solve(info, b)
+                prior = [sigma_t ** -2] * 3 + [cfg.hand_sigma ** -2] * (dim - 3)
+                info = H + np.diag(prior)
+                cov = np.linalg.inv(info)
+                mean = cov @ b
                 # log marginal likelihood, up to the terms both priors share
                 _, logdet_info = np.linalg.slogdet(info)
-                log_ml = 0.5 * float(b @ mean) - 0.5 * logdet_info + 0.5 * float(np.sum(np.log(np.diag(prior))))
-                fits.append((np.log(prior_w) + log_ml, mean[:3], np.linalg.inv(info)[:3, :3]))
+                log_ml = 0.5 * float(b @ mean) - 0.5 * logdet_info + 0.5 * sum(math.log(v) for v in prior)
+                fits.append((math.log(prior_w) + log_ml, mean[:3], cov[:3, :3]))
             top = max(f[0] for f in fits)
-            w = np.array([np.exp(f[0] - top) for f in fits])
-            w /= w.sum()
+            w = [math.exp(f[0] - top) for f in fits]
+            w = [wk / sum(w) for wk in w]
             # Under the 'near' prior the target is where perception saw it, within perception's
             # error, and how the readings split between that error and the pen's cannot be told:
             # the force loop absorbs both, so only the 'far' explanation moves the drawing.
-            mean_t = w[1] * fits[1][1]
+            # ... and of that, only the directions the readings pin down.
+            lam, vec = np.linalg.eigh(fits[1][2])
+            along = vec.T @ fits[1][1]
+            along[np.abs(along) < cfg.significance * np.sqrt(np.maximum(lam, 0.0))] = 0.0
+            mean_t = w[1] * (vec @ along)
             cov = sum(wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits))
             self._cache = (mean_t, np.asarray(cov), float(w[0]))
         return self._cache

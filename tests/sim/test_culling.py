@@ -67,8 +67,9 @@ def test_every_link_that_is_off_is_clear_of_the_target(plant: Plant, height_m: f
     assert cull is not None
     _hand_over_target(plant, height_m)
     cull.update()
-    t = (cull.next_step - plant.steps) * plant.dt
+    assert cull.next_step == min(cull.due(link) for link in cull.links)
     for link in cull.culled():
+        t = (cull.due(link) - plant.steps) * plant.dt  # until this link is looked at again
         assert _true_gap(plant, link) > 0.5 * MAX_ACCEL * t * t, (link, height_m)
     # A link within 1 mm of the bunny is always on.
     for link in cull.links:
@@ -97,3 +98,27 @@ def test_the_distance_grid_never_overstates_a_distance(plant: Plant) -> None:
     assert np.all(bound <= true + 1e-9)
     near = true < 0.1
     assert near.sum() > 100 and np.all(true[near] - bound[near] < 0.02)  # tight where it matters
+
+
+def test_a_link_moving_onto_the_target_is_switched_on_before_it_touches(plant: Plant) -> None:
+    """The plant's own schedule (each link checked when it could have closed its distance, the
+    links due soon with it): the hand driven from 30 mm above the bunny down into it at
+    position control never touches it with its pair off, and what ends up touching has it on."""
+    cull = plant.culling
+    assert cull is not None
+    _hand_over_target(plant, 0.03)
+    q_above = plant.panda.q().copy()
+    _hand_over_target(plant, -0.03)
+    q_into = plant.panda.q().copy()
+    plant.panda.set_q(q_above)
+    plant.command_arm(q_into)
+    cull.update()
+    checked = set()
+    for _ in range(240):
+        plant.step(1)
+        checked.add(cull.next_step)
+        for link in cull.culled():
+            assert _true_gap(plant, link) > 0.0, (link, plant.steps)
+    touching = [link for link in cull.links if _true_gap(plant, link) < 0.001]
+    assert touching and all(cull.enabled[link] for link in touching)
+    assert len(checked) > 10  # the links near the bunny were looked at again and again

@@ -42,12 +42,13 @@ def _layer_quality(session: Session, ctx: object, pen: str, landed: bool = False
     return m.coverage, m.mean_dev_mm, share
 
 
-def _draw_tree(pen: str, draw: DrawWithImpedance, height: float = 0.05) -> py_trees.behaviour.Behaviour:
+def _draw_tree(pen: str, draw: DrawWithImpedance, height: float = 0.05, size: float = 0.02
+               ) -> py_trees.behaviour.Behaviour:
     recover = py_trees.decorators.SuccessIsFailure("recover then retry", RecoverError("recover", RecoverParams(pen=pen)))
     loop = py_trees.decorators.Retry("draw loop", py_trees.composites.Selector(
         "draw or recover", memory=True, children=[draw, recover]), num_failures=4)
     return py_trees.composites.Sequence("job", memory=True, children=[
-        MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=height, pens=(pen,))),
+        MapStrokes("map", MapStrokesParams(artwork="circle", size=size, height=height, pens=(pen,))),
         Pick("pick", PickParams(pen=pen)), loop])
 
 
@@ -74,27 +75,33 @@ def test_circle_on_the_cylinder_is_inked_at_the_target_force() -> None:
         assert light and not (light & inked)
 
 
-def test_a_target_displaced_after_perception_is_still_inked() -> None:
-    # 3 mm farther from the robot than the belief has it: impedance has to find it.
+def test_a_target_displaced_after_perception_is_still_inked_where_planned() -> None:
+    """3 mm farther from the robot than the belief has it: the force loop finds the surface,
+    and touch finds the offset. A 40 mm circle spans 56 degrees of the 40 mm cylinder, so
+    the offset would move its sides 1.4 mm across the surface (62 % coverage on the object
+    without touch localization, 87 % without the probes before the first stroke)."""
     c = np.array(SceneConfig().target.position)
     away = 0.003 * c / np.linalg.norm(c)
     with _session(TargetFault(offset=(float(away[0]), float(away[1]), 0.0))) as session:
         ctx = context(session)
         draw = DrawWithImpedance("draw", DrawParams(pen="red"))
-        history = tick_tree(_draw_tree("red", draw), ctx)
+        history = tick_tree(_draw_tree("red", draw, size=0.04), ctx)
         assert history[-1]["job"] == Status.SUCCESS
         moved = session.plant.T_world_target.distance_to(session.belief.target.T_world_object)
         assert abs(moved - 0.003) < 1e-6
-        # Along the normal the force loop absorbs the error. Across the surface a curved target
-        # would shift the drawing by up to offset * sin(angle from the anchor normal); the
-        # offset estimated from the contacts moves the drawing back onto its planned place.
-        coverage, dev, in_band = _layer_quality(session, ctx, "red")
+        coverage, dev, in_band = _layer_quality(session, ctx, "red")  # on the object, where planned
         assert coverage >= 0.98 and dev <= 0.3 and in_band >= 0.95, (coverage, dev, in_band)
         touch = blackboard(keys.TOUCH)
         estimate = np.array(touch["offset_m"])  # type: ignore[index]
-        assert touch["readings"] > 30  # type: ignore[index]
+        assert touch["readings"] > 30 and touch["near_weight"] < 0.01  # type: ignore[index]
         assert np.linalg.norm(estimate[:2] - away) < 0.0006, (estimate, away)
         assert abs(estimate[2]) < 1e-4  # the side of a cylinder says nothing about height
+        # Two probes before the first stroke, then the first contact moved the drawing in the air.
+        events = [e for e in ctx.events if e["kind"] in ("touch", "relocate")]  # type: ignore[attr-defined]
+        assert [(e["kind"], e.get("after")) for e in events] == [("touch", "probe"), ("relocate", None),
+                                                                  ("touch", "stroke")]
+        assert events[0]["readings"] == 2 and events[1]["index"] == 0
+        assert blackboard(keys.DRAW_PROGRESS)["red"]["recoveries"] == 0  # type: ignore[index]
 
 
 def test_an_error_lifts_skips_the_point_and_continues() -> None:
