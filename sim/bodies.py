@@ -224,14 +224,16 @@ def _primitive_mesh(spec: TargetSpec) -> TriangleMesh:
     return TriangleMesh(v, np.asarray(m.faces))
 
 
-def _helmet_mesh(size: tuple[float, float, float], n_ring: int = 24, n_around: int = 64) -> trimesh.Trimesh:
+def _helmet_mesh(size: tuple[float, float, float], n_ring: int = 12, n_around: int = 32) -> trimesh.Trimesh:
     """A helmet-like shell resting on its rim: a squarish ellipsoidal dome (``size`` = width x,
     length y, height z; front toward +y, the back slightly flattened), closed at the bottom.
     Convex, so it collides as its own hull.
 
-    24 rings of 64 (1,537 vertices): trees/circle_helmet_cloud.yaml drew at 8.4x real time
-    against 6.4x with 48 of 128 (6,145), the hull's contact tests being most of a step, with
-    the same coverage (100 %) and deviation (0.35 against 0.37 mm)."""
+    12 rings of 32 (385 vertices): PyBullet's convex-hull contact visits every vertex, and
+    trees/circle_helmet_cloud.yaml drew at 6.4x real time with 48 of 128 (6,145), 8.4x with
+    24 of 64, 8.8x with 16 of 32 and 9.1x with 12 of 32, with the same ink each time
+    (coverage 100 %, deviation 0.35-0.37 mm). The chord of a facet sags at most 0.24 mm below
+    a smooth dome, and the camera, the ink and the metrics all see this polyhedron."""
     a, b, h = 0.5 * size[0], 0.5 * size[1], size[2]
     k = 2.3
     t = np.linspace(0.0, 2 * np.pi, n_around, endpoint=False)

@@ -27,7 +27,7 @@ from drawbot.config.scene import FaultsConfig, SceneConfig
 from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
-from sim.culling import TargetCulling, point_speed, travel
+from sim.culling import TargetCulling, point_speed, time_to_travel, travel
 from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
                        HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
 from sim.world import World
@@ -49,6 +49,11 @@ SLIP_SATURATION = 0.98  # fraction of the grip's force cap at which the pen slip
 PARK_MIN_MARGIN_M = 0.015
 PARK_MAX_MARGIN_M = 0.1  # the margin at 4.9 m/s, beyond any Panda motion
 PARK_CHECK_STEPS = 4
+#: A parked pen is checked again when the robot's fastest point could have come within the
+#: margin (bounded by its speed at the check and MAX_ACCEL), at most this many steps later.
+PARK_MAX_WAIT_STEPS = 48
+#: A pen on physics with the robot near is looked at again this many steps later.
+PARK_CROWDED_WAIT_STEPS = 24
 #: No point of an arm link (or of a pen in the hand) is farther than this from the link's
 #: centre of mass [m]: a point moves at most |v| + |w| times this.
 PARK_LINK_REACH_M = 0.3
@@ -136,6 +141,7 @@ class Plant:
         # pen -> (constraint, its bounding box: a parked pen does not move)
         self._parked: dict[str, tuple[int, tuple[list[float], list[float]]]] = {}
         self._rest_checks = {name: 0 for name in self.pens}
+        self._park_due: dict[str, int] = {}  # a parked pen's next check (plant step)
         self.park_enabled = scene.plant.park_resting_pens
         self._all_links = list(range(p.getNumJoints(self.panda.body, physicsClientId=c)))
         self.culling = (TargetCulling(self) if scene.plant.cull_far_links and self.target.mesh_collision
@@ -225,15 +231,20 @@ class Plant:
     def park_margin(self) -> float:
         """The parking margin now [m]: PARK_MIN_MARGIN_M plus how far the robot's fastest point
         can get before the next check."""
+        return self._park_margin_and_speed()[0]
+
+    def _park_margin_and_speed(self) -> tuple[float, float]:
+        """(the parking margin [m], the bound on the speed of any robot point [m/s]) now."""
         states = p.getLinkStates(self.panda.body, self._all_links, computeLinkVelocity=True,
                                  physicsClientId=self.client)
         speed = max(point_speed(s, PARK_LINK_REACH_M) for s in states)
-        return min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + travel(speed, PARK_CHECK_STEPS * self.dt))
+        return min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + travel(speed, PARK_CHECK_STEPS * self.dt)), speed
 
     def _update_parking(self) -> None:
         c = self.client
         held = self._hold.pen if self._hold is not None else None
-        margin: float | None = None  # worked out only when something is near a pen at all
+        margin: float | None = None  # worked out only when a parked pen is due, or something is near
+        speed = 0.0
         intruders = {self.panda.body}
         if held is not None:
             intruders.add(self.pens[held])
@@ -242,22 +253,32 @@ class Plant:
                 self._rest_checks[name] = 0
                 continue
             parked = self._parked.get(name)
+            if self.steps < self._park_due.get(name, 0):
+                continue  # parked: nothing can have come within the margin; crowded: it stays so a while
             box_lo, box_hi = parked[1] if parked is not None else p.getAABB(body, -1, physicsClientId=c)
             lo, hi = [v - PARK_MAX_MARGIN_M for v in box_lo], [v + PARK_MAX_MARGIN_M for v in box_hi]
             near = {(b, link) for b, link in p.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
                     if b in intruders}
             # Bounding boxes first (one broad-phase query), then the exact distance for the
             # links they flag: an elbow's box is large, the elbow itself may be far.
-            if near and margin is None:
-                margin = self.park_margin()
-            crowded = not self.park_enabled or any(
-                p.getClosestPoints(b, body, margin, linkIndexA=link, physicsClientId=c) for b, link in near)
-            if parked is not None:
+            if (near or parked is not None) and margin is None:
+                margin, speed = self._park_margin_and_speed()
+            if parked is not None:  # how near the robot is: a parked pen is checked when it could be crowded
+                gap = min((cp[8] for b, link in near for cp in p.getClosestPoints(
+                    b, body, PARK_MAX_MARGIN_M, linkIndexA=link, physicsClientId=c)), default=PARK_MAX_MARGIN_M)
+                assert margin is not None
+                crowded = not self.park_enabled or gap <= margin
                 if crowded:
                     self._unpark(name)
+                else:
+                    wait = int(time_to_travel(speed, gap - margin) / self.dt) // PARK_CHECK_STEPS * PARK_CHECK_STEPS
+                    self._park_due[name] = self.steps + min(PARK_MAX_WAIT_STEPS, max(PARK_CHECK_STEPS, wait))
                 continue
-            if crowded:
+            crowded = not self.park_enabled or any(
+                p.getClosestPoints(b, body, margin, linkIndexA=link, physicsClientId=c) for b, link in near)
+            if crowded:  # on physics anyway: whether it may be parked can wait
                 self._rest_checks[name] = 0
+                self._park_due[name] = self.steps + PARK_CROWDED_WAIT_STEPS
                 continue
             v, w = p.getBaseVelocity(body, physicsClientId=c)
             at_rest = (v[0] ** 2 + v[1] ** 2 + v[2] ** 2 < PARK_REST_SPEED[0] ** 2
@@ -282,9 +303,11 @@ class Plant:
         for other, link in self._contact_partners(body):
             p.setCollisionFilterPair(body, other, -1, link, 0, physicsClientId=c)
         self._parked[pen] = (cid, zone)
+        self._park_due[pen] = 0
 
     def _unpark(self, pen: str) -> None:
         c, body = self.client, self.pens[pen]
+        self._park_due[pen] = 0
         cid, _ = self._parked.pop(pen)
         p.removeConstraint(cid, physicsClientId=c)
         for other, link in self._contact_partners(body):
@@ -300,6 +323,7 @@ class Plant:
         """Teleport a pen (benches and tests set up scenes this way); a parked pen is released first."""
         if pen in self._parked:
             self._unpark(pen)
+        self._park_due.pop(pen, None)
         bodies.set_pen_pose(self.client, self.pens[pen], self.pen_specs[pen], T_world_pen)
 
     # ---- grasp model ------------------------------------------------------

@@ -495,6 +495,10 @@ class DrawWithImpedance(Skill):
                 if phase == "approach" and f >= 0.6 * prm.force:
                     phase, t_contact, contact_from = "trace", robot.sim_time, k
                     self.feedback_message = f"stroke {si}: drawing from point {k}"
+                elif adm.saturated and probe:  # nothing there: back up the way it came
+                    ctx.log_event("probe_failed", pen=prm.pen, stroke=si, index=k,
+                                  reason=f"no contact {adm.depth * 1e3:.0f} mm past the believed surface")
+                    phase = "lift"
                 elif adm.saturated:
                     self._fail(si, k + 1, progress, f"force never reached at stroke {si} point {k} "
                                f"({adm.depth * 1e3:.0f} mm past the believed surface)")
