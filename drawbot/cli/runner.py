@@ -126,6 +126,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "drawing": bool(plans),
             "layers": layers,
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
+            "touch": _touch_summary(session.plant),
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "timing": _timing(ctx.timing, wall),
@@ -199,6 +200,21 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
                      "coverage_landed": round(landed.coverage, 4), "mean_dev_landed_mm": round(landed.mean_dev_mm, 3),
                      "strokes": len(plan.strokes)})
     return rows
+
+
+def _touch_summary(plant: Any) -> dict[str, Any] | None:
+    """The target's offset as touch estimated it (``/touch``), beside how far the target really
+    moved after perception looked (ground truth), or None when nothing was touched."""
+    from skills import keys
+
+    touch = _blackboard(keys.TOUCH)
+    if not isinstance(touch, dict):
+        return None
+    moved = plant.T_world_target.position - plant.T_world_target_perceived.position
+    return {"offset_mm": [round(v * 1e3, 3) for v in touch["offset_m"]],
+            "sigma_mm": [round(v * 1e3, 3) for v in touch["sigma_m"]],
+            "near_weight": touch["near_weight"], "readings": touch["readings"], "rejected": touch["rejected"],
+            "moved_after_perception_mm": [round(float(v) * 1e3, 3) for v in moved]}
 
 
 def _plan_on_object(plant: Any, plan: Any) -> list[np.ndarray]:

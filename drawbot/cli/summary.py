@@ -75,6 +75,12 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
         console.print(f"time: planning {timing['planning_s']:.1f} s, executing {timing['executing_s']:.1f} s, "
                       f"run overhead {timing['overhead_s']:.1f} s (set-up, ticks, snapshots, renders), "
                       f"total {timing['total_s']:.1f} s wall")
+    touch = metrics.get("touch")
+    if touch and touch.get("readings"):
+        fmt = ", ".join
+        console.print(f"target offset found by touch: [{fmt(f'{v:.2f}' for v in touch['offset_mm'])}] mm "
+                      f"from {touch['readings']} contacts (moved after perception: "
+                      f"[{fmt(f'{v:.2f}' for v in touch['moved_after_perception_mm'])}] mm)")
     if metrics.get("drawing_realtime_factor"):
         console.print(f"plant while drawing: {metrics['drawing_realtime_factor']:.1f}x real time")
     if metrics.get("failure_reason"):
