@@ -227,6 +227,22 @@ class Plant:
             if self.steps % PARK_CHECK_STEPS == 0:
                 self._update_parking()
 
+    def step_through(self, qa: np.ndarray, qb: np.ndarray, n: int) -> np.ndarray:
+        """``n`` steps with the arm's set-point interpolated from ``qa`` to ``qb``; the mean
+        wrist wrench over them (see :meth:`sim.robot.RobotInterface.step_through`)."""
+        a, d = qa.tolist(), ((qb - qa) / max(1, n)).tolist()
+        total = np.zeros(6)
+        for j in range(1, n + 1):
+            q = [x + j * dx for x, dx in zip(a, d)]
+            self._q_cmd, self._qd_cmd = np.array(q), _ZERO7
+            p.setJointMotorControlArray(self.panda.body, self._arm_joints, p.POSITION_CONTROL, targetPositions=q,
+                                        targetVelocities=_ZERO7_LIST, forces=self._arm_forces,
+                                        positionGains=self._arm_kp, velocityGains=self._arm_kd,
+                                        physicsClientId=self.client)
+            self.step(1)
+            total += self.wrist_wrench()
+        return total / max(1, n)
+
     # ---- parking resting pens ----------------------------------------------
     def park_margin(self) -> float:
         """The parking margin now [m]: PARK_MIN_MARGIN_M plus how far the robot's fastest point

@@ -44,6 +44,17 @@ class RobotInterface:
             self._watching = False
         self._plant.step(n)
 
+    def step_through(self, q_from: npt.ArrayLike, q_to: npt.ArrayLike, n: int) -> np.ndarray:
+        """Advance ``n`` plant steps with the joint set-point moved linearly from ``q_from`` to
+        ``q_to`` (reached at the last step); returns the mean wrist wrench (6,) over them, as
+        :meth:`wrist_wrench` reads it. A control loop's step between its control ticks."""
+        qa = as_joint_vector(q_from, self.dof, "q_from")
+        qb = as_joint_vector(q_to, self.dof, "q_to")
+        if self._watching:
+            self._first_step_wall = time.perf_counter()
+            self._watching = False
+        return self._plant.step_through(qa, qb, int(n))
+
     def watch_first_step(self) -> None:
         """Start noting the wall time of the next :meth:`step` (for the run's time split)."""
         self._first_step_wall = None

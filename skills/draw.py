@@ -591,12 +591,7 @@ class DrawWithImpedance(Skill):
                                f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, contact_from))
             if ticks % max(1, SAMPLE_EVERY // sub) == 0:
                 self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_meas, T_pen_tcp, track, shift)
-            wrench = np.zeros(6)
-            for j in range(1, sub + 1):
-                robot.command_joints(q_prev + (q_cmd - q_prev) * (j / sub))
-                robot.step(1)
-                wrench = wrench + robot.wrist_wrench()
-            wrench = wrench / sub
+            wrench = robot.step_through(q_prev, q_cmd, sub)
             ticks += 1
             if ticks % 60 == 0:
                 log.debug("%s stroke %d point %d: %.2f N, depth %.2f mm", phase, si, k, f, adm.depth * 1e3)
