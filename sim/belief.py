@@ -63,6 +63,7 @@ class Belief:
         self.target = bodies.spawn_target(c, scene.target)
         self.panda = Panda(c, self_collision=True)
         self.attachment: Attachment | None = None
+        self._dls_cache: tuple[np.ndarray, np.ndarray] | None = None  # ik_track_pose: (q, pseudo-inverse)
         self.obstacles = [self.table, self.rack.body_id, self.target.body_id]
         self._ik_rng = np.random.default_rng(0)
         self._broad: BroadPhaseCache | None = None  # built on the first segment check
@@ -213,7 +214,7 @@ class Belief:
             e_p, e_r = target_p - pos, _rotvec_between(quat, target_q)
             if float(e_p @ e_p) < tol_m * tol_m and float(e_r @ e_r) < tol_rad * tol_rad:
                 return q, (seed_tcp if i == 0 and seed_tcp is not None else Pose(pos, quat))
-            q = self._dls_step(q, e_p, e_r, fingers, damping, max_step_rad)
+            q = self._dls_step(q, e_p, e_r, fingers, damping, max_step_rad, reuse_rad=TRACK_JACOBIAN_REUSE_RAD)
         return q, None
 
     def _tcp_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -224,14 +225,23 @@ class Belief:
         return np.asarray(s[4]), np.asarray(s[5])
 
     def _dls_step(self, q: np.ndarray, e_p: np.ndarray, e_r: np.ndarray, fingers: list[float],
-                  damping: float, max_step_rad: float) -> np.ndarray:
+                  damping: float, max_step_rad: float, reuse_rad: float = 0.0) -> np.ndarray:
         """One damped least-squares step toward the TCP error (e_p [m], e_r [rad]), the largest
-        joint change capped at ``max_step_rad``, clipped to the joint limits."""
-        zeros = [0.0] * 9
-        lin, ang = p.calculateJacobian(self.panda.body, TCP_LINK, [0.0, 0.0, 0.0], q.tolist() + fingers,
-                                       zeros, zeros, physicsClientId=self.world.client)
-        Jw = _IK_WEIGHTS[:, None] * np.array(lin + ang)[:, :7]
-        dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + _DAMPING_EYE * damping**2, _IK_WEIGHTS * np.concatenate([e_p, e_r]))
+        joint change capped at ``max_step_rad``, clipped to the joint limits. With ``reuse_rad``,
+        the last step's pseudo-inverse serves while no joint has moved further than that from
+        where it was computed (a tracking loop moves a fraction of a milliradian per step; the
+        residual is checked and corrected at the next step either way)."""
+        cached = self._dls_cache
+        if reuse_rad > 0.0 and cached is not None and float(np.max(np.abs(q - cached[0]))) < reuse_rad:
+            pinv = cached[1]
+        else:
+            zeros = [0.0] * 9
+            lin, ang = p.calculateJacobian(self.panda.body, TCP_LINK, [0.0, 0.0, 0.0], q.tolist() + fingers,
+                                           zeros, zeros, physicsClientId=self.world.client)
+            Jw = _IK_WEIGHTS[:, None] * np.array(lin + ang)[:, :7]
+            pinv = Jw.T @ np.linalg.inv(Jw @ Jw.T + _DAMPING_EYE * damping**2)
+            self._dls_cache = (q.copy(), pinv) if reuse_rad > 0.0 else None
+        dq = pinv @ (_IK_WEIGHTS * np.concatenate([e_p, e_r]))
         step = float(np.abs(dq).max())
         if step > max_step_rad:
             dq *= max_step_rad / step
@@ -432,6 +442,7 @@ def _visual_mesh(path: str, scale: tuple[float, float, float]) -> TriangleMesh:
 
 
 _IK_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.3, 0.3, 0.3])  # position vs rotation error [m vs rad]
+TRACK_JACOBIAN_REUSE_RAD = 0.01  # ik_track_pose reuses a pseudo-inverse this close (each joint)
 _DAMPING_EYE = np.eye(6)
 
 
