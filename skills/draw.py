@@ -179,17 +179,17 @@ class _PoseTrack:
         return Pose(pos, _slerp(self.quat[k], self.quat[k + 1], u))
 
 
-def _axes(stroke: StrokePlan) -> np.ndarray:
-    """(N, 3) the pen's axis at each point: the direction it presses along (at an edge the
-    pen turns over many points where the surface normal jumps once)."""
-    return np.asarray(stroke.poses.rolled(0.0))[:, :3, 2]
+def _axes(T_pens: np.ndarray) -> np.ndarray:
+    """(N, 3) the pen's axis at each of a stroke's poses (N, 4, 4): the direction it presses
+    along (at an edge the pen turns over many points where the surface normal jumps once)."""
+    return np.asarray(T_pens)[:, :3, 2]
 
 
-def _flat_points(stroke: StrokePlan) -> tuple[list[int], list[float]]:
-    """Indices of the stroke's points whose pen axis is within PROBE_FLAT_TURN_RAD of every axis
-    within PROBE_FLAT_SPAN_M of arc length either way, and how far [m] each is from the
-    nearest point that is not."""
-    pts, nrm = np.asarray(stroke.points_m), _axes(stroke)
+def _flat_points(stroke: StrokePlan, nrm: np.ndarray) -> tuple[list[int], list[float]]:
+    """Indices of the stroke's points whose pen axis (``nrm``, from :func:`_axes`) is within
+    PROBE_FLAT_TURN_RAD of every axis within PROBE_FLAT_SPAN_M of arc length either way, and
+    how far [m] each is from the nearest point that is not."""
+    pts = np.asarray(stroke.points_m)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     lo = np.searchsorted(arc, arc - PROBE_FLAT_SPAN_M, side="left")
     hi = np.searchsorted(arc, arc + PROBE_FLAT_SPAN_M, side="right")
@@ -200,6 +200,15 @@ def _flat_points(stroke: StrokePlan) -> tuple[list[int], list[float]]:
     margin = (np.min(np.abs(arc[idx][:, None] - rough[None, :]), axis=1) if len(rough)
               else np.minimum(arc[idx], arc[-1] - arc[idx]) + PROBE_FLAT_SPAN_M)
     return idx.tolist(), margin.tolist()
+
+
+def _lift_along_axis(ctx: Any, pen: str, distance: float) -> SkillRun:
+    """The held pen straight up along its own axis by ``distance`` [m]."""
+    q0 = ctx.robot.joint_positions()
+    T_tcp = ctx.belief.fk(q0)
+    axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]
+    T_up = Pose(T_tcp.position + distance * axis, T_tcp.quaternion)
+    yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(pen,)).trajectory, "lift off")
 
 
 def _slerp(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
@@ -234,7 +243,7 @@ class DrawWithImpedance(Skill):
             self.bb.register_key(key, access=py_trees.common.Access.READ)
         self._fk_cache: tuple[np.ndarray, Pose] | None = None
         self._touch: TouchEstimate | None = None
-        self._tip_in_tcp: tuple[Pose, np.ndarray] | None = None
+        self._tip_in_tcp = np.zeros(3)  # the pen tip in the TCP frame, for the stroke being drawn
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -276,18 +285,19 @@ class DrawWithImpedance(Skill):
         if si0 >= len(plan.strokes):
             return []
         prm = self.params
-        if any(_PoseTrack(st.poses.rolled(0.0)).swings(prm.edge_turn, prm.edge_span) for st in plan.strokes[si0:]):
+        poses = [np.asarray(st.poses.rolled(0.0)) for st in plan.strokes[si0:]]
+        if any(_PoseTrack(T).swings(prm.edge_turn, prm.edge_span) for T in poses):
             return []  # sharp edges: a contact reading there is no plane's, and edges hide among the points
-        first = _axes(plan.strokes[si0])
-        chosen = [first[min(progress["index"], len(first) - 1)]]
+        stroke_axes = [_axes(T) for T in poses]
+        chosen = [stroke_axes[0][min(progress["index"], len(stroke_axes[0]) - 1)]]
         cands: list[tuple[int, int]] = []
         margins: list[float] = []
         axes = []
-        for si in range(si0, len(plan.strokes)):
-            idx, margin = _flat_points(plan.strokes[si])
+        for si, ax in zip(range(si0, len(plan.strokes)), stroke_axes):
+            idx, margin = _flat_points(plan.strokes[si], ax)
             cands += [(si, k) for k in idx]
             margins += margin
-            axes.append(_axes(plan.strokes[si])[idx])
+            axes.append(ax[idx])
         if not cands:
             return []
         normals = np.vstack(axes)
@@ -327,18 +337,9 @@ class DrawWithImpedance(Skill):
                     raise
                 _store_progress(self.bb, self.params.pen, progress)
                 self.ctx.log_event("probe_failed", pen=self.params.pen, stroke=si, index=k, reason=str(exc))
-                yield from self._lift_off()
+                yield from _lift_along_axis(self.ctx, self.params.pen, self.params.approach)
                 break
         self._store_touch(kept["stroke"], "probe")
-
-    def _lift_off(self) -> SkillRun:
-        """The pen straight up along its axis, by the approach distance."""
-        ctx = self.ctx
-        q0 = ctx.robot.joint_positions()
-        T_tcp = ctx.belief.fk(q0)
-        axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
-        T_up = Pose(T_tcp.position + self.params.approach * axis, T_tcp.quaternion)
-        yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(self.params.pen,)).trajectory, "lift off")
 
     def _refined(self, si: int) -> tuple[np.ndarray, np.ndarray] | None:
         """(rolls (N,), joint path (N, 7)) of stroke ``si`` from RefineReplan, when it refined
@@ -451,8 +452,17 @@ class DrawWithImpedance(Skill):
         s, phase, ticks, low_since = 0.0, "approach", 0, None
         touch = self._touch
         T_tcp_pen = T_pen_tcp.inverse()
+        self._tip_in_tcp = T_tcp_pen.position
         hand_key = [round(float(v), 7) for v in (*T_tcp_pen.position, *T_tcp_pen.quaternion)]
         goal, s_read, relocated = shift, -np.inf, probe  # a probe does not relocate
+
+        def read(T_meas: Pose, T_nom: Pose) -> bool:
+            """One contact reading into the estimate: the measured tip past the planned one, along n."""
+            assert touch is not None
+            T_tip = T_meas @ T_tcp_pen
+            n = T_nom.R[:, 2]
+            return touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2])
+
         dwell, touched_at = 0.0, 0.0
         self._loop_start = (robot.sim_time, time.perf_counter())
         t_contact, contact_from = 0.0, start
@@ -479,8 +489,7 @@ class DrawWithImpedance(Skill):
                 if f >= 0.6 * prm.force and touch is not None and not relocated:
                     # The first touch of this approach: where is the surface? If the estimate now
                     # moves the drawing across the surface, lift, shift in the air, land again.
-                    T_tip = T_meas @ T_tcp_pen
-                    if touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2]):
+                    if read(T_meas, T_nom):
                         goal, s_read = touch.offset, s
                     lateral = goal - shift
                     lateral = lateral - n * float(lateral @ n)
@@ -512,8 +521,7 @@ class DrawWithImpedance(Skill):
                                   reason=f"the tip sank {(adm.depth - touched_at) * 1e3:.1f} mm while held")
                     phase = "lift"
                 elif dwell >= prm.probe_dwell and abs(f - prm.force) <= prm.band and touch is not None:
-                    T_tip = T_meas @ T_tcp_pen
-                    touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2])
+                    read(T_meas, T_nom)
                     phase = "lift"
                 elif dwell >= 4.0 * prm.probe_dwell:
                     phase = "lift"  # the force did not settle: no reading
@@ -534,7 +542,7 @@ class DrawWithImpedance(Skill):
                 else:
                     s = s_next
                     if check:
-                        low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_meas, T_pen_tcp,
+                        low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_meas,
                                                 progress, t_contact, contact_from)
             elif phase == "hop":
                 adm.depth = max(-prm.edge_clearance, adm.depth - prm.lift_speed * dt)
@@ -563,8 +571,7 @@ class DrawWithImpedance(Skill):
             if touch is not None:
                 if (phase == "trace" and not probe and abs(f - prm.force) <= prm.band
                         and s - s_read >= touch.config.spacing):
-                    T_tip = T_meas @ T_tcp_pen
-                    if touch.add(prm.pen, hand_key, n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2]):
+                    if read(T_meas, T_nom):
                         goal = touch.offset
                     s_read = s
                 if phase == "relocate":  # in the air: shift at the lift speed, no depth to keep
@@ -590,7 +597,7 @@ class DrawWithImpedance(Skill):
                     self._fail(si, k + 1, progress, f"the arm cannot follow the stroke at point {k} "
                                f"(IK residual {residual * 1e3:.1f} mm)", (t_contact, contact_from))
             if ticks % max(1, SAMPLE_EVERY // sub) == 0:
-                self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_meas, T_pen_tcp, track, shift)
+                self._sample(si, k, phase, f, adm.depth, T_nom, q_cmd, T_meas, track, shift)
             wrench = robot.step_through(q_prev, q_cmd, sub)
             ticks += 1
             if ticks % 60 == 0:
@@ -599,17 +606,17 @@ class DrawWithImpedance(Skill):
                 yield
 
     def _sample(self, si: int, k: int, phase: str, f: float, depth: float, T_nom: Pose, q_cmd: np.ndarray,
-                T_meas: Pose, T_pen_tcp: Pose, track: _PoseTrack, shift: np.ndarray) -> None:
+                T_meas: Pose, track: _PoseTrack, shift: np.ndarray) -> None:
         """One row of the drawing series: force, tip deviation, how far the pen has turned and
         the shift of the drawing by the target's offset found by touch."""
         turned = float(np.degrees(track.start.angle_to(T_nom)))
         self.ctx.record_sample("draw", pen=self.params.pen, stroke=si, index=k, phase=phase,
                                force_n=round(f, 3), depth_mm=round(depth * 1e3, 3),
-                               dev_mm=round(self._deviation(T_nom, q_cmd, T_meas, T_pen_tcp) * 1e3, 4),
+                               dev_mm=round(self._deviation(T_nom, q_cmd, T_meas) * 1e3, 4),
                                turn_deg=round(turned, 2), shift_mm=[round(float(v) * 1e3, 3) for v in shift])
 
     def _check(self, si: int, k: int, f: float, low_since: float | None, T_nom: Pose, q_cmd: np.ndarray,
-               T_meas: Pose, T_pen_tcp: Pose, progress: dict[str, Any], t_contact: float, start: int
+               T_meas: Pose, progress: dict[str, Any], t_contact: float, start: int
                ) -> float | None:
         """Error detection while tracing; returns the time force has been low since (or None)."""
         ctx, prm = self.ctx, self.params
@@ -624,19 +631,16 @@ class DrawWithImpedance(Skill):
                            (t_contact, start))
         else:
             low_since = None
-        tangential = self._deviation(T_nom, q_cmd, T_meas, T_pen_tcp)
+        tangential = self._deviation(T_nom, q_cmd, T_meas)
         if tangential > prm.max_deviation:
             self._fail(si, k + 1, progress, f"TCP deviation {tangential * 1e3:.1f} mm at stroke {si} point {k}",
                        (t_contact, start))
         return low_since
 
-    def _deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_meas: Pose, T_pen_tcp: Pose) -> float:
+    def _deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_meas: Pose) -> float:
         """Tangential deviation [m] of the pen tip (the TCP that draws), measured through the
         encoders (``T_meas``) and the in-hand pose the belief holds, from the commanded one."""
-        cached = self._tip_in_tcp
-        if cached is None or cached[0] is not T_pen_tcp:  # the tip in the TCP frame, once per stroke
-            cached = self._tip_in_tcp = (T_pen_tcp, T_pen_tcp.inverse().position)
-        tip = cached[1]
+        tip = self._tip_in_tcp
         T_cmd = self._fk_of(q_cmd)
         e = T_meas.position + T_meas.R @ tip - T_cmd.position - T_cmd.R @ tip
         n = T_nom.R[:, 2]
@@ -714,12 +718,8 @@ class RecoverError(Skill):
         att = ctx.belief.attachment
         if att is None or att.pen != prm.pen:
             raise ExecutionError(f"cannot recover '{prm.pen}': it is not in the hand")
-        q0 = ctx.robot.joint_positions()
-        T_tcp = ctx.belief.fk(q0)
-        axis = (T_tcp @ att.T_tcp_pen).R[:, 2]
-        T_up = Pose(T_tcp.position + prm.lift * axis, T_tcp.quaternion)
         self.feedback_message = f"lifting after: {progress['reason']}"
-        yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(prm.pen,)).trajectory, "lift off")
+        yield from _lift_along_axis(ctx, prm.pen, prm.lift)
         stroke, index = progress["stroke"], progress["index"] - 1
         if progress.get("kind") == MOVED_IN_HAND:
             progress["streak"] = 0
