@@ -77,15 +77,13 @@ class TargetCulling:
         c, arm = plant.client, plant.panda.body
         self.plant = plant
         self.links = [link for link in LINK_SPHERES if p.getCollisionShapeData(arm, link, physicsClientId=c)]
-        self._child_links = [link for link in self.links if link >= 0]
         covers = [link_cover(c, arm, link, LINK_SPHERES[link]) for link in self.links]
-        self._local = np.vstack([cv.centres for cv in covers])  # (S, 3) sphere centres, link frames
-        owner = np.concatenate([np.full(len(cv.radii), i) for i, cv in enumerate(covers)])
-        self._owner = owner
-        self._starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
-        slack = POINT_SPACING_M + 0.5 * np.sqrt(3.0) * GRID_STEP_M
-        # a sphere centre d from the nearest grid value is at least d - slack from the surface
-        self._slack = np.concatenate([cv.radii for cv in covers]) + slack
+        # per link (row of ``links``): its spheres' centres (link frame), radii, and slack: a sphere
+        # centre d from the nearest grid value is at least d - slack from the surface
+        slack = POINT_SPACING_M + 0.5 * math.sqrt(3.0) * GRID_STEP_M
+        self._local_of = [[tuple(v) for v in cv.centres.tolist()] for cv in covers]
+        self._radii_of = [cv.radii.tolist() for cv in covers]
+        self._slack_of = [(cv.radii + slack).tolist() for cv in covers]
         self.next_step = 0  # the plant step of the next update
         # reach of each link about its centre of mass (spheres in the URDF frame, COM offset there)
         self._reach_com = {}
@@ -96,13 +94,7 @@ class TargetCulling:
         self._T_target: Pose | None = None
         self._ow: tuple[float, ...] = ()  # the world-to-object transform: 3x3 row-major, then the offset
         self.enabled = dict.fromkeys(self.links, True)
-        self._ends = np.r_[self._starts[1:], len(owner)]
-        # per link (row of ``links``): its spheres' centres (link frame), radii and slack
-        self._local_of = [[tuple(v) for v in self._local[a:b].tolist()] for a, b in zip(self._starts, self._ends)]
-        self._radii_of = [cv.radii.tolist() for cv in covers]
-        self._slack_of = [self._slack[a:b].tolist() for a, b in zip(self._starts, self._ends)]
         self._due = [0] * len(self.links)  # the plant step of each link's next check
-        self._base_offset = 1 if self.links[0] == -1 else 0  # link i's row in getLinkStates: i - this
         # Each near link's last exact check: its gap less the pad [m], its spheres' centres and its
         # orientation then, and the step after which it is checked again even if it has not moved.
         self._gap: dict[int, float] = {}
@@ -125,17 +117,22 @@ class TargetCulling:
         # The border cells, and every point beyond them, are at least ``reach`` from the mesh's
         # box: a point off the grid reads a border cell, which says just that.
         grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = reach
-        self._grid, self._grid_lo, self._grid_max = grid, lo, shape - 1
-        self._grid_flat = grid.ravel().tolist()  # for _grid_distance (C order: x, then y, then z)
-        self._grid_lo_f = tuple(lo.tolist())
-        self._grid_max_f = tuple((shape - 1).tolist())
+        self._grid_flat = grid.ravel().tolist()  # C order: x, then y, then z
+        self._grid_lo = tuple(lo.tolist())
+        self._grid_max = tuple((shape - 1).tolist())
 
     def _distances(self, points_obj: np.ndarray) -> np.ndarray:
-        """Distance [m] to the target's surface points at the nearest cell centre (off the grid:
-        a border cell's, GRID_REACH_M)."""
-        idx = np.rint((points_obj - self._grid_lo) * (1.0 / GRID_STEP_M)).astype(int)
-        np.minimum(np.maximum(idx, 0, out=idx), self._grid_max, out=idx)  # (np.clip costs 5x more)
-        return self._grid[idx[:, 0], idx[:, 1], idx[:, 2]]
+        """:meth:`_grid_lookup` of each of (N, 3) points in the object frame."""
+        return np.array([self._grid_lookup(x, y, z) for x, y, z in np.asarray(points_obj, dtype=float).tolist()])
+
+    def _grid_lookup(self, ox: float, oy: float, oz: float) -> float:
+        """Distance [m] to the target's surface points at the cell centre nearest an object-frame
+        point (off the grid: a border cell's, GRID_REACH_M)."""
+        (lx, ly, lz), (mx, my, mz) = self._grid_lo, self._grid_max
+        ix = min(mx, max(0, round((ox - lx) * GRID_INV)))
+        iy = min(my, max(0, round((oy - ly) * GRID_INV)))
+        iz = min(mz, max(0, round((oz - lz) * GRID_INV)))
+        return self._grid_flat[(ix * (my + 1) + iy) * (mz + 1) + iz]
 
     def update(self) -> None:
         """Every link afresh (at the start, and after the arm was set somewhere)."""
@@ -201,16 +198,10 @@ class TargetCulling:
         self.next_step = min(self._due)
 
     def _grid_distance(self, x: float, y: float, z: float) -> float:
-        """:meth:`_distances` of one world point, in plain floats."""
+        """:meth:`_grid_lookup` of a world point."""
         o = self._ow
-        ox = o[0] * x + o[1] * y + o[2] * z + o[9]
-        oy = o[3] * x + o[4] * y + o[5] * z + o[10]
-        oz = o[6] * x + o[7] * y + o[8] * z + o[11]
-        (lx, ly, lz), (mx, my, mz) = self._grid_lo_f, self._grid_max_f
-        ix = min(mx, max(0, round((ox - lx) * GRID_INV)))
-        iy = min(my, max(0, round((oy - ly) * GRID_INV)))
-        iz = min(mz, max(0, round((oz - lz) * GRID_INV)))
-        return self._grid_flat[(ix * (my + 1) + iy) * (mz + 1) + iz]
+        return self._grid_lookup(o[0] * x + o[1] * y + o[2] * z + o[9], o[3] * x + o[4] * y + o[5] * z + o[10],
+                                 o[6] * x + o[7] * y + o[8] * z + o[11])
 
     def due(self, link: int) -> int:
         """The plant step at which ``link`` is checked again."""
@@ -232,11 +223,6 @@ class TargetCulling:
     def culled(self) -> list[int]:
         """The links whose pair with the target is off now."""
         return [link for link, on in self.enabled.items() if not on]
-
-
-def _matrices(quats: list[tuple[float, ...]]) -> np.ndarray:
-    """(N, 3, 3) rotation matrices of N unit quaternions (x, y, z, w)."""
-    return np.array([p.getMatrixFromQuaternion(q) for q in quats]).reshape(-1, 3, 3)
 
 
 def point_speed(link_state: tuple, reach_m: float) -> float:

@@ -191,10 +191,12 @@ class Plant:
     def command_arm(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
         self._q_cmd = np.array(q, dtype=float)
         self._qd_cmd = _ZERO7 if qd is None else np.array(qd, dtype=float)
+        self._send_arm(self._q_cmd.tolist(), _ZERO7_LIST if qd is None else self._qd_cmd.tolist())
+
+    def _send_arm(self, q: list[float], qd: list[float]) -> None:
+        """The joint position (and velocity) set-point to the arm's motors."""
         p.setJointMotorControlArray(
-            self.panda.body, self._arm_joints, p.POSITION_CONTROL,
-            targetPositions=self._q_cmd.tolist(),
-            targetVelocities=_ZERO7_LIST if qd is None else self._qd_cmd.tolist(),
+            self.panda.body, self._arm_joints, p.POSITION_CONTROL, targetPositions=q, targetVelocities=qd,
             forces=self._arm_forces, positionGains=self._arm_kp, velocityGains=self._arm_kd,
             physicsClientId=self.client)
 
@@ -234,13 +236,10 @@ class Plant:
         total = np.zeros(6)
         for j in range(1, n + 1):
             q = [x + j * dx for x, dx in zip(a, d)]
-            self._q_cmd, self._qd_cmd = np.array(q), _ZERO7
-            p.setJointMotorControlArray(self.panda.body, self._arm_joints, p.POSITION_CONTROL, targetPositions=q,
-                                        targetVelocities=_ZERO7_LIST, forces=self._arm_forces,
-                                        positionGains=self._arm_kp, velocityGains=self._arm_kd,
-                                        physicsClientId=self.client)
+            self._send_arm(q, _ZERO7_LIST)
             self.step(1)
             total += self.wrist_wrench()
+        self._q_cmd, self._qd_cmd = np.array(qb, dtype=float), _ZERO7
         return total / max(1, n)
 
     # ---- parking resting pens ----------------------------------------------

@@ -39,10 +39,13 @@ class RobotInterface:
 
     def step(self, n: int = 1) -> None:
         """Advance the plant ``n`` control steps of ``dt`` seconds."""
+        self._note_first_step()
+        self._plant.step(n)
+
+    def _note_first_step(self) -> None:
         if self._watching:
             self._first_step_wall = time.perf_counter()
             self._watching = False
-        self._plant.step(n)
 
     def step_through(self, q_from: npt.ArrayLike, q_to: npt.ArrayLike, n: int) -> np.ndarray:
         """Advance ``n`` plant steps with the joint set-point moved linearly from ``q_from`` to
@@ -50,9 +53,7 @@ class RobotInterface:
         :meth:`wrist_wrench` reads it. A control loop's step between its control ticks."""
         qa = as_joint_vector(q_from, self.dof, "q_from")
         qb = as_joint_vector(q_to, self.dof, "q_to")
-        if self._watching:
-            self._first_step_wall = time.perf_counter()
-            self._watching = False
+        self._note_first_step()
         return self._plant.step_through(qa, qb, int(n))
 
     def watch_first_step(self) -> None:

@@ -182,9 +182,9 @@ class TouchEstimate:
         n = n / np.linalg.norm(n)
         a = n if pen_axis is None else np.asarray(pen_axis, dtype=float) / np.linalg.norm(pen_axis)
         self.forget_unless(source, key)
-        mean_t, cov_t, _ = self._solve()
+        cov_t = self._solve()[1]
         spread = float(np.sqrt(n @ cov_t @ n + cfg.hand_sigma ** 2))
-        if abs(reading_m - float(n @ mean_t)) > cfg.gate + 3.0 * spread:
+        if abs(reading_m - self.predict(n)) > cfg.gate + 3.0 * spread:
             self.rejected += 1
             return False
         src = self.sources.setdefault(source, _Source(key))
