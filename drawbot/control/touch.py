@@ -141,8 +141,9 @@ class TouchEstimate:
             along = vec.T @ fits[1][1]
             along[np.abs(along) < cfg.significance * np.sqrt(np.maximum(lam, 0.0))] = 0.0
             mean_t = w[1] * (vec @ along)
-            cov = sum(wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits))
-            self._cache = (mean_t, np.asarray(cov), float(w[0]))
+            mixed = sum((wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits)),
+                        np.zeros((3, 3)))
+            self._cache = (mean_t, mixed, float(w[0]))
         return self._cache
 
     @property
