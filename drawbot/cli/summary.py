@@ -7,6 +7,16 @@ from pathlib import Path
 from typing import Any
 
 
+def touch_text(touch: dict[str, Any] | None) -> str:
+    """metrics.json's ``touch``, in words ('' when nothing was touched)."""
+    if not touch or not touch.get("readings"):
+        return ""
+    def vec(v: list[float]) -> str:
+        return "[" + ", ".join(f"{x:.2f}" for x in v) + "] mm"
+    return (f"{vec(touch['offset_mm'])} from {touch['readings']} contacts "
+            f"(moved after perception: {vec(touch['moved_after_perception_mm'])})")
+
+
 def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -75,12 +85,9 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
         console.print(f"time: planning {timing['planning_s']:.1f} s, executing {timing['executing_s']:.1f} s, "
                       f"run overhead {timing['overhead_s']:.1f} s (set-up, ticks, snapshots, renders), "
                       f"total {timing['total_s']:.1f} s wall")
-    touch = metrics.get("touch")
-    if touch and touch.get("readings"):
-        fmt = ", ".join
-        console.print(f"target offset found by touch: [{fmt(f'{v:.2f}' for v in touch['offset_mm'])}] mm "
-                      f"from {touch['readings']} contacts (moved after perception: "
-                      f"[{fmt(f'{v:.2f}' for v in touch['moved_after_perception_mm'])}] mm)")
+    touch = touch_text(metrics.get("touch"))
+    if touch:
+        console.print(f"target offset found by touch: {touch}")
     if metrics.get("drawing_realtime_factor"):
         console.print(f"plant while drawing: {metrics['drawing_realtime_factor']:.1f}x real time")
     if metrics.get("failure_reason"):

@@ -12,6 +12,7 @@ from collections.abc import Iterable, Sequence
 from html import escape
 from typing import Any
 
+from drawbot.cli.summary import touch_text
 from drawbot.report.plots import PenPlot
 from drawbot.report.rundata import RunFolder, RunImage
 
@@ -63,6 +64,7 @@ def header(run: RunFolder) -> str:
         ("wall time", _num(m.get("wall_time_s"), "{:.1f} s")),
         ("time split", _time_split(m.get("timing"))),
         ("plant while drawing", _num(m.get("drawing_realtime_factor"), "{:.1f}x real time")),
+        ("target offset found by touch", escape(touch_text(m.get("touch")) or "–")),
         ("ticks", escape(str(m.get("ticks", "–")))),
         ("snapshots", escape(str(len((run.timeline or {}).get("snapshots", [])) or m.get("snapshots", "–")))),
         ("folder", escape(str(run.run_dir))),
