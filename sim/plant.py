@@ -16,6 +16,7 @@ slides along its axis and tilts about the grasp point, blended in over 0.2 s.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,9 +45,11 @@ SLIP_SATURATION = 0.98  # fraction of the grip's force cap at which the pen slip
 # releases it again. Contacts of four resting pens with the rack were about 60 % of a plant
 # step; a parked pen costs nothing. Checked every PARK_CHECK_STEPS steps; the margin is
 # PARK_MIN_MARGIN_M plus how far the robot could move before the next check (its fastest
-# point, accelerating at sim.culling.MAX_ACCEL): 15 mm while it draws, 44 mm at 1.5 m/s. A fixed 60 mm
-# kept a rack pen on physics while the forearm passed 28 mm from it, drawing on the helmet.
-PARK_MIN_MARGIN_M = 0.015
+# point, accelerating at sim.culling.MAX_ACCEL): 4 mm while it draws, 31 mm at 1.5 m/s. The robot
+# cannot close that before the next check, so a parked pen is never touched. A fixed 60 mm kept
+# a rack pen on physics while the forearm passed 28 mm from it, drawing on the helmet; a 15 mm
+# floor still did while it passed 5.4 mm above the red pen (a third of the steps, 170 µs each).
+PARK_MIN_MARGIN_M = 0.002
 PARK_MAX_MARGIN_M = 0.1  # the margin at 4.9 m/s, beyond any Panda motion
 PARK_CHECK_STEPS = 4
 #: A parked pen is checked again when the robot's fastest point could have come within the
@@ -59,6 +62,9 @@ PARK_CROWDED_WAIT_STEPS = 24
 PARK_LINK_REACH_M = 0.3
 PARK_REST_CHECKS = 6  # consecutive checks at rest before a pen is parked
 PARK_REST_SPEED = (2e-3, 0.05)  # [m/s], [rad/s]
+#: An exact gap to a parked pen serves, less how far the link (or held pen) has moved since,
+#: for at most this many steps (a closest-points query on a Panda link costs about 33 µs).
+PARK_GAP_MAX_STEPS = 240
 _ZERO7 = np.zeros(7)
 _ZERO7.setflags(write=False)
 _ZERO7_LIST = [0.0] * 7
@@ -142,6 +148,8 @@ class Plant:
         self._parked: dict[str, tuple[int, tuple[list[float], list[float]]]] = {}
         self._rest_checks = {name: 0 for name in self.pens}
         self._park_due: dict[str, int] = {}  # a parked pen's next check (plant step)
+        # parked pen -> {(body, link): (exact gap [m], step, position, quaternion of the link then)}
+        self._park_gaps: dict[str, dict[tuple[int, int], tuple[float, int, tuple, tuple]]] = {}
         self.park_enabled = scene.plant.park_resting_pens
         self._all_links = list(range(p.getNumJoints(self.panda.body, physicsClientId=c)))
         self.culling = (TargetCulling(self) if scene.plant.cull_far_links and self.target.mesh_collision
@@ -150,7 +158,7 @@ class Plant:
             self.culling.update()
         sigma = scene.plant.ft_noise_sigma
         self._wrench_sigma = np.array([sigma] * 3 + [sigma * 0.05] * 3)
-        self._wrench_noise: np.ndarray | None = np.zeros((0, 6)) if sigma > 0 else None
+        self._wrench_noise: list[list[float]] | None = [] if sigma > 0 else None
         self._noise_next = 0
         self.command_arm(self._q_cmd)
         self.step(int(SETTLE_S * self.rate_hz))
@@ -233,14 +241,14 @@ class Plant:
         """``n`` steps with the arm's set-point interpolated from ``qa`` to ``qb``; the mean
         wrist wrench over them (see :meth:`sim.robot.RobotInterface.step_through`)."""
         a, d = qa.tolist(), ((qb - qa) / max(1, n)).tolist()
-        total = np.zeros(6)
+        total = [0.0] * 6
         for j in range(1, n + 1):
             q = [x + j * dx for x, dx in zip(a, d)]
             self._send_arm(q, _ZERO7_LIST)
             self.step(1)
-            total += self.wrist_wrench()
+            total = [t + w for t, w in zip(total, self._wrench_list())]
         self._q_cmd, self._qd_cmd = np.array(qb, dtype=float), _ZERO7
-        return total / max(1, n)
+        return np.array(total) / max(1, n)
 
     # ---- parking resting pens ----------------------------------------------
     def park_margin(self) -> float:
@@ -250,16 +258,53 @@ class Plant:
 
     def _park_margin_and_speed(self) -> tuple[float, float]:
         """(the parking margin [m], the bound on the speed of any robot point [m/s]) now."""
+        margin, speed, _ = self._park_margin_speed_states()
+        return margin, speed
+
+    def _park_margin_speed_states(self) -> tuple[float, float, list]:
+        """The parking margin, the speed bound and the arm's link states they came from."""
         states = p.getLinkStates(self.panda.body, self._all_links, computeLinkVelocity=True,
                                  physicsClientId=self.client)
         speed = max(point_speed(s, PARK_LINK_REACH_M) for s in states)
-        return min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + travel(speed, PARK_CHECK_STEPS * self.dt)), speed
+        margin = min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + travel(speed, PARK_CHECK_STEPS * self.dt))
+        return margin, speed, states
+
+    def _parked_gap(self, pen: str, body: int, near: set[tuple[int, int]], states: list,
+                    margin: float) -> float:
+        """A lower bound [m] on the distance from the robot and the held pen to a parked pen.
+
+        Each (body, link) near it keeps the exact gap of its last closest-points query, less how
+        far any point of it has moved since (its centre of mass plus its turn times
+        PARK_LINK_REACH_M); a new query only when that bound is within the margin, or is old."""
+        c = self.client
+        known = self._park_gaps.setdefault(pen, {})
+        gap = PARK_MAX_MARGIN_M
+        for b, link in near:
+            if b != self.panda.body:
+                pos, quat = p.getBasePositionAndOrientation(b, physicsClientId=c)
+            elif link >= 0:
+                pos, quat = states[link][0], states[link][1]
+            else:
+                pos, quat = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)  # the fixed base
+            rec = known.get((b, link))
+            bound = -1.0
+            if rec is not None and self.steps - rec[1] <= PARK_GAP_MAX_STEPS:
+                g0, _, p0, q0 = rec
+                dx, dy, dz = pos[0] - p0[0], pos[1] - p0[1], pos[2] - p0[2]
+                dot = min(1.0, abs(quat[0] * q0[0] + quat[1] * q0[1] + quat[2] * q0[2] + quat[3] * q0[3]))
+                bound = g0 - math.sqrt(dx * dx + dy * dy + dz * dz) - 2.0 * math.acos(dot) * PARK_LINK_REACH_M
+            if bound <= margin:
+                bound = min((cp[8] for cp in p.getClosestPoints(b, body, PARK_MAX_MARGIN_M, linkIndexA=link,
+                                                                physicsClientId=c)), default=PARK_MAX_MARGIN_M)
+                known[(b, link)] = (bound, self.steps, tuple(pos), tuple(quat))
+            gap = min(gap, bound)
+        return gap
 
     def _update_parking(self) -> None:
         c = self.client
         held = self._hold.pen if self._hold is not None else None
         margin: float | None = None  # worked out only when a parked pen is due, or something is near
-        speed = 0.0
+        speed, states = 0.0, []
         intruders = {self.panda.body}
         if held is not None:
             intruders.add(self.pens[held])
@@ -277,11 +322,10 @@ class Plant:
             # Bounding boxes first (one broad-phase query), then the exact distance for the
             # links they flag: an elbow's box is large, the elbow itself may be far.
             if (near or parked is not None) and margin is None:
-                margin, speed = self._park_margin_and_speed()
+                margin, speed, states = self._park_margin_speed_states()
             if parked is not None:  # how near the robot is: a parked pen is checked when it could be crowded
-                gap = min((cp[8] for b, link in near for cp in p.getClosestPoints(
-                    b, body, PARK_MAX_MARGIN_M, linkIndexA=link, physicsClientId=c)), default=PARK_MAX_MARGIN_M)
                 assert margin is not None
+                gap = self._parked_gap(name, body, near, states, margin)
                 crowded = not self.park_enabled or gap <= margin
                 if crowded:
                     self._unpark(name)
@@ -319,6 +363,7 @@ class Plant:
             p.setCollisionFilterPair(body, other, -1, link, 0, physicsClientId=c)
         self._parked[pen] = (cid, zone)
         self._park_due[pen] = 0
+        self._park_gaps[pen] = {}
 
     def _unpark(self, pen: str) -> None:
         c, body = self.client, self.pens[pen]
@@ -501,15 +546,19 @@ class Plant:
 
     def wrist_wrench(self) -> np.ndarray:
         """Reaction wrench (Fx, Fy, Fz, Mx, My, Mz) at the hand joint [N, N·m], noisy."""
-        s = p.getJointState(self.panda.body, HAND_JOINT, physicsClientId=self.client)
-        w = np.array(s[2], dtype=float)
-        if self._wrench_noise is not None:
-            if self._noise_next >= len(self._wrench_noise):  # drawn in blocks: one rng call per 1024
-                self._wrench_noise = self.rng.normal(0.0, 1.0, (1024, 6)) * self._wrench_sigma
-                self._noise_next = 0
-            w += self._wrench_noise[self._noise_next]
-            self._noise_next += 1
-        return w
+        return np.array(self._wrench_list())
+
+    def _wrench_list(self) -> list[float]:
+        """:meth:`wrist_wrench` as six floats (the drawing loop reads it every plant step)."""
+        w = p.getJointState(self.panda.body, HAND_JOINT, physicsClientId=self.client)[2]
+        if self._wrench_noise is None:
+            return list(w)
+        if self._noise_next >= len(self._wrench_noise):  # drawn in blocks: one rng call per 1024
+            self._wrench_noise = (self.rng.normal(0.0, 1.0, (1024, 6)) * self._wrench_sigma).tolist()
+            self._noise_next = 0
+        e = self._wrench_noise[self._noise_next]
+        self._noise_next += 1
+        return [a + b for a, b in zip(w, e)]
 
     # ---- ground truth (evaluator only) --------------------------------------
     def true_pen_pose(self, pen: str) -> Pose:

@@ -14,8 +14,6 @@ add_skilltest_path()
 from skilltest import make_session  # noqa: E402
 
 from drawbot.geometry import Pose  # noqa: E402
-from sim.panda import GRIPPER_LINKS  # noqa: E402
-from sim.plant import PARK_MIN_MARGIN_M  # noqa: E402
 from sim.session import Session  # noqa: E402
 
 
@@ -29,6 +27,13 @@ def session() -> Iterator[Session]:
 def _rack_contacts(s: Session, pen: str) -> int:
     pl = s.plant
     return len(p.getContactPoints(bodyA=pl.pens[pen], bodyB=pl.rack.body_id, physicsClientId=pl.client))
+
+
+def _gap(s: Session, pen: str) -> float:
+    """The exact distance [m] from the robot to a pen (0.1 when farther)."""
+    pl = s.plant
+    return min((cp[8] for cp in p.getClosestPoints(pl.panda.body, pl.pens[pen], 0.1, physicsClientId=pl.client)),
+               default=0.1)
 
 
 def test_resting_pens_are_parked_in_place_and_touch_nothing(session: Session) -> None:
@@ -68,17 +73,45 @@ def test_the_hand_coming_near_releases_the_pen_before_it_can_touch_it(session: S
         T = Pose(top + [0.0, 0.0, height], [1.0, 0.0, 0.0, 0.0])
         q = belief.ik(T, q)
         robot.command_joints(q)
-        robot.step(24)
+        for _ in range(24):
+            robot.step(1)
+            if "red" not in pl.parked_pens():
+                break
+            # parked: nothing of the robot ever reaches the pen
+            assert _gap(session, "red") > 0.0
         if released_at is None and "red" not in pl.parked_pens():
             released_at = height
-            lowest = min(p.getAABB(pl.panda.body, link, physicsClientId=pl.client)[0][2]
-                         for link in GRIPPER_LINKS)
-            gap = lowest - p.getAABB(pl.pens["red"], -1, physicsClientId=pl.client)[1][2]
-            # released while the hand is still most of the (slow-motion) margin above the pen (the
-            # overlap test uses bounding boxes, so it may release earlier, never later)
-            assert gap > 0.5 * PARK_MIN_MARGIN_M
+            # released before the hand could touch it: the exact gap is still open
+            assert _gap(session, "red") > 0.0
             assert not p.getContactPoints(pl.panda.body, pl.pens["red"], physicsClientId=pl.client)
             break
     assert released_at is not None
     assert "red" not in pl.parked_pens()
+    robot.step(1)
     assert _rack_contacts(session, "red") > 0  # back on physics: it rests on the rack again
+
+
+def test_a_hand_holding_still_just_above_a_parked_pen_leaves_it_parked(session: Session) -> None:
+    # While drawing on the helmet the forearm passes 5.4 mm above the red pen for seconds; the
+    # margin is how far the robot can get before the next check, so it stays parked.
+    pl, robot, belief = session.plant, session.robot, session.belief
+    robot.step(240)
+    top = pl.true_pen_pose("red").apply([0.0, 0.0, pl.pen_specs["red"].length])
+    robot.gripper_close()
+    robot.step(120)
+    q = robot.joint_positions()
+    for height in np.linspace(0.25, 0.03, 23):  # down to 30 mm above the top, then creep
+        q = belief.ik(Pose(top + [0.0, 0.0, height], [1.0, 0.0, 0.0, 0.0]), q)
+        robot.command_joints(q)
+        robot.step(24)
+    height = 0.03
+    while _gap(session, "red") > 0.008:
+        height -= 0.001
+        q = belief.ik(Pose(top + [0.0, 0.0, height], [1.0, 0.0, 0.0, 0.0]), q)
+        robot.command_joints(q)
+        robot.step(48)
+    assert "red" in pl.parked_pens()
+    gap = _gap(session, "red")
+    robot.step(480)
+    assert "red" in pl.parked_pens()
+    assert abs(_gap(session, "red") - gap) < 5e-4
