@@ -103,7 +103,7 @@ class SnapshotRecorder:
         self.tree_name = tree_name or root.name
         self.snapshots: list[dict[str, Any]] = []
         self.unattached_blackboard: list[dict[str, Any]] = []
-        self._previous: dict[str, tuple[str, str]] | None = None
+        self._previous: list[tuple[Any, py_trees.common.Status, str]] | None = None
         self._started = time.perf_counter()
         self._started_iso = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
         self._closed = False
@@ -120,11 +120,13 @@ class SnapshotRecorder:
     def record(self, tick: int) -> bool:
         """Record the state after ``tick``; returns True when a snapshot was taken."""
         self.unattached_blackboard.extend(self._drain_blackboard(tick))
-        nodes = [self._node_state(b) for b in preorder(self.root)]
-        state = {n["id"]: (n["status"], n["feedback"]) for n in nodes}
+        behaviours = preorder(self.root)
+        # Compared as plain tuples; the node rows (paths and all) are built only for a snapshot.
+        state = [(b.id, b.status, b.feedback_message) for b in behaviours]
         if state == self._previous:
             return False
         self._previous = state
+        nodes = [self._node_state(b) for b in behaviours]
         index = len(self.snapshots)
         sim_time = float(self.sim_time())
         wall_time = time.perf_counter() - self._started
