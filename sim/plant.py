@@ -261,7 +261,7 @@ class Plant:
         margin, speed, _ = self._park_margin_speed_states()
         return margin, speed
 
-    def _park_margin_speed_states(self) -> tuple[float, float, list]:
+    def _park_margin_speed_states(self) -> tuple[float, float, list[tuple]]:
         """The parking margin, the speed bound and the arm's link states they came from."""
         states = p.getLinkStates(self.panda.body, self._all_links, computeLinkVelocity=True,
                                  physicsClientId=self.client)
@@ -269,7 +269,7 @@ class Plant:
         margin = min(PARK_MAX_MARGIN_M, PARK_MIN_MARGIN_M + travel(speed, PARK_CHECK_STEPS * self.dt))
         return margin, speed, states
 
-    def _parked_gap(self, pen: str, body: int, near: set[tuple[int, int]], states: list,
+    def _parked_gap(self, pen: str, body: int, near: set[tuple[int, int]], states: list[tuple],
                     margin: float) -> float:
         """A lower bound [m] on the distance from the robot and the held pen to a parked pen.
 
@@ -304,7 +304,8 @@ class Plant:
         c = self.client
         held = self._hold.pen if self._hold is not None else None
         margin: float | None = None  # worked out only when a parked pen is due, or something is near
-        speed, states = 0.0, []
+        speed = 0.0
+        states: list[tuple] = []  # the arm's link states, read with the margin
         intruders = {self.panda.body}
         if held is not None:
             intruders.add(self.pens[held])
