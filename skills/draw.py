@@ -98,6 +98,12 @@ class DrawParams:
     probe_points: int = 2
     probe_min_angle: float = quantity("angle", np.radians(8.0))
     probe_dwell: float = quantity("time", 0.25)
+    # At a stop (a stroke's end, an edge) the arm's set-point is there before the tip is: it lags
+    # about 1 mm at 20 mm/s. The pen stays down, in force control, until the tip is within
+    # end_tolerance of the stop across the surface (at most end_catch_up), then lifts; lifting at
+    # once left the last millimetre of every stroke without ink.
+    end_tolerance: float = quantity("length", 0.0001)
+    end_catch_up: float = quantity("time", 0.3)
 
 
 def _progress(bb: Any, pen: str) -> dict[str, Any]:
@@ -469,6 +475,7 @@ class DrawWithImpedance(Skill):
         swings = track.swings(prm.edge_turn, prm.edge_span) if prm.lift_at_edges else []
         swing_end = 0.0
         settle: list[np.ndarray] = []  # wrist readings while settling after a swing
+        after, caught = "lift", 0.0  # the phase after catching up at a stop, and the time spent so far
         wrench = robot.wrist_wrench()
         q_prev = q_cmd
         while True:
@@ -533,17 +540,25 @@ class DrawWithImpedance(Skill):
                 s_next = track.advance(s, prm.speed * dt, prm.max_turn_rate * dt, here=T_nom)
                 edge = next((w for w in swings if s < w[1] and s_next >= w[0]), None)
                 if edge is not None:  # a sharp edge ahead: stop at it, lift, swing round in the air
-                    s, swing_end, phase = max(s, edge[0]), edge[1], "hop"
-                    self._log_contact(si, t_contact, contact_from, k)
+                    s, swing_end = max(s, edge[0]), edge[1]
+                    phase, after, caught = "catch_up", "hop", 0.0
                     self.feedback_message = f"stroke {si}: over the edge at point {k}"
                 elif s_next >= track.arc[-1]:
-                    s, phase = s_next, "lift"
-                    self._log_contact(si, t_contact, contact_from, k)
+                    s, phase, after, caught = track.arc[-1], "catch_up", "lift", 0.0
                 else:
                     s = s_next
                     if check:
                         low_since = self._check(si, k, f, low_since, T_nom, q_cmd, T_meas,
                                                 progress, t_contact, contact_from)
+            elif phase == "catch_up":  # at the stop, pen down, until the tip has caught up with it
+                if prm.impedance:
+                    adm.update(f, dt)
+                caught += dt
+                lag = T_nom.position + shift - (T_meas @ T_tcp_pen).position
+                lag = lag - n * float(n @ lag)
+                if float(lag @ lag) <= prm.end_tolerance ** 2 or caught >= prm.end_catch_up:
+                    phase = after
+                    self._log_contact(si, t_contact, contact_from, k)
             elif phase == "hop":
                 adm.depth = max(-prm.edge_clearance, adm.depth - prm.lift_speed * dt)
                 if adm.depth <= -prm.edge_clearance:

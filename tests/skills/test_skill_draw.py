@@ -220,3 +220,29 @@ def test_sharp_turns_are_found_and_gentle_curves_are_not() -> None:
                                           degrees=True).as_matrix()
     roll[:, 0, 3] = np.concatenate([np.arange(10) * 1e-3, 9e-3 + 0.5e-3 + np.arange(10) * 1e-3])
     assert _PoseTrack(roll).swings(np.radians(25.0), 0.002) == []
+
+
+def test_the_pen_stays_down_at_a_stroke_end_until_the_tip_has_reached_it() -> None:
+    """An open stroke (the letter I, 20 mm) at 40 mm/s: the arm's set-point reaches the end
+    before the tip does (the ink stopped 0.95 mm short when the pen lifted at once); the pen is
+    lifted only once the tip has caught up, and the ink reaches within 0.55 mm of the last
+    point (the in-hand and contact offsets seen along the whole stroke)."""
+    with _session() as session:
+        ctx = context(session)
+        draw = DrawWithImpedance("draw", DrawParams(pen="black", speed=0.04))
+        tree = py_trees.composites.Sequence("job", memory=True, children=[
+            MapStrokes("map", MapStrokesParams(artwork="text", text="I", size=0.02, height=0.05, pens=("black",))),
+            Pick("pick", PickParams(pen="black")), draw])
+        history = tick_tree(tree, ctx)
+        assert history[-1]["job"] == Status.SUCCESS and history[-1]["draw"] == Status.SUCCESS
+        plan = blackboard(keys.DRAWING)["black"]  # type: ignore[index]
+        ink = session.plant.ink.traces["black"].array()
+        for stroke in plan.points_surface():
+            assert float(np.linalg.norm(stroke[-1] - stroke[0])) > 0.015  # open: the end is not the start
+            end_gap = float(np.min(np.linalg.norm(ink - stroke[-1], axis=1)))
+            assert end_gap < 0.7e-3, end_gap
+        rows = ctx.samples["draw"]
+        caught = [r for r in rows if r["phase"] == "catch_up"]
+        assert caught and min(r["force_n"] for r in caught) > 0.6 * 3.0  # held down, in force control
+        coverage, dev, in_band = _layer_quality(session, ctx, "black")
+        assert coverage >= 0.99 and dev <= 0.5 and in_band >= 0.95, (coverage, dev, in_band)
