@@ -159,7 +159,8 @@ def _plot(experiment: str, rows: dict[str, dict[str, Any]], out: Path) -> Path |
         ax.set_ylabel("tip deviation [mm]")
         ax2.set_xlabel("stroke point")
         ax2.set_ylabel("pen turn since the stroke start [deg]")
-        ax.set_title(EXPERIMENTS[experiment])
+        fig.suptitle(EXPERIMENTS[experiment])  # one title over both panels: it is wider than either
+        ax.set_title("tip deviation")
         ax2.set_title("hand rotation")
         ax2.legend(fontsize=8)
     ax.legend(fontsize=8)
