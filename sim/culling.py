@@ -171,8 +171,7 @@ class TargetCulling:
             speed = point_speed(state, self._reach_com[link]) if link >= 0 else 0.0
             gap = self._gap.get(link)
             if gap is not None and step < self._expires[link]:  # the last exact gap, less the motion since
-                dot = abs(sum(u * v for u, v in zip(self._ref_quat[link], quat)))
-                turn = 2.0 * math.acos(min(1.0, dot))
+                turn = turn_angle(self._ref_quat[link], quat)
                 gap -= max(math.dist(w, w0) + turn * rad
                            for w, w0, rad in zip(world, self._ref_world[link], self._radii_of[i]))
             else:
@@ -223,6 +222,13 @@ class TargetCulling:
     def culled(self) -> list[int]:
         """The links whose pair with the target is off now."""
         return [link for link, on in self.enabled.items() if not on]
+
+
+def turn_angle(q0: tuple[float, ...], q1: tuple[float, ...]) -> float:
+    """The angle [rad] of the rotation from unit quaternion ``q0`` to ``q1`` (x, y, z, w), in
+    plain floats: a point r from the rotation's centre moves at most this times r."""
+    dot = abs(q0[0] * q1[0] + q0[1] * q1[1] + q0[2] * q1[2] + q0[3] * q1[3])
+    return 2.0 * math.acos(min(1.0, dot))
 
 
 def point_speed(link_state: tuple, reach_m: float) -> float:

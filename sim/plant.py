@@ -28,7 +28,7 @@ from drawbot.config.scene import FaultsConfig, SceneConfig
 from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
-from sim.culling import TargetCulling, point_speed, time_to_travel, travel
+from sim.culling import TargetCulling, point_speed, time_to_travel, travel, turn_angle
 from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
                        HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
 from sim.world import World
@@ -254,12 +254,7 @@ class Plant:
     def park_margin(self) -> float:
         """The parking margin now [m]: PARK_MIN_MARGIN_M plus how far the robot's fastest point
         can get before the next check."""
-        return self._park_margin_and_speed()[0]
-
-    def _park_margin_and_speed(self) -> tuple[float, float]:
-        """(the parking margin [m], the bound on the speed of any robot point [m/s]) now."""
-        margin, speed, _ = self._park_margin_speed_states()
-        return margin, speed
+        return self._park_margin_speed_states()[0]
 
     def _park_margin_speed_states(self) -> tuple[float, float, list[tuple]]:
         """The parking margin, the speed bound and the arm's link states they came from."""
@@ -290,9 +285,7 @@ class Plant:
             bound = -1.0
             if rec is not None and self.steps - rec[1] <= PARK_GAP_MAX_STEPS:
                 g0, _, p0, q0 = rec
-                dx, dy, dz = pos[0] - p0[0], pos[1] - p0[1], pos[2] - p0[2]
-                dot = min(1.0, abs(quat[0] * q0[0] + quat[1] * q0[1] + quat[2] * q0[2] + quat[3] * q0[3]))
-                bound = g0 - math.sqrt(dx * dx + dy * dy + dz * dz) - 2.0 * math.acos(dot) * PARK_LINK_REACH_M
+                bound = g0 - math.dist(pos, p0) - turn_angle(q0, quat) * PARK_LINK_REACH_M
             if bound <= margin:
                 bound = min((cp[8] for cp in p.getClosestPoints(b, body, PARK_MAX_MARGIN_M, linkIndexA=link,
                                                                 physicsClientId=c)), default=PARK_MAX_MARGIN_M)
