@@ -208,6 +208,11 @@ def _flat_points(stroke: StrokePlan, nrm: np.ndarray) -> tuple[list[int], list[f
     return idx.tolist(), margin.tolist()
 
 
+def _across(v: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``v`` less its part along the unit normal ``n``: its part across the surface."""
+    return v - n * float(n @ v)
+
+
 def _lift_along_axis(ctx: Any, pen: str, distance: float) -> SkillRun:
     """The held pen straight up along its own axis by ``distance`` [m]."""
     q0 = ctx.robot.joint_positions()
@@ -308,9 +313,9 @@ class DrawWithImpedance(Skill):
             return []
         normals = np.vstack(axes)
         out: list[tuple[int, int]] = []
-        for _ in range(self.params.probe_points):
+        for _ in range(prm.probe_points):
             angle = np.arccos(np.clip(np.max(np.stack([normals @ n for n in chosen]), axis=0), -1.0, 1.0))
-            if float(angle.max()) < self.params.probe_min_angle:
+            if float(angle.max()) < prm.probe_min_angle:
                 break
             # Of the points within 2 degrees of the widest angle, the one furthest from an edge.
             near_best = np.flatnonzero(angle >= angle.max() - math.radians(2.0))
@@ -498,8 +503,7 @@ class DrawWithImpedance(Skill):
                     # moves the drawing across the surface, lift, shift in the air, land again.
                     if read(T_meas, T_nom):
                         goal, s_read = touch.offset, s
-                    lateral = goal - shift
-                    lateral = lateral - n * float(lateral @ n)
+                    lateral = _across(goal - shift, n)
                     relocated = True
                     if float(np.linalg.norm(lateral)) > prm.relocate_above:
                         phase = "relocate"
@@ -554,8 +558,7 @@ class DrawWithImpedance(Skill):
                 if prm.impedance:
                     adm.update(f, dt)
                 caught += dt
-                lag = T_nom.position + shift - (T_meas @ T_tcp_pen).position
-                lag = lag - n * float(n @ lag)
+                lag = _across(T_nom.position + shift - self._tip(T_meas), n)
                 if float(lag @ lag) <= prm.end_tolerance ** 2 or caught >= prm.end_catch_up:
                     phase = after
                     self._log_contact(si, t_contact, contact_from, k)
@@ -655,12 +658,12 @@ class DrawWithImpedance(Skill):
     def _deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_meas: Pose) -> float:
         """Tangential deviation [m] of the pen tip (the TCP that draws), measured through the
         encoders (``T_meas``) and the in-hand pose the belief holds, from the commanded one."""
-        tip = self._tip_in_tcp
-        T_cmd = self._fk_of(q_cmd)
-        e = T_meas.position + T_meas.R @ tip - T_cmd.position - T_cmd.R @ tip
-        n = T_nom.R[:, 2]
-        e = e - n * float(e @ n)
+        e = _across(self._tip(T_meas) - self._tip(self._fk_of(q_cmd)), T_nom.R[:, 2])
         return math.sqrt(float(e @ e))
+
+    def _tip(self, T_world_tcp: Pose) -> np.ndarray:
+        """Where the pen tip is with the TCP at ``T_world_tcp`` (the in-hand pose the belief holds)."""
+        return T_world_tcp.position + T_world_tcp.R @ self._tip_in_tcp
 
     def _fk_of(self, q: np.ndarray) -> Pose:
         """The belief's FK of a joint command, kept for the last command seen: the residual
