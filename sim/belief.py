@@ -8,7 +8,6 @@ checks run here. Planners get it as callables (``is_valid(q)``, ``ik(pose)``).
 
 from __future__ import annotations
 
-import math
 
 import functools
 import logging
@@ -22,6 +21,7 @@ import pybullet as p
 from drawbot.config.scene import SceneConfig
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.geometry.rotation import rotvec_between
 from drawbot.pen_model import TriangleMesh
 from sim import bodies
 from sim.panda import ARM_JOINTS, GRIPPER_LINKS, HAND_LINK, HOME_Q, TCP_LINK, Panda
@@ -186,7 +186,7 @@ class Belief:
         fingers = self.panda.finger_positions().tolist()
         for _ in range(iterations):
             pos, quat = self._tcp_at(q)
-            e_p, e_r = target_p - pos, _rotvec_between(quat, target_q)
+            e_p, e_r = target_p - pos, rotvec_between(quat, target_q)
             if float(e_p @ e_p) < tol_m * tol_m and float(e_r @ e_r) < tol_rad * tol_rad:
                 return q
             q = self._dls_step(q, e_p, e_r, fingers, damping, max_step_rad)
@@ -211,7 +211,7 @@ class Belief:
                 pos, quat = seed_tcp.position, seed_tcp.quaternion
             else:
                 pos, quat = self._tcp_at(q)
-            e_p, e_r = target_p - pos, _rotvec_between(quat, target_q)
+            e_p, e_r = target_p - pos, rotvec_between(quat, target_q)
             if float(e_p @ e_p) < tol_m * tol_m and float(e_r @ e_r) < tol_rad * tol_rad:
                 return q, (seed_tcp if i == 0 and seed_tcp is not None else Pose(pos, quat))
             q = self._dls_step(q, e_p, e_r, fingers, damping, max_step_rad, reuse_rad=TRACK_JACOBIAN_REUSE_RAD)
@@ -444,21 +444,3 @@ def _visual_mesh(path: str, scale: tuple[float, float, float]) -> TriangleMesh:
 _IK_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.3, 0.3, 0.3])  # position vs rotation error [m vs rad]
 TRACK_JACOBIAN_REUSE_RAD = 0.01  # ik_track_pose reuses a pseudo-inverse this close (each joint)
 _DAMPING_EYE = np.eye(6)
-
-
-def _rotvec_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
-    """Rotation vector (world frame) of q_to * q_from^-1, quaternions xyzw (no scipy: this
-    runs in every control step)."""
-    ax, ay, az, aw = q_to.tolist()
-    bx, by, bz, bw = (-q_from).tolist()[:3] + [float(q_from[3])]
-    x = aw * bx + ax * bw + ay * bz - az * by
-    y = aw * by - ax * bz + ay * bw + az * bx
-    z = aw * bz + ax * by - ay * bx + az * bw
-    w = aw * bw - ax * bx - ay * by - az * bz
-    if w < 0.0:
-        x, y, z, w = -x, -y, -z, -w
-    s = math.sqrt(x * x + y * y + z * z)
-    if s < 1e-12:
-        return np.array([2.0 * x, 2.0 * y, 2.0 * z])
-    angle = 2.0 * math.atan2(s, w)
-    return np.array([x, y, z]) * (angle / s)

@@ -29,6 +29,7 @@ from drawbot.control.touch import TouchConfig, TouchEstimate, rate_limited
 from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.geometry.rotation import slerp
 from skills import keys
 from skills.base import Skill, SkillRun, read_table, set_entry
 from skills.execution import follow, hold
@@ -182,7 +183,7 @@ class _PoseTrack:
         span = a1 - a0
         u = 0.0 if span <= 0 else min(1.0, max(0.0, (s - a0) / span))
         pos = self._tips[k] + u * self._steps[k]
-        return Pose(pos, _slerp(self.quat[k], self.quat[k + 1], u))
+        return Pose(pos, slerp(self.quat[k], self.quat[k + 1], u))
 
 
 def _axes(T_pens: np.ndarray) -> np.ndarray:
@@ -220,16 +221,6 @@ def _lift_along_axis(ctx: Any, pen: str, distance: float) -> SkillRun:
     axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]
     T_up = Pose(T_tcp.position + distance * axis, T_tcp.quaternion)
     yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(pen,)).trajectory, "lift off")
-
-
-def _slerp(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
-    """Spherical interpolation between unit quaternions in one hemisphere."""
-    d = min(1.0, float(a @ b))
-    theta = math.acos(d)
-    if theta < 1e-6:
-        return (1 - u) * a + u * b
-    sin = math.sin(theta)
-    return (math.sin((1 - u) * theta) / sin) * a + (math.sin(u * theta) / sin) * b
 
 
 @register_skill("DrawWithImpedance", params=DrawParams)

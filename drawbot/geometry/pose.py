@@ -13,6 +13,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from drawbot.geometry.rotation import matrix_to_quat, quat_mul, quat_to_matrix
+
 
 def _vec(value: npt.ArrayLike, n: int, what: str) -> np.ndarray:
     arr = np.array(value, dtype=float)  # a copy: the pose's arrays are made read-only
@@ -68,7 +70,7 @@ class Pose:
         M = np.asarray(T, dtype=float)
         if M.shape != (4, 4):
             raise ValueError(f"T must have shape (4, 4), got {M.shape}")
-        return Pose(M[:3, 3], _matrix_to_quat(M[:3, :3]))
+        return Pose(M[:3, 3], matrix_to_quat(M[:3, :3]))
 
     @staticmethod
     def from_rotation(position: npt.ArrayLike, rotation: Rotation) -> Pose:
@@ -83,7 +85,7 @@ class Pose:
         """(3, 3) rotation matrix (computed once per pose, read-only)."""
         R = self.__dict__.get("_R")
         if R is None:
-            R = _quat_to_matrix(self.quaternion)
+            R = quat_to_matrix(self.quaternion)
             R.setflags(write=False)
             object.__setattr__(self, "_R", R)
         return R
@@ -102,7 +104,7 @@ class Pose:
 
     def __matmul__(self, other: Pose) -> Pose:
         """Composition: ``T_a_b @ T_b_c -> T_a_c``."""
-        return Pose(self.position + self.R @ other.position, _quat_mul(self.quaternion, other.quaternion))
+        return Pose(self.position + self.R @ other.position, quat_mul(self.quaternion, other.quaternion))
 
     def apply(self, points: npt.ArrayLike) -> np.ndarray:
         """Map points (3,) or (N, 3) from the child frame to the parent frame."""
@@ -114,7 +116,7 @@ class Pose:
     def angle_to(self, other: Pose) -> float:
         """Rotation angle [rad] between the two orientations."""
         x, y, z, w = self.quaternion.tolist()
-        rx, ry, rz, rw = _quat_mul(np.array([-x, -y, -z, w]), other.quaternion).tolist()
+        rx, ry, rz, rw = quat_mul(np.array([-x, -y, -z, w]), other.quaternion).tolist()
         return 2.0 * math.atan2(math.sqrt(rx * rx + ry * ry + rz * rz), abs(rw))
 
     def distance_to(self, other: Pose) -> float:
@@ -129,43 +131,3 @@ class Pose:
         p = np.array2string(self.position, precision=4)
         q = np.array2string(self.quaternion, precision=4)
         return f"Pose(position={p}, quaternion={q})"
-
-
-# Quaternion helpers (x, y, z, w), plain numpy: scipy's Rotation costs tens of microseconds
-# per call, and single poses are composed in every control step.
-
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q.tolist()
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` (rotate by b, then by a)."""
-    ax, ay, az, aw = a.tolist()
-    bx, by, bz, bw = b.tolist()
-    return np.array([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz])
-
-
-def _matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """Quaternion of a rotation matrix (Shepperd's method); the nearest rotation for a
-    slightly non-orthogonal one is left to the normalisation in ``Pose``."""
-    m = np.asarray(R, dtype=float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0.0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    return np.array(q)

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from drawbot.geometry.rotation import log_so3
+
 
 @dataclass(frozen=True, eq=False)
 class SerialChain:
@@ -110,26 +112,7 @@ def pose_errors(T: np.ndarray, T_goal: np.ndarray) -> np.ndarray:
     """(B, 6) error twists from ``T`` to ``T_goal`` (both (B, 4, 4)): position [m], rotation vector [rad]."""
     e_p = T_goal[:, :3, 3] - T[:, :3, 3]
     R_err = T_goal[:, :3, :3] @ np.transpose(T[:, :3, :3], (0, 2, 1))
-    return np.concatenate([e_p, _log_so3(R_err)], axis=1)
-
-
-def _log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vectors (B, 3) of rotation matrices (B, 3, 3)."""
-    v = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
-    cos = np.clip((R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0) / 2.0, -1.0, 1.0)
-    if np.all(cos > 0.9999):  # small angles: sin(angle) ~ angle to 2e-5 relative
-        return 0.5 * v
-    angle = np.arccos(cos)
-    s = np.sin(angle)
-    small = s < 1e-6
-    scale = np.where(small, 0.5, angle / (2.0 * np.where(small, 1.0, s)))
-    out = v * scale[:, None]
-    near_pi = small & (cos < 0)
-    for b in np.flatnonzero(near_pi):  # angle ~ pi: the axis from the diagonal
-        M = (R[b] + np.eye(3)) / 2.0
-        k = int(np.argmax(np.diag(M)))
-        out[b] = M[:, k] / np.sqrt(max(M[k, k], 1e-12)) * angle[b]
-    return out
+    return np.concatenate([e_p, log_so3(R_err)], axis=1)
 
 
 @dataclass(frozen=True)
