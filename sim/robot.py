@@ -28,6 +28,7 @@ class RobotInterface:
         self.rate_hz = plant.rate_hz
         self.dt = plant.dt
         self._encoder_sigma = plant.scene.plant.encoder_noise_sigma
+        self._ft_sigma = float(plant.scene.plant.ft_noise_sigma)
         self._rng = np.random.default_rng([plant.seed, 2])
         self._first_step_wall: float | None = None
         self._watching = False
@@ -105,3 +106,9 @@ class RobotInterface:
     def wrist_wrench(self) -> np.ndarray:
         """Wrist force/torque (6,) [N, N·m] in the hand-joint frame."""
         return self._plant.wrist_wrench()
+
+    @property
+    def wrench_noise_sigma_n(self) -> float:
+        """The wrist sensor's force noise, one sigma per reading [N]: its datasheet figure,
+        what a force filter is tuned with."""
+        return self._ft_sigma

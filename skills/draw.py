@@ -421,7 +421,7 @@ class DrawWithImpedance(Skill):
         # The filter sees the mean of each control period's F/T readings (sigma / sqrt(n)).
         sub = max(1, prm.control_every)
         filt = ForceFilter(robot.dt * sub, ForceFilterConfig(
-            measurement_sigma=max(ctx.scene.plant.ft_noise_sigma / math.sqrt(sub), 1e-3)))
+            measurement_sigma=max(robot.wrench_noise_sigma_n / math.sqrt(sub), 1e-3)))
         filt.reset(0.0)
         adm = NormalAdmittance(AdmittanceGains(target_n=prm.force, gain=prm.gain), depth=-prm.approach)
         yield from self._control_loop(si, start, track, T_pen_tcp, tare, axis_hand, filt, adm, q_pre, progress,
