@@ -11,7 +11,7 @@ force at a positive distance, so the physics is the same.
 "Certainly" rests on two lower bounds of a link's distance to the target:
 
 - spheres covering the link (the belief's broad-phase cover,
-  :func:`sim.broadphase.link_cover`) against a grid of distances to the target
+  :func:`sim.sphere_model.link_cover`) against a grid of distances to the target
   (:data:`GRID_STEP_M` cells, built once from points no farther than
   :data:`POINT_SPACING_M` from any point of the surface);
 - where the spheres cannot tell (nearer than :data:`EXACT_RANGE_M`), an exact
@@ -32,7 +32,7 @@ six steps).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import pybullet as p
@@ -40,10 +40,21 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from drawbot.geometry import Pose
-from sim.broadphase import LINK_SPHERES, link_cover
+from sim.bodies import Target
+from sim.panda import Panda
+from sim.sphere_model import LINK_SPHERES, link_cover
 
-if TYPE_CHECKING:
-    from sim.plant import Plant
+
+class CulledWorld(Protocol):
+    """What culling reads of the world it runs in (:class:`sim.plant.Plant`): its client, arm,
+    target and the target's true pose, the step count and the step [s]."""
+
+    client: int
+    panda: Panda
+    target: Target
+    T_world_target: Pose
+    steps: int
+    dt: float
 
 #: Plant steps between checks, at least and at most; the grid reaches this far [m] round the
 #: target (farther counts as that far).
@@ -73,7 +84,7 @@ EXACT_MAX_STEPS = 240
 class TargetCulling:
     """Keeps the collision pairs (arm link, target) on only where the link may be near the target."""
 
-    def __init__(self, plant: Plant) -> None:
+    def __init__(self, plant: CulledWorld) -> None:
         c, arm = plant.client, plant.panda.body
         self.plant = plant
         self.links = [link for link in LINK_SPHERES if p.getCollisionShapeData(arm, link, physicsClientId=c)]

@@ -12,15 +12,30 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import pybullet as p
 
+from drawbot.config.scene import PenSpec, SceneConfig
+from drawbot.geometry import Pose
 from sim import bodies
 
-if TYPE_CHECKING:
-    from sim.plant import Plant
+
+class InkWorld(Protocol):
+    """What the recorder reads of the world it runs in (:class:`sim.plant.Plant`): its client,
+    scene, pen bodies and specs, the target and its true pose, the sim time [s] and the pen
+    truly in the hand."""
+
+    client: int
+    scene: SceneConfig
+    pens: dict[str, int]
+    pen_specs: dict[str, PenSpec]
+    target: bodies.Target
+    T_world_target: Pose
+    sim_time: float
+
+    def true_held_pen(self) -> str | None: ...
 
 TIP_ZONE_M = 0.006
 #: PyBullet reports contacts with a mesh target (concave triangle mesh or convex hull) on a
@@ -48,7 +63,7 @@ class InkTrace:
 class InkRecorder:
     """Records ink and tip forces for every pen against the plant's target."""
 
-    def __init__(self, plant: Plant, threshold_n: float) -> None:
+    def __init__(self, plant: InkWorld, threshold_n: float) -> None:
         self.plant = plant
         self.threshold_n = threshold_n
         self.traces = {s.name: InkTrace(s.name, s.colour) for s in plant.scene.pens}

@@ -29,6 +29,7 @@ from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
 from sim.culling import TargetCulling, point_speed, time_to_travel, travel, turn_angle
+from sim.ink import InkRecorder
 from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
                        HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
 from sim.world import World
@@ -141,8 +142,6 @@ class Plant:
         self._grip_candidate_steps = 0
         self.grip_log: list[dict[str, float | str]] = []
         self.slip_log: list[dict[str, float | str | list[str]]] = []
-        from sim.ink import InkRecorder
-
         self.ink = InkRecorder(self, scene.plant.ink_threshold)
         # pen -> (constraint, its bounding box: a parked pen does not move)
         self._parked: dict[str, tuple[int, tuple[list[float], list[float]]]] = {}
