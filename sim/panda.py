@@ -8,6 +8,7 @@ import pybullet as p
 
 from drawbot.geometry import Pose
 from drawbot.motion.limits import as_joint_vector
+from drawbot.planning.kinematics import SerialChain
 
 PANDA_URDF = "franka_panda/panda.urdf"
 ARM_JOINTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6)
@@ -97,3 +98,19 @@ class Panda:
 
     def clip(self, q: npt.ArrayLike) -> np.ndarray:
         return np.clip(np.asarray(q, dtype=float), self.lower, self.upper)
+
+
+def panda_chain(panda: Panda) -> SerialChain:
+    """``panda``'s arm as a SerialChain ending at the TCP (``panda_grasptarget``): its joint
+    frames read from the PyBullet model at q = 0 (the arm is put back where it was)."""
+    c = panda.client
+    q_saved = panda.q()
+    panda.set_q(np.zeros(7))
+    frames = [panda.link_pose(j).matrix() for j in ARM_JOINTS]
+    T_tcp = panda.link_pose(TCP_LINK).matrix()
+    axes = np.array([p.getJointInfo(panda.body, j, physicsClientId=c)[13] for j in ARM_JOINTS], dtype=float)
+    panda.set_q(q_saved)
+    origins = [np.eye(4)] + [np.linalg.inv(frames[i - 1]) @ frames[i] for i in range(1, 7)]
+    return SerialChain(T_world_base=frames[0], origins=np.array(origins), axes=axes,
+                       T_last_tool=np.linalg.inv(frames[-1]) @ T_tcp,
+                       lower=panda.lower.copy(), upper=panda.upper.copy())

@@ -1,13 +1,10 @@
-"""Fast callables on the belief for planners: a numeric kinematic chain and lean collision checks.
+"""The belief's collision checks for grasp reasoning and planning, by checking mode.
 
-:func:`panda_chain` reads the Panda's joint frames from the belief's PyBullet
-model (at q = 0) into a :class:`drawbot.planning.kinematics.SerialChain`, so
-drawbot computes batched FK, Jacobians and IK in numpy. :class:`BeliefChecks`
-answers "is this configuration in collision?" with one reset, one collision
-pass and two contact queries (no name strings unless asked for the reason);
-its ``*_ok_batch`` forms answer the same for many configurations at once, a
-sphere broad phase in numpy (:mod:`sim.broadphase`) clearing most of them and
-the exact check deciding the rest.
+:class:`BeliefChecks` answers "is this configuration in collision?" for one pen, free hand
+or holding it at a given grasp, with one reset, one collision pass and a few contact
+queries (no name strings unless asked for the reason). Its ``*_ok_batch`` forms answer
+the same for many configurations at once, a sphere broad phase in numpy
+(:mod:`sim.sphere_model`) clearing most of them and the exact check deciding the rest.
 """
 
 from __future__ import annotations
@@ -21,30 +18,13 @@ import pybullet as p
 
 from drawbot.geometry import Pose
 from drawbot.planning.broadphase import BroadPhase
-from drawbot.planning.kinematics import SerialChain
-from sim.belief import Belief
+from sim.belief_scene import BeliefScene
 from sim.bodies import pen_inertial_frame
-from sim.broadphase import BroadPhaseCache, pen_spheres
-from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK
+from sim.collision import MIN_BATCH
+from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK, panda_chain
+from sim.sphere_model import BroadPhaseCache, pen_spheres
 
 _JOINTS = list(ARM_JOINTS)
-#: Batches smaller than this go straight to the exact check (numpy costs more than it saves).
-MIN_BATCH = 16
-
-
-def panda_chain(belief: Belief) -> SerialChain:
-    """The belief Panda's arm as a SerialChain ending at the TCP (``panda_grasptarget``)."""
-    panda, c = belief.panda, belief.world.client
-    q_saved = panda.q()
-    panda.set_q(np.zeros(7))
-    frames = [panda.link_pose(j).matrix() for j in ARM_JOINTS]
-    T_tcp = panda.link_pose(TCP_LINK).matrix()
-    axes = np.array([p.getJointInfo(panda.body, j, physicsClientId=c)[13] for j in ARM_JOINTS], dtype=float)
-    panda.set_q(q_saved)
-    origins = [np.eye(4)] + [np.linalg.inv(frames[i - 1]) @ frames[i] for i in range(1, 7)]
-    return SerialChain(T_world_base=frames[0], origins=np.array(origins), axes=axes,
-                       T_last_tool=np.linalg.inv(frames[-1]) @ T_tcp,
-                       lower=panda.lower.copy(), upper=panda.upper.copy())
 
 
 class BeliefChecks:
@@ -59,8 +39,8 @@ class BeliefChecks:
     ``checks`` counts exact checks; ``batched`` the configurations through the batch forms.
     """
 
-    def __init__(self, belief: Belief, pen: str, open_m: float, closed_m: float) -> None:
-        belief._require_pen(pen)
+    def __init__(self, belief: BeliefScene, pen: str, open_m: float, closed_m: float) -> None:
+        belief.require_pen(pen)
         self.belief = belief
         self.pen = pen
         self.pen_body = belief.pens[pen]
@@ -189,7 +169,7 @@ class BeliefChecks:
         Qa = _configs(Q)
         self._set_mode("hold")
         return self._batch(Qa, lambda q: self.holding_ok(q, T_tcp_pen, touch_m=touch_m),
-                           lambda: self._broad_phase(T_tcp_pen), stop_at_collision)
+                           lambda: self._broad_phase(T_tcp_pen, touch_m), stop_at_collision)
 
     def _batch(self, Q: np.ndarray, exact: Callable[[np.ndarray], bool], phase: Callable[[], BroadPhase],
                stop: bool) -> np.ndarray:
@@ -208,9 +188,9 @@ class BeliefChecks:
         self._broad_phase(None)
         pen_spheres(self.belief.pen_specs[self.pen])
 
-    def _broad_phase(self, T_tcp_pen: Pose | None) -> BroadPhase:
+    def _broad_phase(self, T_tcp_pen: Pose | None, touch_m: float = 0.0) -> BroadPhase:
         if self._broad is None:
-            self._broad = BroadPhaseCache(self.belief, panda_chain(self.belief))
+            self._broad = BroadPhaseCache(self.belief, panda_chain(self.belief.panda))
         if T_tcp_pen is None:
             return self._broad.get({self.pen_body}, (self.open_m, self.open_m))
         return self._broad.get({self.pen_body}, (self.closed_m, self.closed_m),
@@ -256,15 +236,14 @@ class BeliefChecks:
                 if cp[2] == self.target and cp[8] > -touch_m:
                     continue
                 if cp[8] < 0.0 and not (cp[2] == self.robot and cp[4] in GRIPPER_LINKS):
-                    hits.append(f"held pen '{self.pen}' vs {b._body_name(cp[2], cp[4])}")
+                    hits.append(f"held pen '{self.pen}' vs {b.body_name(cp[2], cp[4])}")
         return sorted(set(hits))[0] if hits else "collision"
-
 
     def _robot_hits(self, ignore: set[int]) -> list[str]:
         """"link vs body" of every penetrating contact of the arm, bodies in ``ignore`` aside
         (after a collision detection at the configuration in question)."""
         b = self.belief
-        return [f"{b._link_name(self.robot, cp[3])} vs {b._body_name(cp[2], cp[4])}"
+        return [f"{b.link_name(self.robot, cp[3])} vs {b.body_name(cp[2], cp[4])}"
                 for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client)
                 if cp[8] < 0.0 and cp[2] not in ignore]
 
@@ -294,12 +273,3 @@ def _quat(R: np.ndarray) -> list[float]:
     s = 2.0 * (1.0 + m22 - m00 - m11) ** 0.5
     return [(m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s]
 
-
-def _matrix(position: tuple[float, ...], quat: tuple[float, ...]) -> np.ndarray:
-    """(4, 4) from a position and an (x, y, z, w) quaternion, without scipy's overhead."""
-    x, y, z, w = quat
-    T = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w), position[0]],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w), position[1]],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y), position[2]],
-                  [0.0, 0.0, 0.0, 1.0]])
-    return T

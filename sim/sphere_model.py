@@ -1,4 +1,5 @@
-"""The belief's collision broad phase: the Panda as spheres, the scene as simple shapes.
+"""The belief's sphere model for the collision broad phase, built from its PyBullet bodies:
+the Panda as spheres, the scene as simple shapes.
 
 :func:`panda_spheres` covers every link's collision hull (the meshes PyBullet
 loaded, as PyBullet reports them) with spheres (:mod:`drawbot.planning.spheres`);
@@ -15,7 +16,7 @@ import dataclasses
 import functools
 from collections.abc import Collection
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pybullet as p
@@ -28,12 +29,10 @@ from drawbot.planning.broadphase import BroadPhase
 from drawbot.planning.collision_model import ArmSpheres, Obstacles, PairTable, joint_lever_m
 from drawbot.planning.kinematics import SerialChain
 from drawbot.planning.spheres import SphereSet, cover_along_axis, cover_convex, radial_extent
+from sim.belief_scene import BeliefScene
 from sim.bodies import pen_inertial_frame
 from sim.panda import ALWAYS_TOUCHING, ARM_JOINTS, FINGER_JOINTS, GRIPPER_LINKS, HAND_LINK, TCP_LINK
 from sim.rack import COLLISION_MARGIN
-
-if TYPE_CHECKING:
-    from sim.belief import Belief
 
 #: Spheres per Panda link (PyBullet link index; -1 is the base, link0).
 LINK_SPHERES: dict[int, int] = {-1: 4, 0: 4, 1: 4, 2: 4, 3: 4, 4: 4, 5: 4, 6: 3, 8: 4, 9: 2, 10: 2}
@@ -122,9 +121,9 @@ def _fingerprint(client: int, body: int) -> tuple:
     return (p.getBasePositionAndOrientation(body, physicsClientId=client), joints, shapes)
 
 
-def panda_spheres(belief: Belief, chain: SerialChain) -> PandaSpheres:
+def panda_spheres(belief: BeliefScene, chain: SerialChain) -> PandaSpheres:
     """The sphere model of the belief's Panda (see :class:`PandaSpheres`); ``chain`` is its arm
-    (:func:`sim.kinematics.panda_chain`). Built once per process for a Panda model and base
+    (:func:`sim.panda.panda_chain`). Built once per process for a Panda model and base
     pose (about two seconds); leaves the Panda's state as found."""
     key = _fingerprint(belief.world.client, belief.panda.body)
     if key not in _MODELS:
@@ -132,7 +131,7 @@ def panda_spheres(belief: Belief, chain: SerialChain) -> PandaSpheres:
     return _MODELS[key]
 
 
-def _build_panda_spheres(belief: Belief, chain: SerialChain) -> PandaSpheres:
+def _build_panda_spheres(belief: BeliefScene, chain: SerialChain) -> PandaSpheres:
     panda, c = belief.panda, belief.world.client
     body = panda.body
     links: dict[int, SphereSet] = {}
@@ -162,7 +161,7 @@ def _build_panda_spheres(belief: Belief, chain: SerialChain) -> PandaSpheres:
     return dataclasses.replace(model, tables=tables)
 
 
-def _pair_table(belief: Belief, chain: SerialChain, spheres: ArmSpheres, a: int, b: int,
+def _pair_table(belief: BeliefScene, chain: SerialChain, spheres: ArmSpheres, a: int, b: int,
                 step_rad: float) -> PairTable:
     """Exact distances between links ``a`` < ``b`` over a grid of the joints between them (the
     other joints do not change them), less the most the links can approach within half a step."""
@@ -260,7 +259,7 @@ def _shape_obstacles(client: int, body: int, link: int, tag: str, acc: dict[str,
     acc["box"].append((T, 0.5 * (hi - lo) + OBSTACLE_PAD_M, tag))
 
 
-def _target_obstacle(belief: Belief, acc: dict[str, list]) -> None:
+def _target_obstacle(belief: BeliefScene, acc: dict[str, list]) -> None:
     """A mesh target by the bounding box of its mesh in its body frame; a primitive as it is."""
     c, body = belief.world.client, belief.target.body_id
     shapes = p.getCollisionShapeData(body, -1, physicsClientId=c)
@@ -285,7 +284,7 @@ def _pen_obstacle(client: int, body: int, spec: PenSpec, tag: str, acc: dict[str
                        0.5 * (z1 - z0) + COLLISION_MARGIN + OBSTACLE_PAD_M, tag))
 
 
-def scene_obstacles(belief: Belief, skip_bodies: Collection[int], model: PandaSpheres) -> Obstacles:
+def scene_obstacles(belief: BeliefScene, skip_bodies: Collection[int], model: PandaSpheres) -> Obstacles:
     """Every body of the belief but the robot and ``skip_bodies``, bounded; the robot's base
     link as balls (tag "base"); the table top as a floor (tag "table")."""
     c = belief.world.client
@@ -370,7 +369,7 @@ class BroadPhaseCache:
     is built once, on first use.
     """
 
-    def __init__(self, belief: Belief, chain: SerialChain) -> None:
+    def __init__(self, belief: BeliefScene, chain: SerialChain) -> None:
         self.belief, self.chain = belief, chain
         self._model: PandaSpheres | None = None
         self._obstacles: dict[tuple, Obstacles] = {}

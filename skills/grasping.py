@@ -32,16 +32,16 @@ def grasp_problem(ctx: SkillContext, pen: str, strokes: tuple[PenPoseSequence, .
 
 def belief_checks(ctx: SkillContext, pen: str) -> Any:
     """The belief's collision callables for ``pen`` (fingers open 8 mm clear of the barrel)."""
-    from sim.kinematics import BeliefChecks
+    from sim.scene_checks import BeliefChecks
 
     spec = ctx.belief.pen_specs[pen]
     return BeliefChecks(ctx.belief, pen, spec.barrel_radius + 0.008, spec.barrel_radius)
 
 
 def belief_chain(ctx: SkillContext) -> Any:
-    from sim.kinematics import panda_chain
+    from sim.panda import panda_chain
 
-    return panda_chain(ctx.belief)
+    return panda_chain(ctx.belief.panda)
 
 
 COM_NEAR_M = 0.03  # grasps within this of the pen's centre of mass (along its axis) are tried first

@@ -118,7 +118,8 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
     from drawbot.grasping.store import pen_grasps
     from drawbot.motion.limits import panda_limits
     from drawbot.planning.motion import MotionOptions, plan_task_motion
-    from sim.kinematics import BeliefChecks, panda_chain
+    from sim.panda import panda_chain
+    from sim.scene_checks import BeliefChecks
     from sim.tasks import TASK_DIAMETER_M, build_task
 
     t0 = time.perf_counter()
@@ -128,7 +129,7 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
         raise PlanningFailed(f"unknown pen {args.pen!r} (known: {', '.join(b.pens)})")
     spec = b.pen_specs[args.pen]
     grasps = pen_grasps(spec)
-    chain = panda_chain(b)
+    chain = panda_chain(b.panda)
     checks = BeliefChecks(b, args.pen, spec.barrel_radius + 0.008, spec.barrel_radius)
     problem = _problem(task, args.pen)
     if args.order == "pick":
@@ -201,14 +202,14 @@ def measure_checks(n: int = 3000, seed: int = 0, n_segments: int = 200) -> dict[
     from drawbot.config.scene import SceneConfig
     from drawbot.grasps import grasp_pose
     from sim.belief import Belief
-    from sim.kinematics import BeliefChecks, panda_chain
-    from sim.panda import HOME_Q
+    from sim.panda import HOME_Q, panda_chain
+    from sim.scene_checks import BeliefChecks
 
     b = Belief(SceneConfig())
     try:
         pen = b.scene.pens[0].name
         chk = BeliefChecks(b, pen, 0.014, 0.006)
-        chain = panda_chain(b)
+        chain = panda_chain(b.panda)
         rng = np.random.default_rng(seed)
         qs = np.clip(np.array(HOME_Q) + rng.normal(0.0, 0.3, (n, 7)), chain.lower, chain.upper)
         T_tcp_pen = grasp_pose(0.06, math.pi, True).inverse()

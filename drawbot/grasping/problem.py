@@ -16,7 +16,7 @@ from drawbot.planning.penposes import PenPoseSequence
 
 
 class SceneChecks(Protocol):
-    """Collision checks of the belief world (``sim.kinematics.BeliefChecks``)."""
+    """Collision checks of the belief world (``sim.scene_checks.BeliefChecks``)."""
 
     def free_hand_ok(self, q: npt.ArrayLike) -> bool: ...
 

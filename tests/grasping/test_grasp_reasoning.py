@@ -20,8 +20,8 @@ from drawbot.motion.timing import check_trajectory
 from drawbot.planning.keyposes import inspection_pen_poses
 from drawbot.planning.motion import plan_task_motion
 from drawbot.planning.penposes import PenPoseSequence
-from sim.kinematics import BeliefChecks, panda_chain
-from sim.panda import HOME_Q
+from sim.panda import HOME_Q, panda_chain
+from sim.scene_checks import BeliefChecks
 from sim.tasks import build_task
 
 PEN = "red"
@@ -34,7 +34,7 @@ def world() -> Iterator[dict[str, Any]]:
     b = task.belief
     spec = b.pen_specs[PEN]
     checks = BeliefChecks(b, PEN, spec.barrel_radius + 0.008, spec.barrel_radius)
-    chain = panda_chain(b)
+    chain = panda_chain(b.panda)
     problem = ReasoningProblem(b.pen_estimates[PEN], inspection_pen_poses(), task.strokes, np.array(HOME_Q))
     grasps = tuple(search_order(pen_grasps(spec), problem))
     with checks.restored():

@@ -21,10 +21,10 @@ from drawbot.planning.kinematics import solve_ik
 from drawbot.planning.motion import _Checker
 from drawbot.planning.spheres import part_vertices
 from sim.belief import Belief
-from sim.broadphase import (LINK_MARGIN_M, LINK_SPHERES, PEN_MARGIN_M, TABLE_PAIRS, link_group,
-                            link_hull_vertices, pen_spheres)
-from sim.kinematics import BeliefChecks, panda_chain
-from sim.panda import HOME_Q
+from sim.panda import HOME_Q, panda_chain
+from sim.scene_checks import BeliefChecks
+from sim.sphere_model import (LINK_MARGIN_M, LINK_SPHERES, PEN_MARGIN_M, TABLE_PAIRS, link_group,
+                              link_hull_vertices, pen_spheres)
 
 PEN = "red"
 T_TCP_PEN = grasp_pose(0.06, math.pi, True).inverse()
@@ -35,7 +35,7 @@ def world() -> Iterator[dict[str, Any]]:
     b = Belief(SceneConfig())
     spec = b.pen_specs[PEN]
     chk = BeliefChecks(b, PEN, spec.barrel_radius + 0.008, spec.barrel_radius)
-    chain = panda_chain(b)
+    chain = panda_chain(b.panda)
     rng = np.random.default_rng(7)
     with chk.restored():
         chk.free_hand_ok_batch(np.array([HOME_Q] * 16))  # builds the sphere model

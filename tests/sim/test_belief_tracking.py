@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import sim.belief as belief_module
+import sim.ik as ik_module
 from drawbot.config.scene import SceneConfig
 from drawbot.geometry import Pose
 from sim.belief import Belief
@@ -17,13 +17,13 @@ def test_tracking_a_line_in_small_steps_stays_on_it_with_few_jacobians(monkeypat
     b = Belief(SceneConfig())
     try:
         calls = []
-        jacobian = belief_module.p.calculateJacobian
+        jacobian = ik_module.p.calculateJacobian
 
         def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
             calls.append(1)
             return jacobian(*args, **kwargs)
 
-        monkeypatch.setattr(belief_module.p, "calculateJacobian", counted)
+        monkeypatch.setattr(ik_module.p, "calculateJacobian", counted)
         q = np.array(HOME_Q, dtype=float)
         start = b.fk(q)
         tcp = start

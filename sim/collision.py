@@ -1,0 +1,145 @@
+"""The belief's collision rule, and its exact and batched check of the belief as it stands.
+
+One rule for every check of the belief (this module's :class:`BeliefCollisions`, which the
+skills' motions use, and :class:`sim.scene_checks.BeliefChecks`, which grasp reasoning and
+RefineReplan plan with): a contact between the arm, the held pen and the scene counts
+when it penetrates, and the held pen keeps a clearance
+
+* :data:`TARGET_CLEARANCE_M` from the target, unless it is allowed to touch it (drawing: pen
+  down and pen up, the drawing poses themselves);
+* :data:`TABLE_CLEARANCE_M` from the table, always.
+
+The clearances are safety margins the execution enforces (a plan that keeps them can be
+executed as planned), so the planner keeps them too (:func:`held_pen_clearances`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import pybullet as p
+
+from sim.belief_scene import BeliefScene
+from sim.panda import GRIPPER_LINKS, panda_chain
+from sim.sphere_model import BroadPhaseCache
+
+#: The held pen keeps this far from the table [m] (a seated pen's apex is 10 mm up). A held pen
+#: grazing the table is dragged and slides in the grip (the plant's tracking sags a few
+#: millimetres below the plan).
+TABLE_CLEARANCE_M = 0.006
+#: The held pen keeps this far from the target [m] when it is not drawing: the real tip reaches
+#: about a millimetre past the model (Bullet's margin) and the pen's pose is only known to a
+#: fraction of a millimetre, and a transfer closer than this drags ink across the surface.
+TARGET_CLEARANCE_M = 0.003
+#: Batches smaller than this go straight to the exact check (numpy costs more than it saves).
+MIN_BATCH = 16
+
+
+def held_pen_clearances(touch_m: float) -> tuple[float, float]:
+    """(to the target, to the table) [m] the held pen keeps when it may touch the target
+    ``touch_m`` deep (0: it may not touch it, and keeps :data:`TARGET_CLEARANCE_M`)."""
+    return (0.0 if touch_m > 0.0 else TARGET_CLEARANCE_M), TABLE_CLEARANCE_M
+
+
+def clearance_hits(scene: BeliefScene, pen: str, touch_m: float) -> list[str]:
+    """The clearances of :func:`held_pen_clearances` that ``pen`` (held, where its body is now)
+    does not keep, as reasons "held pen 'red' within 3 mm of the target"."""
+    c, body = scene.world.client, scene.pens[pen]
+    target_m, table_m = held_pen_clearances(touch_m)
+    found = []
+    if target_m > 0.0 and p.getClosestPoints(body, scene.target.body_id, target_m, physicsClientId=c):
+        found.append(f"held pen '{pen}' within {target_m * 1e3:.0f} mm of the target")
+    if p.getClosestPoints(body, scene.table, table_m, physicsClientId=c):
+        found.append(f"held pen '{pen}' within {table_m * 1e3:.0f} mm of the table")
+    return found
+
+
+class BeliefCollisions:
+    """Collisions of the belief as it stands (its fingers, its held pen), at any ``q``.
+
+    :meth:`hits` is the exact check with every reason; :meth:`first_hit_on_segment` checks a
+    joint segment's samples as one batch through the sphere broad phase first. Both leave the
+    belief's arm at the last configuration checked.
+    """
+
+    def __init__(self, scene: BeliefScene) -> None:
+        self.scene = scene
+        self._broad: BroadPhaseCache | None = None  # built on the first segment check
+
+    def hits(self, q: npt.ArrayLike, ignore_pens: tuple[str, ...] = (), penetration_m: float = 0.0) -> list[str]:
+        """Names of colliding pairs at ``q`` (7,) [rad]: self-collision, arm vs scene, held pen vs
+        scene, and the held pen's clearances (sorted).
+
+        Contacts deeper than ``penetration_m`` count (more than 0: the pen is drawing, and may
+        touch the target); pens in ``ignore_pens`` are skipped (the pen about to be grasped,
+        whose neighbourhood the open fingers enter; the held pen: the arm alone is checked).
+        """
+        b = self.scene
+        c = b.world.client
+        b.set_q(q)
+        p.performCollisionDetection(physicsClientId=c)
+        ignored = {b.pens[n] for n in ignore_pens}
+        found: list[str] = []
+        robot = b.panda.body
+        for cp in p.getContactPoints(bodyA=robot, physicsClientId=c):
+            if cp[8] > -penetration_m:
+                continue
+            other = cp[2]
+            if other in ignored:
+                continue
+            found.append(f"{b.link_name(robot, cp[3])} vs {b.body_name(other, cp[4])}")
+        if b.attachment is not None and b.attachment.pen not in ignore_pens:
+            held = b.pens[b.attachment.pen]
+            for cp in p.getContactPoints(bodyA=held, physicsClientId=c):
+                if cp[8] > -penetration_m or cp[2] in ignored:
+                    continue
+                if cp[2] == robot and cp[4] in GRIPPER_LINKS:
+                    continue
+                found.append(f"held pen '{b.attachment.pen}' vs {b.body_name(cp[2], cp[4])}")
+            found += clearance_hits(b, b.attachment.pen, penetration_m)
+        return sorted(set(found))
+
+    def first_hit_on_segment(self, q0: npt.ArrayLike, q1: npt.ArrayLike, step_rad: float = 0.006,
+                             ignore_pens: tuple[str, ...] = ()) -> str | None:
+        """The first collision along the straight joint segment, as "at s=0.42: a vs b", or None.
+
+        Checked every ``step_rad`` of the largest joint's travel: 0.006 rad moves a point at
+        the Panda's full reach (0.85 m) by about 5 mm, less than a pen tip's clearance. The
+        samples go through the sphere broad phase at once; only those it cannot clear get
+        :meth:`hits`, in order. The arm ends where it did, at the colliding sample or at ``q1``.
+        """
+        a, b = np.asarray(q0, float), np.asarray(q1, float)
+        n = max(2, int(np.ceil(np.max(np.abs(b - a)) / step_rad)) + 1)
+        S = np.linspace(0.0, 1.0, n)
+        Q = a + S[:, None] * (b - a)
+        clear = self._broad_clear(Q, ignore_pens)
+        for s, q, ok in zip(S, Q, clear):
+            if ok:
+                continue
+            hits = self.hits(q, ignore_pens=ignore_pens)
+            if hits:
+                return f"at s={s:.2f}: {hits[0]}"
+        if clear[-1]:
+            self.scene.set_q(b)
+        return None
+
+    def _broad_clear(self, Q: np.ndarray, ignore_pens: tuple[str, ...]) -> np.ndarray:
+        """(B,) which rows of ``Q`` the broad phase finds certainly free of what :meth:`hits`
+        (no penetration allowed) would report."""
+        if len(Q) < MIN_BATCH:
+            return np.zeros(len(Q), dtype=bool)
+        b = self.scene
+        if self._broad is None:
+            self._broad = BroadPhaseCache(b, panda_chain(b.panda))
+        skip = {b.pens[n] for n in ignore_pens}
+        att = b.attachment
+        held = None
+        if att is not None:
+            skip.add(b.pens[att.pen])
+            if att.pen not in ignore_pens:
+                held = (b.pen_specs[att.pen], att.T_tcp_pen)
+        f = b.panda.finger_positions()
+        target_m, table_m = held_pen_clearances(0.0)
+        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_target_clearance_m=target_m,
+                                held_table_clearance_m=table_m)
+        return phase.clear(Q)
