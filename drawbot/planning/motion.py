@@ -70,8 +70,10 @@ class MotionOptions:
     touch_m: float = 0.002
 
 
-class _Checker:
-    """Collision callables for one mode (free hand or holding at T_tcp_pen)."""
+class ModeChecker:
+    """Collision callables for one mode: free hand (``T_tcp_pen`` None), or holding the pen at
+    ``T_tcp_pen``, touching the target up to ``touch_m`` deep [m] (0: not at all; the belief
+    then keeps the pen's clearance to it)."""
 
     def __init__(self, checks: SceneChecks, T_tcp_pen: Pose | None, touch_m: float = 0.0) -> None:
         self.checks, self.T_tcp_pen, self.touch_m = checks, T_tcp_pen, touch_m
@@ -103,7 +105,10 @@ class _Checker:
         return f"at s={S[k]:.2f}: {self.reason(Q[k]) or 'collision'}"
 
 
-def _ik_fn(chain: SerialChain) -> Callable[[Pose, np.ndarray], np.ndarray]:
+def chain_ik(chain: SerialChain) -> Callable[[Pose, np.ndarray], np.ndarray]:
+    """``ik(T_world_tcp, seed)``: one pose by :func:`solve_ik` from ``seed`` (7,) [rad], on its
+    branch; PlanningFailed with the miss when it does not converge."""
+
     def ik(T: Pose, seed: np.ndarray) -> np.ndarray:
         res = solve_ik(chain, T.matrix()[None], np.asarray(seed, float)[None], iterations=40, max_step_rad=0.1)
         if not res.converged[0]:
@@ -122,13 +127,13 @@ def plan_task_motion(chain: SerialChain, checks: SceneChecks, problem: Reasoning
     t0 = time.perf_counter()
     g = verdict.grasp
     T_tcp_pen = g.T_pen_tcp.inverse()
-    free, held = _Checker(checks, None), _Checker(checks, T_tcp_pen)
-    touch = _Checker(checks, T_tcp_pen, options.touch_m)
+    free, held = ModeChecker(checks, None), ModeChecker(checks, T_tcp_pen)
+    touch = ModeChecker(checks, T_tcp_pen, options.touch_m)
     lo, hi = chain.lower, chain.upper
     q = verdict.q
     segs: list[MotionSegment] = []
 
-    def transfer(name: str, a: np.ndarray, b: np.ndarray, chk: _Checker, is_held: bool) -> None:
+    def transfer(name: str, a: np.ndarray, b: np.ndarray, chk: ModeChecker, is_held: bool) -> None:
         try:
             m = plan_transfer(a, b, limits, chk.first_collision, chk.is_valid, lo, hi,
                               seed=options.seed, timeout_s=options.rrt_timeout_s)
@@ -136,7 +141,7 @@ def plan_task_motion(chain: SerialChain, checks: SceneChecks, problem: Reasoning
             raise PlanningFailed(f"grasp {g.index}: transfer {name}: {exc.reason}") from exc
         segs.append(MotionSegment(name, "transfer", m, is_held))
 
-    def line(name: str, a: np.ndarray, b: np.ndarray, chk: _Checker, is_held: bool) -> None:
+    def line(name: str, a: np.ndarray, b: np.ndarray, chk: ModeChecker, is_held: bool) -> None:
         try:
             m = plan_line(chain, a, b, limits.scaled(0.5, 0.5, 0.5), chk.first_collision,
                           step_m=options.line_step_m)

@@ -25,7 +25,7 @@ from drawbot.motion.planner import PlannedMotion
 from drawbot.planning.drawing import time_drawing
 from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.lines import plan_line
-from drawbot.planning.motion import MotionOptions, MotionSegment, _Checker, _ik_fn
+from drawbot.planning.motion import MotionOptions, MotionSegment, ModeChecker, chain_ik
 from drawbot.planning.penposes import offset_along_axis
 from drawbot.planning.transfer import plan_transfer
 
@@ -122,9 +122,9 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
     t0 = time.perf_counter()
     q_strokes, roll_list = refine_strokes(chain, checks, problem, verdict, T_tcp_pen, touch_m=options.touch_m)
     change = max(float(np.max(np.abs(a - b))) for a, b in zip(q_strokes, verdict.q_strokes, strict=True))
-    held = _Checker(checks, T_tcp_pen)
-    touch = _Checker(checks, T_tcp_pen, options.touch_m)
-    ik = _ik_fn(chain)
+    held = ModeChecker(checks, T_tcp_pen)
+    touch = ModeChecker(checks, T_tcp_pen, options.touch_m)
+    ik = chain_ik(chain)
     T_pen_tcp = T_tcp_pen.inverse().matrix()
     segs: list[MotionSegment] = []
     prev = np.asarray(q_now, dtype=float)

@@ -18,7 +18,7 @@ from drawbot.geometry import Pose
 from drawbot.grasps import grasp_pose
 from drawbot.pen_model import pen_parts
 from drawbot.planning.kinematics import solve_ik
-from drawbot.planning.motion import _Checker
+from drawbot.planning.motion import ModeChecker
 from drawbot.planning.spheres import part_vertices
 from sim.belief import Belief
 from sim.panda import HOME_Q, panda_chain
@@ -179,7 +179,7 @@ def test_segment_checks_find_the_same_first_collision(world: dict[str, Any], att
         b.detach(b.pen_estimates[PEN])
         b.set_pen_estimate(PEN, b.slot_pose(PEN))
     for T in (None, T_TCP_PEN):
-        checker = _Checker(chk, T)
+        checker = ModeChecker(chk, T)
         for i, j in pairs:
             q0, q1 = Q[i], Q[j]
             n = max(2, int(np.ceil(np.max(np.abs(q1 - q0)) / 0.02)) + 1)
