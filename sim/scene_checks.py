@@ -2,7 +2,8 @@
 
 :class:`BeliefChecks` answers "is this configuration in collision?" for one pen, free hand
 or holding it at a given grasp, with one reset, one collision pass and a few contact
-queries (no name strings unless asked for the reason). Its ``*_ok_batch`` forms answer
+queries (no name strings unless asked for the reason), under the rule of
+:mod:`sim.collision` (the held pen's clearances included). Its ``*_ok_batch`` forms answer
 the same for many configurations at once, a sphere broad phase in numpy
 (:mod:`sim.sphere_model`) clearing most of them and the exact check deciding the rest.
 """
@@ -20,7 +21,7 @@ from drawbot.geometry import Pose
 from drawbot.planning.broadphase import BroadPhase
 from sim.belief_scene import BeliefScene
 from sim.bodies import pen_inertial_frame
-from sim.collision import MIN_BATCH
+from sim.collision import MIN_BATCH, clearance_hits, held_pen_clearances
 from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK, panda_chain
 from sim.sphere_model import BroadPhaseCache, pen_spheres
 
@@ -128,7 +129,8 @@ class BeliefChecks:
                    touch_m: float = 0.0) -> bool:
         """``T_world_tcp`` (4, 4) may be passed when already known (saves a link-state query).
         ``touch_m``: contacts of the held pen with the target up to this depth are the pen
-        touching the surface it draws on, not collisions."""
+        touching the surface it draws on, not collisions; 0 (not drawing): the pen keeps its
+        clearance to the target. It keeps its clearance to the table either way."""
         self._set_mode("hold")
         qa = np.asarray(q, dtype=float)
         self._reset(qa)
@@ -150,7 +152,7 @@ class BeliefChecks:
                 if cp[2] == self.target and cp[8] > -touch_m:
                     continue
                 return False
-        return True
+        return not clearance_hits(self.belief, self.pen, touch_m)
 
     def free_hand_ok_batch(self, Q: npt.ArrayLike, stop_at_collision: bool = False) -> np.ndarray:
         """:meth:`free_hand_ok` of every row of ``Q`` (B, 7) [rad], as (B,) bools.
@@ -193,8 +195,10 @@ class BeliefChecks:
             self._broad = BroadPhaseCache(self.belief, panda_chain(self.belief.panda))
         if T_tcp_pen is None:
             return self._broad.get({self.pen_body}, (self.open_m, self.open_m))
+        target_m, table_m = held_pen_clearances(touch_m)
         return self._broad.get({self.pen_body}, (self.closed_m, self.closed_m),
-                               (self.belief.pen_specs[self.pen], T_tcp_pen))
+                               (self.belief.pen_specs[self.pen], T_tcp_pen), held_target_clearance_m=target_m,
+                               held_table_clearance_m=table_m)
 
     def _tcp_com(self, T_tcp_pen: Pose) -> tuple[np.ndarray, tuple[list[float], list[float]]]:
         """T_tcp_com of the held pen as a matrix and as (position, quaternion), cached."""
@@ -237,6 +241,7 @@ class BeliefChecks:
                     continue
                 if cp[8] < 0.0 and not (cp[2] == self.robot and cp[4] in GRIPPER_LINKS):
                     hits.append(f"held pen '{self.pen}' vs {b.body_name(cp[2], cp[4])}")
+            hits += clearance_hits(b, self.pen, touch_m)
         return sorted(set(hits))[0] if hits else "collision"
 
     def _robot_hits(self, ignore: set[int]) -> list[str]:

@@ -1,0 +1,112 @@
+"""One collision rule for the belief: the planners' checks (BeliefChecks, by mode) and the
+check of the belief as it stands (Belief.collisions, which the skills execute with) agree on
+every configuration, the held pen's clearances to the table and the target included."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from drawbot.config.scene import SceneConfig
+from drawbot.geometry import Pose
+from drawbot.grasps import grasp_pose
+from drawbot.motion.limits import panda_limits
+from drawbot.planning.motion import ModeChecker
+from drawbot.planning.transfer import plan_transfer
+from sim.belief import Belief
+from sim.collision import TABLE_CLEARANCE_M, TARGET_CLEARANCE_M, held_pen_clearances
+from sim.panda import HOME_Q
+from sim.scene_checks import BeliefChecks
+
+PEN = "red"
+T_TCP_PEN = grasp_pose(0.06, math.pi, True).inverse()
+UPRIGHT = (0.0, 0.0, 0.0, 1.0)  # the pen frame as the world: +z (apex to back) up, apex down
+#: Gaps [m] of the pen's apex above the table and above the target's top, across both clearances.
+GAPS_M = (0.0015, 0.0025, 0.0035, 0.0045, 0.0055, 0.0065, 0.008, 0.012)
+TARGET_TOP_M = 0.1  # the default scene's cylinder: 100 mm tall, at (0.55, -0.12)
+
+
+@pytest.fixture(scope="module")
+def world() -> Iterator[dict[str, Any]]:
+    b = Belief(SceneConfig())
+    spec = b.pen_specs[PEN]
+    checks = BeliefChecks(b, PEN, spec.barrel_radius + 0.008, spec.barrel_radius)
+    with checks.restored():
+        b.set_gripper(spec.barrel_radius)
+        b.attach(PEN, T_TCP_PEN)
+        yield {"belief": b, "checks": checks}
+    b.close()
+
+
+def _descend(b: Belief, x: float, y: float, z0: float) -> dict[float, np.ndarray]:
+    """gap [m] -> q with the held pen upright, apex down ``gap`` above (x, y, z0) [m]; each
+    solution seeded from the one above it, from 50 mm down (one arm posture throughout)."""
+    q = np.array(HOME_Q)
+    out = {}
+    for g in (0.05, 0.02, *sorted(GAPS_M, reverse=True)):
+        q = b.ik(Pose((x, y, z0 + g), UPRIGHT) @ T_TCP_PEN.inverse(), q)
+        out[g] = q
+    return {g: out[g] for g in GAPS_M}
+
+
+@pytest.fixture(scope="module")
+def configs(world: dict[str, Any]) -> dict[str, dict[float, np.ndarray]]:
+    b = world["belief"]
+    return {"table": _descend(b, 0.45, -0.05, 0.0), "target": _descend(b, 0.55, -0.12, TARGET_TOP_M)}
+
+
+def test_the_planner_and_the_executor_refuse_the_same_configurations(world: dict[str, Any],
+                                                                     configs: dict[str, Any]) -> None:
+    b, checks = world["belief"], world["checks"]
+    for what, q in ((f"{g * 1e3:.1f} mm above the {k}", q) for k, qs in configs.items() for g, q in qs.items()):
+        executor = b.collisions(q)
+        assert checks.holding_ok(q, T_TCP_PEN) == (not executor), (what, executor)
+        if executor:  # the planner names a reason of the executor's
+            assert checks.holding(q, T_TCP_PEN) in executor, what
+
+
+def test_a_held_pen_keeps_its_clearances(world: dict[str, Any], configs: dict[str, Any]) -> None:
+    checks = world["checks"]
+    assert held_pen_clearances(0.0) == (TARGET_CLEARANCE_M, TABLE_CLEARANCE_M)
+    for g in GAPS_M:
+        over_table, over_target = configs["table"][g], configs["target"][g]
+        # Bullet's margin makes the modelled tip reach ~1 mm past the apex: 1 mm of slack each side.
+        if g < TABLE_CLEARANCE_M - 0.001:
+            assert not checks.holding_ok(over_table, T_TCP_PEN), g
+        if g > TABLE_CLEARANCE_M + 0.001:
+            assert checks.holding_ok(over_table, T_TCP_PEN), g
+        if g < TARGET_CLEARANCE_M - 0.001:
+            assert not checks.holding_ok(over_target, T_TCP_PEN), g
+        if g > TARGET_CLEARANCE_M + 0.001:
+            assert checks.holding_ok(over_target, T_TCP_PEN), g
+            # Drawing (touch allowed) the target needs no clearance; the table still does.
+            assert checks.holding_ok(over_target, T_TCP_PEN, touch_m=0.002), g
+
+
+def test_batched_checks_answer_as_the_exact_ones(world: dict[str, Any], configs: dict[str, Any]) -> None:
+    checks = world["checks"]
+    Q = np.array([q for qs in configs.values() for q in qs.values()] * 2)  # 32 rows: through the broad phase
+    for touch in (0.0, 0.002):
+        batch = checks.holding_ok_batch(Q, T_TCP_PEN, touch_m=touch)
+        single = np.array([checks.holding_ok(q, T_TCP_PEN, touch_m=touch) for q in Q])
+        np.testing.assert_array_equal(batch, single)
+
+
+def test_a_transfer_planned_with_the_held_checks_is_accepted_by_the_executor(world: dict[str, Any]) -> None:
+    """The pen held 8 mm above the table at both ends: the straight joint segment between them
+    sags to about 5 mm (inside the table clearance). The transfer plan_transfer finds with the
+    planners' checks (as RefineReplan plans its transfers) passes the executor's segment check."""
+    b, checks = world["belief"], world["checks"]
+    q0 = _descend(b, 0.40, 0.0, 0.0)[0.008]
+    q1 = _descend(b, 0.45, 0.0, 0.0)[0.008]
+    held = ModeChecker(checks, T_TCP_PEN)
+    m = plan_transfer(q0, q1, panda_limits(), held.first_collision, held.is_valid, b.panda.lower, b.panda.upper,
+                      seed=0, timeout_s=2.0)
+    for a, c in zip(m.waypoints[:-1], m.waypoints[1:]):
+        assert b.first_collision_on_segment(a, c) is None, m.method
+    for t in np.linspace(0.0, m.trajectory.duration, max(2, int(m.trajectory.duration * 100))):
+        assert b.collisions(m.trajectory.sample(float(t))[0]) == [], (m.method, t)
