@@ -90,3 +90,31 @@ def test_an_unsolvable_correction_fails_and_the_fallback_invalidates_the_grasp(s
     invalid = blackboard(keys.INVALID_GRASPS)["red"]  # type: ignore[index]
     assert list(invalid) == [chosen] and invalid[chosen].startswith("refine: no IK")
     assert "red" not in blackboard(keys.GRASP_CHOICE)  # type: ignore[operator]
+
+
+def test_the_transfers_it_plans_pass_the_execution_time_check(session: Session) -> None:
+    """Every transfer RefineReplan plans is free under the check the skills execute with
+    (Belief.first_collision_on_segment along its waypoints, Belief.collisions at 100 Hz along
+    its timing), the belief holding the pen at the corrected grasp."""
+    put(keys.IN_HAND, {"red": {"T_tcp_pen": _corrected(0.003)}})
+    refine = RefineReplan("refine", RefineReplanParams(pen="red"))
+    tick_tree(py_trees.composites.Sequence("seq", memory=True, children=[refine]), context(session))
+    motion = blackboard(keys.REFINE)["red"]["motion"]  # type: ignore[index]
+    transfers = [s for s in motion.segments if s.kind == "transfer"]
+    assert transfers
+    b = session.belief
+    q, fingers, T_pen = b.panda.q(), b.panda.finger_positions(), b.pen_estimates["red"]
+    b.set_gripper(b.pen_specs["red"].barrel_radius)
+    b.attach("red", Pose(*_corrected(0.003)))
+    try:
+        for seg in transfers:
+            W = seg.motion.waypoints
+            for a, c in zip(W[:-1], W[1:]):
+                assert b.first_collision_on_segment(a, c) is None, seg.name
+            traj = seg.motion.trajectory
+            for t in np.linspace(0.0, traj.duration, max(2, int(traj.duration * 100))):
+                assert b.collisions(traj.sample(float(t))[0]) == [], (seg.name, t)
+    finally:
+        b.detach(T_pen)
+        b.set_gripper(float(fingers[0]))
+        b.set_q(q)
