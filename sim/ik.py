@@ -9,9 +9,13 @@ least squares on the TCP Jacobian, steps capped and clipped to the joint limits.
   (``calculateInverseKinematics``, 200 iterations) re-solved from its answer, with restarts
   from home and from seeded random configurations when the seed's branch fails.
 
-Per pose, PyBullet's Jacobian and link state cost about 5 us an iteration against about
-60 us for the numpy chain on one row; the chain is the faster one from batches of about ten
-poses on (see ``drawbot-bench planning``), so planners use it and the skills use this.
+Why two back ends of one method (measured here, seed-0 goals near home, with other runs on the
+machine): one FK and Jacobian costs 13 us through PyBullet and 70 us through the numpy chain
+for a single pose, so the drawing loop, one pose a control step, tracks through PyBullet;
+over a batch the chain wins, 620 us a pose alone, 79 us in tens and 59 us in hundreds, against
+190 us a pose for :meth:`BeliefIK.track` one at a time, so reasoning and planning solve
+batches with :func:`~drawbot.planning.kinematics.solve_ik`. The two models of the arm agree
+to 0.1 um, not bit for bit: swapping one for the other would change what a run commands.
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from drawbot.errors import PlanningFailed
@@ -9,6 +11,9 @@ from drawbot.geometry import Pose
 from drawbot.motion.limits import JointLimits
 from drawbot.motion.planner import PlannedMotion, plan_cartesian_motion, plan_joint_motion
 from skills.context import SkillContext
+
+if TYPE_CHECKING:
+    from sim.belief import Belief
 
 
 def ik_checked(ctx: SkillContext, T_world_tcp: Pose, seed: np.ndarray, what: str,
@@ -52,9 +57,9 @@ def line_motion(ctx: SkillContext, q_start: np.ndarray, T_goal: Pose,
                                  lambda T, seed: _track(belief, T, seed), belief.fk, first_collision)
 
 
-def _track(belief: "object", T: Pose, seed: np.ndarray) -> np.ndarray:
+def _track(belief: Belief, T: Pose, seed: np.ndarray) -> np.ndarray:
     """Path-tracking IK: the seed's branch first, a full solve from the seed if that stalls."""
     try:
-        return belief.ik_local(T, seed)  # type: ignore[attr-defined]
+        return belief.ik_local(T, seed)
     except PlanningFailed:
-        return belief.ik(T, seed)  # type: ignore[attr-defined]
+        return belief.ik(T, seed)
