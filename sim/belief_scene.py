@@ -55,7 +55,6 @@ class BeliefScene:
         self.target = bodies.spawn_target(c, scene.target)
         self.panda = Panda(c, self_collision=True)
         self.attachment: Attachment | None = None
-        self.obstacles = [self.table, self.rack.body_id, self.target.body_id]
         self._target_estimate: Pose | None = None
 
     # ---- scene updates -------------------------------------------------
@@ -174,7 +173,6 @@ class BeliefScene:
         old = self.target.body_id
         p.removeBody(old, physicsClientId=c)
         self.target = bodies.Target(body_id=body, mesh=mesh, T_world_object=Pose(), mesh_collision=True)
-        self.obstacles = [b if b != old else body for b in self.obstacles]
         self._target_estimate = Pose()
 
     def target_pose(self) -> Pose:

@@ -16,7 +16,9 @@ from drawbot.planning.penposes import PenPoseSequence
 
 
 class SceneChecks(Protocol):
-    """Collision checks of the belief world (``sim.scene_checks.BeliefChecks``)."""
+    """Collision checks of the belief world (``sim.scene_checks.BeliefChecks``), under the rule
+    the skills execute with: a penetrating contact counts, and a held pen keeps its clearance
+    to the table always and to the target unless it may touch it (``touch_m`` > 0)."""
 
     def free_hand_ok(self, q: npt.ArrayLike) -> bool: ...
 
