@@ -18,13 +18,13 @@ from drawbot.geometry import Pose
 from drawbot.grasps import grasp_pose
 from drawbot.pen_model import pen_parts
 from drawbot.planning.kinematics import solve_ik
-from drawbot.planning.motion import _Checker
+from drawbot.planning.motion import ModeChecker
 from drawbot.planning.spheres import part_vertices
 from sim.belief import Belief
-from sim.broadphase import (LINK_MARGIN_M, LINK_SPHERES, PEN_MARGIN_M, TABLE_PAIRS, link_group,
-                            link_hull_vertices, pen_spheres)
-from sim.kinematics import BeliefChecks, panda_chain
-from sim.panda import HOME_Q
+from sim.panda import HOME_Q, panda_chain
+from sim.scene_checks import BeliefChecks
+from sim.sphere_model import (LINK_MARGIN_M, LINK_SPHERES, PEN_MARGIN_M, TABLE_PAIRS, link_group,
+                              link_hull_vertices, pen_spheres)
 
 PEN = "red"
 T_TCP_PEN = grasp_pose(0.06, math.pi, True).inverse()
@@ -35,7 +35,7 @@ def world() -> Iterator[dict[str, Any]]:
     b = Belief(SceneConfig())
     spec = b.pen_specs[PEN]
     chk = BeliefChecks(b, PEN, spec.barrel_radius + 0.008, spec.barrel_radius)
-    chain = panda_chain(b)
+    chain = panda_chain(b.panda)
     rng = np.random.default_rng(7)
     with chk.restored():
         chk.free_hand_ok_batch(np.array([HOME_Q] * 16))  # builds the sphere model
@@ -179,7 +179,7 @@ def test_segment_checks_find_the_same_first_collision(world: dict[str, Any], att
         b.detach(b.pen_estimates[PEN])
         b.set_pen_estimate(PEN, b.slot_pose(PEN))
     for T in (None, T_TCP_PEN):
-        checker = _Checker(chk, T)
+        checker = ModeChecker(chk, T)
         for i, j in pairs:
             q0, q1 = Q[i], Q[j]
             n = max(2, int(np.ceil(np.max(np.abs(q1 - q0)) / 0.02)) + 1)
