@@ -12,9 +12,9 @@ from collections.abc import Iterable, Sequence
 from html import escape
 from typing import Any
 
-from drawbot.cli.summary import touch_text
 from drawbot.report.plots import PenPlot
 from drawbot.report.rundata import RunFolder, RunImage
+from drawbot.report.wording import touch_text
 
 #: Event kinds whose reasons the report lists in one table.
 REASON_KINDS = ("grasp_invalidated", "refine_failed", "draw_error", "recovery")
