@@ -18,8 +18,6 @@ from drawbot.errors import ConfigError
 from drawbot.geometry.pose import Pose
 
 RACK_COLOUR = (0.35, 0.35, 0.38, 1.0)
-#: Margin [m] of the rack's base plate around the sleeves.
-RACK_PLATE_MARGIN = 0.012
 #: Bullet's collision margin for boxes and convex hulls created by pybullet [m].
 COLLISION_MARGIN = 0.001
 #: The seat hole's half-width as a fraction of the way from the apex flat to the tip base radius.
@@ -97,9 +95,7 @@ Box = tuple[tuple[float, float, float], tuple[float, float, float]]
 
 
 def _plate_box(spec: RackSpec, n_slots: int) -> Box:
-    outer = spec.slot_inner + 2 * spec.wall
-    hx = 0.5 * (n_slots - 1) * spec.slot_spacing + 0.5 * outer + RACK_PLATE_MARGIN
-    hy = 0.5 * outer + RACK_PLATE_MARGIN
+    hx, hy = spec.plate_half_extents(n_slots)
     return (hx, hy, 0.5 * spec.base_thickness), (0.0, 0.0, 0.5 * spec.base_thickness)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 import py_trees
@@ -12,39 +12,13 @@ import py_trees
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import MappingError, PerceptionError
 from drawbot.perception.pens import RegistrationConfig
-from drawbot.perception.rack import RackDetectConfig, RackLayout, detect_rack_pens
+from drawbot.perception.rack import RackDetectConfig, RackLayout, detect_rack_pens, rack_layout
 from drawbot.perception.segment import fit_plane, valid_points
 from drawbot.perception.target import TargetArea, in_image, register_target, target_segment
 from skills import keys
 from skills.base import Skill, SkillRun
 
-if TYPE_CHECKING:
-    from sim.belief import Belief
-
 log = logging.getLogger(__name__)
-
-
-def rack_layout(belief: Belief) -> RackLayout:
-    """What perception may know about the rack, from the belief's (known) rack."""
-    from sim.rack import RACK_PLATE_MARGIN
-
-    rack = belief.rack
-    spec = rack.spec
-    n = len(rack.slot_poses)
-    outer = spec.slot_inner + 2 * spec.wall
-    half = (
-        0.5 * (n - 1) * spec.slot_spacing + 0.5 * outer + RACK_PLATE_MARGIN,
-        0.5 * outer + RACK_PLATE_MARGIN,
-    )
-    pens = tuple(belief.scene.pens)
-    return RackLayout(
-        rack.T_world_rack,
-        half,
-        rack.seat_top + spec.depth,
-        spec.slot_spacing,
-        tuple(rack.slot_poses[: len(pens)]),
-        pens,
-    )
 
 
 def pose_list(T: Any) -> list[list[float]]:
@@ -93,7 +67,7 @@ class DetectScene(Skill):
         cloud = valid_points(ctx.camera.capture())
         yield
         plane = fit_plane(cloud.points, seed=ctx.seed)
-        layout = rack_layout(belief)
+        layout = rack_layout(belief.rack, belief.scene.pens)
         cfg = RackDetectConfig(
             registration=RegistrationConfig(template=prm.template, seed=ctx.seed),
             min_score=prm.min_score,

@@ -11,21 +11,18 @@ import py_trees
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.perception.inhand import InHandConfig, estimate_in_hand, inspection_poses
+from drawbot.planning.keyposes import INSPECTION_CENTRE_M
 from skills import keys
 from skills.base import Skill, SkillRun, read_table
 from skills.detect import pose_list
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
 
-#: Where the pen's middle is shown to the camera (world, [m]).
-INSPECTION_CENTRE = (0.45, 0.05, 0.40)
-
-
 @dataclass(frozen=True)
 class InHandEstimateParams:
     pen: str
     pose: int = 0  # which reachable inspection pose: 0 = the best ranked reachable one
-    centre: tuple[float, float, float] = quantity("length", INSPECTION_CENTRE)
+    centre: tuple[float, float, float] = quantity("length", INSPECTION_CENTRE_M)
     template: Literal["uneven", "even"] = "uneven"
     min_score: float = 0.7
     max_tip_correction: float = quantity("length", 0.015)

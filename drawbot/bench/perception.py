@@ -131,13 +131,11 @@ def run_rack(
     modes: list[str],
     results: dict[tuple[str, str], Samples],
 ) -> None:
-    from skills.detect import rack_layout
-
-    from drawbot.perception.rack import RackDetectConfig, detect_rack_pens
+    from drawbot.perception.rack import RackDetectConfig, detect_rack_pens, rack_layout
     from drawbot.perception.segment import fit_plane, valid_points
 
     plant = session.plant
-    layout = rack_layout(session.belief)
+    layout = rack_layout(session.belief.rack, session.scene.pens)
     rng = np.random.default_rng([args.seed, 10])
     for case in range(args.cases):
         truth: dict[str, Pose] = {}
@@ -183,7 +181,7 @@ def run_in_hand(
 
     from drawbot.grasps import rank_grasps_for_pick, small_grasp_set
     from drawbot.perception.inhand import InHandConfig, estimate_in_hand, inspection_poses
-    from skills.inhand import INSPECTION_CENTRE
+    from drawbot.planning.keyposes import INSPECTION_CENTRE_M
 
     plant, belief = session.plant, session.belief
     rng = np.random.default_rng([args.seed, 20])
@@ -199,7 +197,7 @@ def run_in_hand(
         T_tcp_pen = g.T_pen_tcp.inverse()
         belief.set_gripper(spec.barrel_radius)
         q = None
-        for T_tcp in inspection_poses(INSPECTION_CENTRE, eye, T_tcp_pen, spec.length):
+        for T_tcp in inspection_poses(INSPECTION_CENTRE_M, eye, T_tcp_pen, spec.length):
             try:
                 q = belief.ik(T_tcp, q_home)
             except DrawbotError:

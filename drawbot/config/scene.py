@@ -54,6 +54,10 @@ def default_pens() -> tuple[PenSpec, ...]:
     return tuple(PenSpec(name=n, colour=c) for n, c in PEN_COLOURS.items())
 
 
+#: Margin [m] of the rack's base plate around its sleeves.
+RACK_PLATE_MARGIN = 0.012
+
+
 @dataclass(frozen=True)
 class RackSpec:
     """A rack of square sleeves along +x (in the rack frame), one pen per slot, tip down.
@@ -70,6 +74,13 @@ class RackSpec:
     wall: float = quantity("length", 0.004)
     depth: float = quantity("length", 0.050)
     base_thickness: float = quantity("length", 0.008)
+
+    def plate_half_extents(self, n_slots: int) -> tuple[float, float]:
+        """Half extents (x, y) [m] of the base plate of a rack of ``n_slots`` sleeves, in the
+        rack frame: the row of sleeves and :data:`RACK_PLATE_MARGIN` around it."""
+        outer = self.slot_inner + 2 * self.wall
+        return (0.5 * (n_slots - 1) * self.slot_spacing + 0.5 * outer + RACK_PLATE_MARGIN,
+                0.5 * outer + RACK_PLATE_MARGIN)
 
 
 @dataclass(frozen=True)

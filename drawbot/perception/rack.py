@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from drawbot.config.scene import PenSpec
+from drawbot.config.scene import PenSpec, RackSpec
 from drawbot.geometry.pose import Pose
 from drawbot.perception.cloud import PointCloud
 from drawbot.perception.pens import RegistrationConfig, register_pen
@@ -63,6 +65,38 @@ class RackLayout:
     def slot_of(self, pen: str) -> int:
         names = [p.name for p in self.pens]
         return names.index(pen)
+
+
+class KnownRack(Protocol):
+    """A rack whose placement is known (the belief's, :class:`sim.rack.Rack`): its spec,
+    T_world_rack, ``slot_poses[i]`` = T_world_pen of the rack's own pen model seated in slot
+    i, and ``seat_top`` [m], the height of the seats above the table."""
+
+    @property
+    def spec(self) -> RackSpec: ...
+
+    @property
+    def T_world_rack(self) -> Pose: ...
+
+    @property
+    def slot_poses(self) -> tuple[Pose, ...]: ...
+
+    @property
+    def seat_top(self) -> float: ...
+
+
+def rack_layout(rack: KnownRack, pens: Sequence[PenSpec]) -> RackLayout:
+    """What perception may know about ``rack`` holding ``pens`` (one per slot, in order):
+    the plate's footprint, the sleeves' top and the slot poses."""
+    spec = rack.spec
+    return RackLayout(
+        rack.T_world_rack,
+        spec.plate_half_extents(len(rack.slot_poses)),
+        rack.seat_top + spec.depth,
+        spec.slot_spacing,
+        tuple(rack.slot_poses[: len(pens)]),
+        tuple(pens),
+    )
 
 
 @dataclass(frozen=True, eq=False)
