@@ -14,6 +14,9 @@ client after an earlier one disconnected works.
 
 Frames: ``T_world_camera`` is the optical frame (x right, y down, z along the
 view). Pixel (u, v) has its centre at column u, row v (row 0 at the top).
+
+Skills get a :class:`CameraView` of the plant's camera (the
+:class:`drawbot.interfaces.Camera` protocol): clouds, pose and intrinsics only.
 """
 
 from __future__ import annotations
@@ -21,7 +24,6 @@ from __future__ import annotations
 import logging
 import pkgutil
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
@@ -29,6 +31,7 @@ import pybullet as p
 from drawbot.config.scene import CameraSpec
 from drawbot.errors import ConfigError
 from drawbot.geometry.pose import Pose
+from drawbot.perception.camera import Intrinsics
 from drawbot.perception.cloud import PointCloud
 
 log = logging.getLogger(__name__)
@@ -81,45 +84,24 @@ def egl_loaded(client: int) -> bool:
     return p.getUserDataId(marker, _EGL_MARKER_KEY, physicsClientId=client) >= 0
 
 
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics [px]: focal lengths, principal point, image size."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    @staticmethod
-    def from_spec(spec: CameraSpec) -> Intrinsics:
-        """From the spec; zero ``fx``/``fy`` derive from ``fov_y``, zero ``cx``/``cy`` centre."""
-        if spec.width < 1 or spec.height < 1:
-            raise ConfigError(f"camera image size must be positive, got {spec.width}x{spec.height}")
-        fy = spec.fy or 0.5 * spec.height / np.tan(0.5 * spec.fov_y)
-        fx = spec.fx or fy
-        cx = spec.cx or 0.5 * (spec.width - 1)
-        cy = spec.cy or 0.5 * (spec.height - 1)
-        return Intrinsics(float(fx), float(fy), float(cx), float(cy), spec.width, spec.height)
-
-    def projection_matrix(self, near: float, far: float) -> np.ndarray:
-        """The OpenGL projection (4, 4) that maps pixel centres as these intrinsics do."""
-        W, H = self.width, self.height
-        P = np.zeros((4, 4))
-        P[0, 0] = 2 * self.fx / W
-        # PyBullet's rasteriser puts NDC x = -1 at the left edge of pixel column 0 and
-        # NDC y = +1 at the top edge of row 0 but reads pixel centres half a pixel
-        # toward +u/-v from the OpenGL convention (measured: +0.5 px, -0.5 px with both
-        # EGL and TinyRenderer); these terms cancel that, so pixel (u, v) is exactly where
-        # the intrinsics project a point.
-        P[0, 2] = 1 - 2 * self.cx / W
-        P[1, 1] = 2 * self.fy / H
-        P[1, 2] = (2 * self.cy + 2) / H - 1
-        P[2, 2] = -(far + near) / (far - near)
-        P[2, 3] = -2 * far * near / (far - near)
-        P[3, 2] = -1.0
-        return P
+def gl_projection(k: Intrinsics, near: float, far: float) -> np.ndarray:
+    """The OpenGL projection (4, 4) that maps pixel centres as the intrinsics ``k`` do;
+    ``near`` and ``far`` are the clip distances [m]."""
+    W, H = k.width, k.height
+    P = np.zeros((4, 4))
+    P[0, 0] = 2 * k.fx / W
+    # PyBullet's rasteriser puts NDC x = -1 at the left edge of pixel column 0 and
+    # NDC y = +1 at the top edge of row 0 but reads pixel centres half a pixel
+    # toward +u/-v from the OpenGL convention (measured: +0.5 px, -0.5 px with both
+    # EGL and TinyRenderer); these terms cancel that, so pixel (u, v) is exactly where
+    # the intrinsics project a point.
+    P[0, 2] = 1 - 2 * k.cx / W
+    P[1, 1] = 2 * k.fy / H
+    P[1, 2] = (2 * k.cy + 2) / H - 1
+    P[2, 2] = -(far + near) / (far - near)
+    P[2, 3] = -2 * far * near / (far - near)
+    P[3, 2] = -1.0
+    return P
 
 
 def camera_pose(spec: CameraSpec) -> Pose:
@@ -168,7 +150,7 @@ class DepthCamera:
         gl_from_cv = np.diag([1.0, -1.0, -1.0, 1.0])
         view = gl_from_cv @ T_world_true.inverse().matrix()
         self._view = view.T.reshape(-1).tolist()  # pybullet takes column-major matrices
-        proj = self.intrinsics.projection_matrix(spec.near, spec.far)
+        proj = gl_projection(self.intrinsics, spec.near, spec.far)
         self._proj = proj.T.reshape(-1).tolist()
         u, v = np.meshgrid(np.arange(spec.width), np.arange(spec.height))
         k = self.intrinsics
@@ -235,3 +217,25 @@ class DepthCamera:
         colours = rgb.reshape(-1, 3)[valid] * (1.0 / 255.0)
         self.last_capture_s = time.perf_counter() - t0
         return PointCloud(points, colours, self.T_world_camera)
+
+
+class CameraView:
+    """What a skill may use of a :class:`DepthCamera`: :meth:`capture`, the calibrated pose
+    and the intrinsics (it satisfies :class:`drawbot.interfaces.Camera`). The renderer,
+    the client and the raw images with their body-id segmentation stay behind it."""
+
+    def __init__(self, camera: DepthCamera) -> None:
+        self._camera = camera
+
+    @property
+    def T_world_camera(self) -> Pose:
+        """The calibrated T_world_camera (optical frame); clouds are back-projected with it."""
+        return self._camera.T_world_camera
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return self._camera.intrinsics
+
+    def capture(self) -> PointCloud:
+        """One noisy world-frame point cloud of everything in view (see :meth:`DepthCamera.capture`)."""
+        return self._camera.capture()

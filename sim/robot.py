@@ -19,7 +19,8 @@ from sim.plant import Plant
 
 
 class RobotInterface:
-    """The Panda as a skill sees it (a thin, honest view of the plant)."""
+    """The Panda as a skill sees it (a thin, honest view of the plant); it satisfies
+    :class:`drawbot.interfaces.Robot`."""
 
     dof = 7
 

@@ -1,7 +1,8 @@
 """What a skill receives in ``setup(context=...)``: the robot, the camera and the belief.
 
-The plant itself is not here: skills act only through the robot interface and
-the camera, and plan only in the belief world.
+The plant itself is not here: skills act only through the robot and camera
+protocols of :mod:`drawbot.interfaces` (no client id, no rendered images), and
+plan only in the belief world.
 """
 
 from __future__ import annotations
@@ -11,22 +12,23 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from drawbot.config.scene import SceneConfig
+from drawbot.interfaces import Camera, Robot
 from drawbot.motion.limits import JointLimits, panda_limits
 
 log = logging.getLogger("drawbot.events")
 
 if TYPE_CHECKING:
     from sim.belief import Belief
-    from sim.camera import DepthCamera
-    from sim.robot import RobotInterface
 
 
 @dataclass
 class SkillContext:
-    """Shared handles for the skills of one run."""
+    """Shared handles for the skills of one run: the robot and camera protocols, the belief
+    (planning world), the scene, and the run's seed, which every random choice of a skill
+    or of the perception it calls is drawn from."""
 
-    robot: RobotInterface
-    camera: DepthCamera
+    robot: Robot
+    camera: Camera
     belief: Belief
     scene: SceneConfig
     steps_per_tick: int = 24
