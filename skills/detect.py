@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -14,7 +14,13 @@ from drawbot.errors import MappingError, PerceptionError
 from drawbot.perception.pens import RegistrationConfig
 from drawbot.perception.rack import RackDetectConfig, RackLayout, detect_rack_pens, rack_layout
 from drawbot.perception.segment import fit_plane, valid_points
-from drawbot.perception.target import TargetArea, in_image, register_target, target_segment
+from drawbot.perception.target import (
+    TARGET_REGISTRATION,
+    TargetArea,
+    in_image,
+    register_target,
+    target_segment,
+)
 from skills import keys
 from skills.base import Skill, SkillRun
 
@@ -133,7 +139,8 @@ class DetectScene(Skill):
             belief.set_target_surface(mesh.vertices_m, mesh.faces)
             return {"kind": "cloud", "cloud": seg.points, "surface": scan, "mesh": mesh, "points": len(seg)}
         reg = register_target(
-            seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane
+            seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane,
+            replace(TARGET_REGISTRATION, seed=ctx.seed),
         )
         if reg.score < prm.min_score:
             raise PerceptionError(

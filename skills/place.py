@@ -39,7 +39,7 @@ class PlacePen(Skill):
 
     def __init__(self, name: str, params: PlacePenParams) -> None:
         super().__init__(name, params)
-        self._rng = np.random.default_rng(0)
+        self._rng: np.random.Generator | None = None  # IK restarts, from the run's seed at first use
         self.bb = self.attach_blackboard_client(name=name)
         for key in (keys.HELD_PEN, keys.PLACED):
             self.bb.register_key(key, access=py_trees.common.Access.WRITE)
@@ -48,11 +48,14 @@ class PlacePen(Skill):
         """Transfer above the slot and the straight descent, trying a few IK branches above
         the slot until one descends without a branch flip."""
         ctx, prm = self.ctx, self.params
+        if self._rng is None:
+            self._rng = np.random.default_rng(ctx.seed)
+        rng = self._rng
         reasons = []
         for seed in (q0, np.array(HOME_Q), *(None,) * 3):
             try:
                 start = seed if seed is not None else ctx.belief.panda.clip(
-                    np.array(HOME_Q) + self._rng.uniform(-0.6, 0.6, 7))
+                    np.array(HOME_Q) + rng.uniform(-0.6, 0.6, 7))
                 q_above = ik_checked(ctx, T_above, start, "above the slot")
                 lower = line_motion(ctx, q_above, T_release, ignore_pens=(prm.pen,))
                 return joint_motion(ctx, q0, q_above), lower

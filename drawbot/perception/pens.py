@@ -47,10 +47,10 @@ log = logging.getLogger(__name__)
 
 
 @functools.lru_cache(maxsize=16)
-def pen_model(spec: PenSpec) -> tuple[TriangleMesh, ModelCloud]:
-    """The pen's mesh and dense model samples (cached per spec)."""
+def pen_model(spec: PenSpec, seed: int = 0) -> tuple[TriangleMesh, ModelCloud]:
+    """The pen's mesh and dense model samples drawn with ``seed`` (cached per spec and seed)."""
     mesh = pen_mesh(spec, segments=48)
-    return mesh, ModelCloud.from_mesh(mesh, n=30000, seed=0)
+    return mesh, ModelCloud.from_mesh(mesh, n=30000, seed=seed)
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def register_pen(
     bool). Raises PerceptionError naming ``what`` (default the pen) when there
     are too few points.
     """
-    mesh, model = pen_model(spec)
+    mesh, model = pen_model(spec, config.seed)
     return register_model(
         points,
         mesh,
@@ -225,7 +225,7 @@ class _Search:
 
     def template(self, T: Pose) -> Template:
         return view_template(
-            self.mesh, T, self.eye, self.n_template, self.config.template, self.rng, self.visible
+            self.mesh, T, self.eye, self.n_template, self.rng, self.config.template, self.visible
         )
 
     def starts(self, T_prior: Pose) -> list[tuple[Pose, str]]:

@@ -85,8 +85,8 @@ def target_segment(
 
 
 @functools.lru_cache(maxsize=4)
-def _model(mesh: TriangleMesh) -> ModelCloud:
-    return ModelCloud.from_mesh(mesh, n=40000, seed=0)
+def _model(mesh: TriangleMesh, seed: int) -> ModelCloud:
+    return ModelCloud.from_mesh(mesh, n=40000, seed=seed)
 
 
 def register_target(
@@ -106,8 +106,9 @@ def register_target(
     z0 = float(plane.d / plane.normal[2])
     start = Pose((c[0], c[1], z0), T_nominal.quaternion)
     prior = PositionPrior((float(c[0]), float(c[1]), z0), (1.0, 1.0, 0.001))
+    model = _model(mesh, config.seed)
     return register_model(
-        segment.points, mesh, _model(mesh), eye_world, start, config, prior, None, "target"
+        segment.points, mesh, model, eye_world, start, config, prior, None, "target"
     )
 
 

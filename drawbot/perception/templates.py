@@ -59,14 +59,15 @@ def view_template(
     T_world_obj: Pose,
     eye_world: npt.ArrayLike,
     n: int,
+    rng: np.random.Generator,
     mode: TemplateMode = "uneven",
-    rng: np.random.Generator | None = None,
     visible: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Template:
     """A partial-view template of ``mesh`` posed at ``T_world_obj`` seen from ``eye_world``.
 
     ``n`` points are drawn over the front faces, with probability ∝ area × ρ(θ)
-    (``"uneven"``) or ∝ area (``"even"``). ``visible`` optionally maps world
+    (``"uneven"``) or ∝ area (``"even"``), drawn from ``rng`` (a registration's, seeded
+    by its config from the run's seed). ``visible`` optionally maps world
     points (K, 3) to a keep-mask (K,) — e.g. what a rack's sleeve hides — and
     is applied after sampling, so the template may have fewer than ``n`` points.
     """
@@ -74,7 +75,6 @@ def view_template(
         raise ValueError(f"template mode must be one of {TEMPLATE_MODES}, got {mode!r}")
     if n < 1:
         raise ValueError(f"n must be positive, got {n}")
-    rng = rng or np.random.default_rng(0)
     eye_obj = T_world_obj.inverse().apply(np.asarray(eye_world, dtype=float).reshape(3))
     theta = face_view_angles(mesh, eye_obj)
     areas = mesh.face_areas

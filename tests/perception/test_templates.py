@@ -33,8 +33,8 @@ def test_a_cube_seen_at_an_angle_is_sampled_by_face_angle() -> None:
     # The camera sees +z at 20 deg and +x at 70 deg; -x, -z (and +-y at 90 deg) are not front faces.
     eye = 0.5 * np.array([np.sin(np.radians(20)), 0.0, np.cos(np.radians(20))])
     rng = np.random.default_rng(0)
-    uneven = view_template(cube, Pose(), eye, 20000, "uneven", rng)
-    even = view_template(cube, Pose(), eye, 20000, "even", rng)
+    uneven = view_template(cube, Pose(), eye, 20000, rng, "uneven")
+    even = view_template(cube, Pose(), eye, 20000, rng, "even")
 
     def share(t, axis: int, sign: float) -> float:  # type: ignore[no-untyped-def]
         return float(np.mean(t.normals[:, axis] * sign > 0.99))
@@ -57,7 +57,7 @@ def test_pen_template_follows_the_pose_and_the_visibility_mask() -> None:
     T = Pose((0.4, 0.3, 0.01))
     eye = np.array([0.5, 0.05, 1.0])
     tpl = view_template(
-        mesh, T, eye, 3000, "uneven", np.random.default_rng(1), visible=lambda pw: pw[:, 2] > 0.08
+        mesh, T, eye, 3000, np.random.default_rng(1), "uneven", visible=lambda pw: pw[:, 2] > 0.08
     )
     world = T.apply(tpl.points)
     assert 0 < len(tpl) < 3000 and np.all(world[:, 2] > 0.08)
@@ -65,4 +65,4 @@ def test_pen_template_follows_the_pose_and_the_visibility_mask() -> None:
     facing = np.einsum("ij,ij->i", T.rotation.apply(tpl.normals), to_eye)
     assert np.mean(facing > 0) > 0.97  # nearly all samples face the camera
     with pytest.raises(ValueError, match="template mode"):
-        view_template(mesh, T, eye, 10, "sparse")  # type: ignore[arg-type]
+        view_template(mesh, T, eye, 10, np.random.default_rng(0), "sparse")  # type: ignore[arg-type]
