@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable
 
 import numpy as np
@@ -10,24 +9,34 @@ import numpy.typing as npt
 
 from drawbot.errors import PlanningFailed
 
-log = logging.getLogger(__name__)
-
 _SEEDED = False
 
 
 def seed_ompl(seed: int) -> None:
-    """Seed OMPL's global RNG once per process (a second call is an OMPL error; ignored here)."""
+    """Restart OMPL's process-global seed generator at ``seed``: call it when a run starts.
+
+    OMPL seeds every RNG it creates (a planner's state sampler, the path simplifier)
+    from one process-global seed generator, and ``RNG.setSeed`` restarts that
+    generator. A second ``setSeed`` logs "Random number generation already started"
+    (silenced here) and restarts it all the same: measured with OMPL 2.0.1, the RNGs
+    created after ``setSeed(s)`` get the same local seeds however often it was called
+    before. Every query builds its planner afresh (:func:`plan_rrt_connect`), so a run
+    that begins with ``seed_ompl(seed)`` plans the same paths as the first run of a
+    process with that seed did, whatever ran before it in the process.
+    """
     global _SEEDED
-    if _SEEDED:
-        return
     from ompl import util as ou
 
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(int(seed) & 0x7FFFFFFF or 1)
-    try:
-        ou.setLogLevel(ou.LogLevel.LOG_WARN)
-    except AttributeError:  # older binding layouts
-        log.debug("OMPL log level not set")
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
     _SEEDED = True
+
+
+def _seed_once(seed: int) -> None:
+    """Seed OMPL unless a run (or an earlier query) already did."""
+    if not _SEEDED:
+        seed_ompl(seed)
 
 
 def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Callable[[np.ndarray], bool],
@@ -38,12 +47,13 @@ def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Ca
     ``is_valid(q)`` is the belief's collision check. Edges are checked every
     ``resolution_rad`` of joint-space distance. The solution is simplified
     (shortcutting) before it is returned. Raises PlanningFailed when OMPL finds
-    no exact solution within ``timeout_s``.
+    no exact solution within ``timeout_s``. OMPL's RNGs come from the seed generator
+    of :func:`seed_ompl` (a run's seed); ``seed`` seeds it only when nothing has yet.
     """
     from ompl import base as ob
     from ompl import geometric as og
 
-    seed_ompl(seed)
+    _seed_once(seed)
     q0 = np.asarray(q_start, dtype=float)
     q1 = np.asarray(q_goal, dtype=float)
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)

@@ -1,0 +1,61 @@
+"""RRT-Connect plans are a function of the run's seed, however many runs the process made.
+
+OMPL's seed generator is process-global; :func:`seed_ompl` restarts it per run. The
+plans after ``seed_ompl(s)`` are compared with those of a fresh process seeded with
+``s`` (the first run of ``drawbot-exec``), and across seeds.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from drawbot.motion.rrt import plan_rrt_connect, seed_ompl
+
+LO, HI = -np.full(4, 3.0), np.full(4, 3.0)
+
+
+def _valid(q: np.ndarray) -> bool:
+    """A wall across the first joint, open only where the second is above 1.5 rad."""
+    return not (abs(q[0]) < 0.2 and q[1] < 1.5)
+
+
+def plans() -> list[list[list[float]]]:
+    """Three queries around the wall, as one run would make them: (K, 4) waypoints each."""
+    out = []
+    for y in (0.0, -1.0, 0.5):
+        q0, q1 = np.array([-1.0, y, 0.0, 0.0]), np.array([1.0, y, 0.3, -0.3])
+        out.append(plan_rrt_connect(q0, q1, _valid, LO, HI, timeout_s=2.0).tolist())
+    return out
+
+
+FRESH = r"""
+import json, sys
+sys.path.insert(0, {tests!r})
+from motion.test_rrt import plans, seed_ompl
+seed_ompl({seed})
+print(json.dumps(plans()))
+"""
+
+
+def test_a_reseeded_run_plans_as_the_first_run_of_a_fresh_process() -> None:
+    from pathlib import Path
+
+    tests = str(Path(__file__).resolve().parents[1])
+    fresh = subprocess.run([sys.executable, "-c", FRESH.format(tests=tests, seed=7)],
+                           capture_output=True, text=True, timeout=120)
+    assert fresh.returncode == 0, fresh.stderr
+    first = json.loads(fresh.stdout.splitlines()[-1])
+    seed_ompl(3)
+    plans()  # an earlier run with another seed in this process
+    seed_ompl(7)
+    again = plans()
+    seed_ompl(7)
+    assert plans() == again == first
+    for W in first:
+        assert all(_valid(np.array(q)) for q in W)
+    seed_ompl(8)
+    assert plans() != first
