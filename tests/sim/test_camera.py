@@ -15,7 +15,8 @@ from drawbot.config.scene import CameraSpec, TargetSpec
 from drawbot.errors import ConfigError
 from drawbot.perception.cloud import PointCloud
 from sim.bodies import spawn_table, spawn_target
-from sim.camera import DepthCamera, Intrinsics, egl_available, egl_loaded, load_egl_renderer
+from drawbot.interfaces import Camera
+from sim.camera import CameraView, DepthCamera, Intrinsics, egl_available, egl_loaded, load_egl_renderer
 from sim.render import render_image
 
 BOX = TargetSpec(shape="box", size=(0.10, 0.06, 0.04), position=(0.48, 0.08), yaw=0.3)
@@ -104,6 +105,18 @@ def test_off_centre_intrinsics_back_project_consistently(worlds: dict[str, int])
     extent, top = box_measurements(cam.capture())
     np.testing.assert_allclose(extent, BOX.size[:2], atol=0.002)
     assert top == pytest.approx(BOX.size[2], abs=0.002)
+
+
+def test_the_camera_view_gives_clouds_pose_and_intrinsics_only(worlds: dict[str, int]) -> None:
+    cam = DepthCamera(worlds["tiny"], CAMERA, np.random.default_rng(3))
+    view = CameraView(cam)
+    assert isinstance(view, Camera)
+    assert view.T_world_camera is cam.T_world_camera and view.intrinsics is cam.intrinsics
+    for hidden in ("client", "render", "rng", "spec"):
+        assert not hasattr(view, hidden), hidden
+    seen = view.capture()
+    again = DepthCamera(worlds["tiny"], CAMERA, np.random.default_rng(3)).capture()
+    np.testing.assert_array_equal(seen.points, again.points)  # the camera's own capture
 
 
 def test_default_intrinsics_follow_the_field_of_view() -> None:

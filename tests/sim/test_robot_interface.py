@@ -1,11 +1,12 @@
 """The robot interface's streamed set-points: RobotInterface.step_through against the same
-set-points commanded one plant step at a time."""
+set-points commanded one plant step at a time; the session hands skills the protocols."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from drawbot.config.scene import FaultsConfig, PlantSpec, SceneConfig
+from drawbot.interfaces import Camera, Robot
 from sim.session import Session
 
 
@@ -40,3 +41,10 @@ def test_step_through_is_the_same_motion_as_commanding_every_step() -> None:
     # each call's wrench is the mean of its four steps' readings
     stepped = np.mean(np.array(readings).reshape(moves, 4, 6), axis=1)
     assert np.allclose(np.array(means), stepped, atol=1e-6)
+
+
+def test_the_session_hands_skills_a_robot_and_a_camera_protocol() -> None:
+    with Session(_scene(), FaultsConfig(), seed=0) as session:
+        assert isinstance(session.robot, Robot) and isinstance(session.camera, Camera)
+        assert not hasattr(session.camera, "client") and not hasattr(session.camera, "render")
+        assert session.robot.wrench_noise_sigma_n == 0.0 and session.robot.dt == session.plant.dt
