@@ -11,6 +11,15 @@ from drawbot.errors import PlanningFailed
 
 _SEEDED = False
 
+#: Validity checks per second of budget: ``timeout_s`` and ``simplify_s`` are spent as this
+#: many collision checks per second, so the planner and the shortcutting stop on a count,
+#: never on the wall clock. Timed, the shortcutting (which stops only between its steps)
+#: ran 0.5-2.3 s against its 0.5 s on pick_place's transfers, and where it stopped followed the
+#: machine's load: at seed 0 that tree placed its last pen at 92.47 s on a quiet machine and
+#: at 92.51 and 92.52 s in two runs side by side. The belief checks 7-9k configurations per
+#: second on a loaded 2-core machine.
+CHECKS_PER_S = 10_000
+
 
 def seed_ompl(seed: int) -> None:
     """Restart OMPL's process-global seed generator at ``seed``: call it when a run starts.
@@ -47,8 +56,10 @@ def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Ca
     ``is_valid(q)`` is the belief's collision check. Edges are checked every
     ``resolution_rad`` of joint-space distance. The solution is simplified
     (shortcutting) before it is returned. Raises PlanningFailed when OMPL finds
-    no exact solution within ``timeout_s``. OMPL's RNGs come from the seed generator
-    of :func:`seed_ompl` (a run's seed); ``seed`` seeds it only when nothing has yet.
+    no exact solution within ``timeout_s``. Both budgets are counted in validity
+    checks (:data:`CHECKS_PER_S`), so the path is the same on a busy machine. OMPL's
+    RNGs come from the seed generator of :func:`seed_ompl` (a run's seed); ``seed``
+    seeds it only when nothing has yet.
     """
     from ompl import base as ob
     from ompl import geometric as og
@@ -71,10 +82,18 @@ def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Ca
         bounds.setHigh(i, float(hi[i]))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
+    checks = 0
 
     def check(state: object) -> bool:
+        nonlocal checks
+        checks += 1
         q = np.array([state[i] for i in range(n)])  # type: ignore[index]
         return bool(is_valid(q))
+
+    def budget(seconds: float) -> object:
+        """A termination condition that holds once ``seconds`` worth of checks are spent."""
+        stop = checks + int(seconds * CHECKS_PER_S)
+        return ob.PlannerTerminationCondition(lambda: checks >= stop)
 
     ss.setStateValidityChecker(check)
     extent = float(np.linalg.norm(hi - lo))
@@ -85,10 +104,11 @@ def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Ca
         goal[i] = float(q1[i])
     ss.setStartAndGoalStates(start, goal)
     ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
-    solved = ss.solve(timeout_s)
+    solved = ss.solve(budget(timeout_s))
     if not solved or not ss.haveExactSolutionPath():
-        raise PlanningFailed(f"RRT-Connect found no path in {timeout_s:.1f} s")
-    ss.simplifySolution(simplify_s)
+        raise PlanningFailed(f"RRT-Connect found no path in {int(timeout_s * CHECKS_PER_S)} "
+                             f"collision checks ({timeout_s:.1f} s)")
+    ss.simplifySolution(budget(simplify_s))
     path = ss.getSolutionPath()
     W = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
     W[0], W[-1] = q0, q1

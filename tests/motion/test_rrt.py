@@ -1,8 +1,10 @@
-"""RRT-Connect plans are a function of the run's seed, however many runs the process made.
+"""RRT-Connect plans are a function of the run's seed, however many runs the process made
+and however busy the machine is.
 
 OMPL's seed generator is process-global; :func:`seed_ompl` restarts it per run. The
 plans after ``seed_ompl(s)`` are compared with those of a fresh process seeded with
-``s`` (the first run of ``drawbot-exec``), and across seeds.
+``s`` (the first run of ``drawbot-exec``), and across seeds; a slow collision check
+(a loaded machine) gives the same paths, as the budgets count checks, not seconds.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,12 +27,15 @@ def _valid(q: np.ndarray) -> bool:
     return not (abs(q[0]) < 0.2 and q[1] < 1.5)
 
 
-def plans() -> list[list[list[float]]]:
+def plans(valid: Callable[[np.ndarray], bool] = _valid, simplify_s: float = 0.5
+          ) -> list[list[list[float]]]:
     """Three queries around the wall, as one run would make them: (K, 4) waypoints each."""
     out = []
     for y in (0.0, -1.0, 0.5):
         q0, q1 = np.array([-1.0, y, 0.0, 0.0]), np.array([1.0, y, 0.3, -0.3])
-        out.append(plan_rrt_connect(q0, q1, _valid, LO, HI, timeout_s=2.0).tolist())
+        W = plan_rrt_connect(q0, q1, valid, LO, HI, timeout_s=2.0, resolution_rad=0.05,
+                             simplify_s=simplify_s)
+        out.append(W.tolist())
     return out
 
 
@@ -59,3 +66,17 @@ def test_a_reseeded_run_plans_as_the_first_run_of_a_fresh_process() -> None:
         assert all(_valid(np.array(q)) for q in W)
     seed_ompl(8)
     assert plans() != first
+
+
+def test_a_slow_collision_check_gives_the_same_paths() -> None:
+    def slow(q: np.ndarray) -> bool:
+        time.sleep(1e-4)
+        return _valid(q)
+
+    # 0.02 s of shortcutting is 200 checks: over 20 ms of this checker, under 1 ms of the fast one.
+    seed_ompl(5)
+    fast = plans(simplify_s=0.02)
+    seed_ompl(5)
+    assert plans(slow, simplify_s=0.02) == fast
+    seed_ompl(5)
+    assert plans(simplify_s=0.5) != fast  # the budget is what stops the shortcutting
