@@ -20,7 +20,7 @@ class Session:
         self.faults = faults
         self.seed = seed
         self.plant = Plant(scene, faults, seed=seed, gui=gui)
-        self.belief = Belief(scene)
+        self.belief = Belief(scene, seed=seed)
         self.robot = RobotInterface(self.plant)
         self.camera = CameraView(self.plant.camera)
         self.belief.set_q(self.robot.joint_positions())

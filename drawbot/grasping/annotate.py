@@ -43,6 +43,12 @@ class GraspCandidate:
     rejected: str = ""
 
 
+#: The grasp set is a property of the pen model, shipped as a data file and regenerated from it:
+#: its surface samples are drawn with this fixed seed, never the run's, so every run and every
+#: regeneration sees the same annotated grasps.
+SURFACE_SAMPLE_SEED = 0
+
+
 @dataclass(frozen=True)
 class AnnotationPlan:
     """Where candidates are placed: barrel heights as fractions of the barrel's free length,
@@ -79,7 +85,7 @@ def candidate_heights(spec: PenSpec, plan: AnnotationPlan, gripper: GripperBoxes
 def _surface_points(spec: PenSpec) -> tuple[np.ndarray, np.ndarray]:
     """Dense points on the pen's surface (pen frame) and a part label per point."""
     mesh = pen_mesh(spec, segments=48)
-    pts, _ = mesh.sample(20000, np.random.default_rng(0))
+    pts, _ = mesh.sample(20000, np.random.default_rng(SURFACE_SAMPLE_SEED))
     pts = np.vstack([pts, mesh.vertices])
     z_clip = spec.length - spec.clip_length
     radial = np.linalg.norm(pts[:, :2], axis=1)
