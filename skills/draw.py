@@ -12,7 +12,6 @@ the pen so drawing resumes at the next point — never from the stroke's start.
 
 from __future__ import annotations
 
-import bisect
 import math
 import time
 from dataclasses import dataclass
@@ -20,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import py_trees
-from scipy.spatial.transform import Rotation
 
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
@@ -29,7 +27,9 @@ from drawbot.control.touch import TouchConfig, TouchEstimate, rate_limited
 from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.geometry.rotation import slerp
+from drawbot.geometry.track import PoseTrack
+from drawbot.planning.probes import probe_points
+from drawbot.planning.rolls import choose_roll
 from skills import keys
 from skills.base import Skill, SkillRun, read_table, set_entry
 from skills.execution import follow, hold
@@ -42,11 +42,7 @@ log = logging.getLogger(__name__)
 MAX_IK_RESIDUAL_M = 0.001
 MOVED_IN_HAND = "the pen has moved in the hand"
 SAMPLE_EVERY = 12  # plant steps between rows of the drawing series (20 Hz at 240 Hz)
-MAX_JOINT_STEP_RAD = 0.35  # between the roll check's samples (about 1/60 of the stroke)
 PROBE_MAX_SINK_M = 0.002  # a probe whose tip moves further along the normal while held reads nothing
-PROBE_FLAT_SPAN_M = 0.005  # probes go where the normal is steady this far either way ...
-PROBE_FLAT_TURN_RAD = math.radians(20.0)  # ... within this angle (not at an edge or a fold)
-ROLLS_RAD = tuple(np.radians(a) for a in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180))
 
 
 @dataclass(frozen=True)
@@ -114,99 +110,6 @@ def _progress(bb: Any, pen: str) -> dict[str, Any]:
 
 def _store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
     set_entry(bb, keys.DRAW_PROGRESS, pen, dict(progress))
-
-
-class _PoseTrack:
-    """A pen-pose sequence parameterised by tip arc length (orientations slerped in numpy:
-    this runs in every control step)."""
-
-    def __init__(self, T_world_pen: np.ndarray) -> None:
-        self.T = T_world_pen
-        tips = T_world_pen[:, :3, 3]
-        self.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
-        q = Rotation.from_matrix(T_world_pen[:, :3, :3]).as_quat()
-        for k in range(1, len(q)):  # one hemisphere, so neighbours slerp the short way
-            if q[k] @ q[k - 1] < 0.0:
-                q[k] = -q[k]
-        self.quat = q
-        # Plain lists and per-segment steps for the lookups done every control step.
-        self._arc = self.arc.tolist()
-        self._last = len(self._arc) - 1
-        self._tips = tips.copy()
-        self._steps = np.diff(tips, axis=0)
-        self.start = self.at(0.0)  # the pen pose at the stroke's first point
-
-    def advance(self, s: float, ds: float, max_turn_rad: float, here: Pose | None = None) -> float:
-        """``s + ds``, shortened so the pen turns by at most ``max_turn_rad`` (at a box edge
-        the tip barely moves while the pen swings round). ``here`` is ``at(s)`` if known."""
-        here = self.at(s) if here is None else here
-        for _ in range(8):
-            if here.angle_to(self.at(s + ds)) <= max_turn_rad:
-                break
-            ds *= 0.5
-        return s + ds
-
-    def swings(self, min_turn_rad: float, span_m: float) -> list[tuple[float, float]]:
-        """Arc-length intervals (s_a, s_b) where the pen's axis tilts by at least ``min_turn_rad``
-        at more than ``min_turn_rad / span_m`` per metre of tip travel: sharp edges.
-
-        Only the axis counts: a roll about the pen's own axis (the hand unwinding on a
-        closed curve) turns the pen in place, with the tip where it is."""
-        if min_turn_rad <= 0 or len(self.quat) < 2:
-            return []
-        axis = self.T[:, :3, 2]
-        turn = np.arccos(np.clip(np.sum(axis[:-1] * axis[1:], axis=1), -1.0, 1.0))
-        travel = np.diff(self.arc)
-        sharp = turn > (min_turn_rad / span_m) * travel + 1e-9
-        out: list[tuple[float, float]] = []
-        i = 0
-        while i < len(sharp):
-            if not sharp[i]:
-                i += 1
-                continue
-            j = i
-            while j + 1 < len(sharp) and sharp[j + 1]:
-                j += 1
-            if float(turn[i:j + 1].sum()) >= min_turn_rad:
-                out.append((float(self.arc[i]), float(self.arc[j + 1])))
-            i = j + 1
-        return out
-
-    def index(self, s: float) -> int:
-        return min(self._last, max(0, bisect.bisect_right(self._arc, s) - 1))
-
-    def at(self, s: float) -> Pose:
-        k = self.index(s)
-        if k >= self._last:
-            return Pose(self.T[-1, :3, 3], self.quat[-1])
-        a0, a1 = self._arc[k], self._arc[k + 1]
-        span = a1 - a0
-        u = 0.0 if span <= 0 else min(1.0, max(0.0, (s - a0) / span))
-        pos = self._tips[k] + u * self._steps[k]
-        return Pose(pos, slerp(self.quat[k], self.quat[k + 1], u))
-
-
-def _axes(T_pens: np.ndarray) -> np.ndarray:
-    """(N, 3) the pen's axis at each of a stroke's poses (N, 4, 4): the direction it presses
-    along (at an edge the pen turns over many points where the surface normal jumps once)."""
-    return np.asarray(T_pens)[:, :3, 2]
-
-
-def _flat_points(stroke: StrokePlan, nrm: np.ndarray) -> tuple[list[int], list[float]]:
-    """Indices of the stroke's points whose pen axis (``nrm``, from :func:`_axes`) is within
-    PROBE_FLAT_TURN_RAD of every axis within PROBE_FLAT_SPAN_M of arc length either way, and
-    how far [m] each is from the nearest point that is not."""
-    pts = np.asarray(stroke.points_m)
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    lo = np.searchsorted(arc, arc - PROBE_FLAT_SPAN_M, side="left")
-    hi = np.searchsorted(arc, arc + PROBE_FLAT_SPAN_M, side="right")
-    cos_min = math.cos(PROBE_FLAT_TURN_RAD)
-    flat = np.array([float(np.min(nrm[lo[k]:hi[k]] @ nrm[k])) >= cos_min for k in range(len(arc))])
-    rough = arc[~flat]
-    idx = np.flatnonzero(flat)
-    margin = (np.min(np.abs(arc[idx][:, None] - rough[None, :]), axis=1) if len(rough)
-              else np.minimum(arc[idx], arc[-1] - arc[idx]) + PROBE_FLAT_SPAN_M)
-    return idx.tolist(), margin.tolist()
 
 
 def _across(v: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -280,40 +183,12 @@ class DrawWithImpedance(Skill):
         self.feedback_message = f"'{prm.pen}': {len(plan.strokes)} strokes drawn"
 
     def _probe_points(self, plan: LayerPlan, progress: dict[str, Any]) -> list[tuple[int, int]]:
-        """(stroke, index) of the points to probe: greedily, the one whose normal makes the
-        largest smallest angle with the first point's and those already chosen; none on a
-        drawing with sharp edges."""
-        si0 = progress["stroke"]
-        if si0 >= len(plan.strokes):
-            return []
-        prm = self.params
-        poses = [np.asarray(st.poses.rolled(0.0)) for st in plan.strokes[si0:]]
-        if any(_PoseTrack(T).swings(prm.edge_turn, prm.edge_span) for T in poses):
-            return []  # sharp edges: a contact reading there is no plane's, and edges hide among the points
-        stroke_axes = [_axes(T) for T in poses]
-        chosen = [stroke_axes[0][min(progress["index"], len(stroke_axes[0]) - 1)]]
-        cands: list[tuple[int, int]] = []
-        margins: list[float] = []
-        axes = []
-        for si, ax in zip(range(si0, len(plan.strokes)), stroke_axes):
-            idx, margin = _flat_points(plan.strokes[si], ax)
-            cands += [(si, k) for k in idx]
-            margins += margin
-            axes.append(ax[idx])
-        if not cands:
-            return []
-        normals = np.vstack(axes)
-        out: list[tuple[int, int]] = []
-        for _ in range(prm.probe_points):
-            angle = np.arccos(np.clip(np.max(np.stack([normals @ n for n in chosen]), axis=0), -1.0, 1.0))
-            if float(angle.max()) < prm.probe_min_angle:
-                break
-            # Of the points within 2 degrees of the widest angle, the one furthest from an edge.
-            near_best = np.flatnonzero(angle >= angle.max() - math.radians(2.0))
-            best = int(near_best[np.argmax(np.asarray(margins)[near_best])])
-            out.append(cands[best])
-            chosen.append(normals[best])
-        return out
+        """(stroke, index) of the points to probe (:func:`drawbot.planning.probes.probe_points`)."""
+        prm, si0 = self.params, progress["stroke"]
+        strokes = plan.strokes[si0:]
+        points = probe_points([np.asarray(st.poses.rolled(0.0)) for st in strokes], [st.points_m for st in strokes],
+                              progress["index"], prm.probe_points, prm.probe_min_angle, prm.edge_turn, prm.edge_span)
+        return [(si0 + i, k) for i, k in points]
 
     def _probe(self, plan: LayerPlan, progress: dict[str, Any]) -> SkillRun:
         """Touch the target at the probe points (no drawing: the progress is kept as it was).
@@ -359,37 +234,12 @@ class DrawWithImpedance(Skill):
         return np.asarray(motion.rolls[si], dtype=float), np.asarray(motion.q_strokes[si])
 
     def _choose_roll(self, stroke: StrokePlan, start: int, T_pen_tcp: Pose) -> tuple[np.ndarray, np.ndarray]:
-        """The roll about the pen axis whose poses the arm tracks from ``start`` with the
-        most joint-limit margin, collision-free; returns (T_world_pen (M, 4, 4), q at the first)."""
-        ctx = self.ctx
-        belief = ctx.belief
-        lo, hi = belief.panda.lower, belief.panda.upper
-        q0 = ctx.robot.joint_positions()
-        best: tuple[float, np.ndarray, np.ndarray] | None = None
-        reasons = []
-        for roll in ROLLS_RAD:
-            T_pens = stroke.poses.rolled(roll)[start:]
-            try:
-                q_first = belief.ik(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q0)
-                q, margin = q_first, np.inf
-                for j, T in enumerate(T_pens[:: max(1, len(T_pens) // 60)]):
-                    q_next = belief.ik_local(Pose.from_matrix(T) @ T_pen_tcp, q)
-                    jump = float(np.max(np.abs(q_next - q)))
-                    if jump > MAX_JOINT_STEP_RAD:
-                        raise PlanningFailed(f"joint jump of {jump:.2f} rad along the stroke (sample {j})")
-                    hits = belief.collisions(q_next, ignore_pens=(self.params.pen,))
-                    if hits:
-                        raise PlanningFailed(f"collision along the stroke ({hits[0]})")
-                    margin = min(margin, float(np.min(np.minimum(q_next - lo, hi - q_next))))
-                    q = q_next
-                if best is None or margin > best[0]:
-                    best = (margin, T_pens, q_first)
-            except PlanningFailed as exc:
-                reasons.append(f"roll {np.degrees(roll):.0f} deg: {exc.reason}")
-        if best is None:
-            raise PlanningFailed(f"no roll of pen '{self.params.pen}' can follow the stroke from point "
-                                 f"{start}: " + "; ".join(reasons[:12]))
-        return best[1], best[2]
+        """The roll the arm tracks best (:func:`drawbot.planning.rolls.choose_roll`); returns
+        (T_world_pen (M, 4, 4), q at the first)."""
+        belief, pen = self.ctx.belief, self.params.pen
+        return choose_roll(stroke.poses, start, T_pen_tcp, self.ctx.robot.joint_positions(), belief.ik,
+                           belief.ik_local, lambda q: belief.collisions(q, ignore_pens=(pen,)),
+                           belief.panda.lower, belief.panda.upper, pen)
 
     def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any],
                      probe: bool = False) -> SkillRun:
@@ -403,7 +253,7 @@ class DrawWithImpedance(Skill):
             q_first = belief.ik_local(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q_path[start])
         else:
             T_pens, q_first = self._choose_roll(stroke, start, T_pen_tcp)
-        track = _PoseTrack(T_pens)
+        track = PoseTrack(T_pens)
         T0 = track.start
         axis0 = T0.R[:, 2]
         shift = np.zeros(3) if self._touch is None else self._touch.offset  # the target's offset so far
@@ -439,7 +289,7 @@ class DrawWithImpedance(Skill):
                            sigma_mm=[round(v * 1e3, 3) for v in data["sigma_m"]], near_weight=data["near_weight"],
                            readings=data["readings"], rejected=data["rejected"])
 
-    def _control_loop(self, si: int, start: int, track: _PoseTrack, T_pen_tcp: Pose, tare: np.ndarray,
+    def _control_loop(self, si: int, start: int, track: PoseTrack, T_pen_tcp: Pose, tare: np.ndarray,
                       axis_hand: np.ndarray, filt: ForceFilter, adm: NormalAdmittance, q_cmd: np.ndarray,
                       progress: dict[str, Any], shift: np.ndarray, probe: bool = False) -> SkillRun:
         """The hybrid loop at the control rate (every ``control_every`` plant steps): filtered
@@ -615,7 +465,7 @@ class DrawWithImpedance(Skill):
                 yield
 
     def _sample(self, si: int, k: int, phase: str, f: float, depth: float, T_nom: Pose, q_cmd: np.ndarray,
-                T_meas: Pose, track: _PoseTrack, shift: np.ndarray) -> None:
+                T_meas: Pose, track: PoseTrack, shift: np.ndarray) -> None:
         """One row of the drawing series: force, tip deviation, how far the pen has turned and
         the shift of the drawing by the target's offset found by touch."""
         turned = float(np.degrees(track.start.angle_to(T_nom)))

@@ -190,38 +190,6 @@ def test_the_pen_is_lifted_over_a_sharp_edge_and_set_down_beyond_it() -> None:
         assert coverage >= 0.97 and mean_dev <= 0.5 and share >= 0.95, (coverage, mean_dev, share)
 
 
-def test_sharp_turns_are_found_and_gentle_curves_are_not() -> None:
-    from scipy.spatial.transform import Rotation
-
-    from skills.draw import _PoseTrack
-
-    def track(angles_deg: np.ndarray, step_m: float) -> _PoseTrack:
-        T = np.tile(np.eye(4), (len(angles_deg), 1, 1))
-        T[:, :3, :3] = Rotation.from_euler("y", np.asarray(angles_deg)[:, None], degrees=True).as_matrix()
-        T[:, 0, 3] = np.arange(len(angles_deg)) * step_m
-        return _PoseTrack(T)
-
-    # 90 deg over 0.5 mm between 1 mm-spaced points: one edge, where it is.
-    edge = np.concatenate([np.zeros(10), np.linspace(2, 90, 45), np.full(10, 90.0)])
-    steps = np.concatenate([np.full(9, 1e-3), np.full(45, 0.5e-3 / 45), np.full(10, 1e-3)])
-    T = np.tile(np.eye(4), (len(edge), 1, 1))
-    T[:, :3, :3] = Rotation.from_euler("y", edge[:, None], degrees=True).as_matrix()
-    T[:, 0, 3] = np.concatenate([[0.0], np.cumsum(steps)])
-    (s_a, s_b), = _PoseTrack(T).swings(np.radians(25.0), 0.002)
-    assert abs(s_a - 9e-3) < 1e-6 and abs(s_b - 9.5e-3) < 1e-6
-    # A 40 mm cylinder's curvature (1.4 deg/mm) and a 10 deg kink are drawn in contact.
-    assert track(np.degrees(np.arange(60) * 1e-3 / 0.04), 1e-3).swings(np.radians(25.0), 0.002) == []
-    kink = np.concatenate([np.zeros(10), np.full(10, 10.0)])
-    assert track(kink, 1e-3).swings(np.radians(25.0), 0.002) == []
-    # A 40 deg roll about the pen's own axis in 0.5 mm (the hand unwinding on a closed curve)
-    # turns the pen in place: no edge.
-    roll = np.tile(np.eye(4), (20, 1, 1))
-    roll[:, :3, :3] = Rotation.from_euler("z", np.concatenate([np.zeros(10), np.full(10, 40.0)])[:, None],
-                                          degrees=True).as_matrix()
-    roll[:, 0, 3] = np.concatenate([np.arange(10) * 1e-3, 9e-3 + 0.5e-3 + np.arange(10) * 1e-3])
-    assert _PoseTrack(roll).swings(np.radians(25.0), 0.002) == []
-
-
 def test_the_pen_stays_down_at_a_stroke_end_until_the_tip_has_reached_it() -> None:
     """An open stroke (the letter I, 20 mm) at 40 mm/s: the arm's set-point reaches the end
     before the tip does (the ink stopped 0.95 mm short when the pen lifted at once); the pen is
