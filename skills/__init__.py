@@ -3,4 +3,5 @@
 Importing this package registers every skill.
 """
 
-from skills import conditions, detect, draw, grasping, inhand, mapstrokes, motion, pick, place, refine, show  # noqa: F401  (registration side effects)
+from skills import conditions, detect, draw, grasping, inhand, mapstrokes, motion, pick, place  # noqa: F401
+from skills import recover, refine, show  # noqa: F401  (registration side effects)

@@ -1,4 +1,4 @@
-"""DrawWithImpedance and RecoverError: drawing a pen's strokes under force control.
+"""DrawWithImpedance: drawing a pen's strokes under force control.
 
 Hybrid trajectory following (the paper's section V.C.2): the tip follows the
 stroke in the surface's tangent plane under position control, while an
@@ -6,8 +6,9 @@ admittance loop along the surface normal drives the wrist-measured contact
 force to its target, so the tip stays on a surface that is not quite where the
 belief put it. The commanded and measured TCP are compared at every step;
 force loss, excess force or a deviation beyond the threshold stop the stroke
-with the index reached, and the tree's recovery branch (RecoverError) lifts
-the pen so drawing resumes at the next point — never from the stroke's start.
+with the index reached, and the tree's recovery branch (RecoverError, in
+:mod:`skills.recover`) lifts the pen so drawing resumes at the next point — never from
+the stroke's start.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from drawbot.planning.probes import probe_points
 from drawbot.planning.rolls import choose_roll
 from skills import keys
 from skills.base import Skill, SkillRun, read_table, set_entry
+from skills.context import SkillContext
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion, line_motion
 
@@ -103,12 +105,14 @@ class DrawParams:
     end_catch_up: float = quantity("time", 0.3)
 
 
-def _progress(bb: Any, pen: str) -> dict[str, Any]:
+def read_progress(bb: Any, pen: str) -> dict[str, Any]:
+    """A copy of ``pen``'s entry of ``/draw_progress`` (a fresh one when it has none)."""
     entry = read_table(bb, keys.DRAW_PROGRESS).get(pen)
     return dict(entry or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": "", "kind": ""})
 
 
-def _store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
+def store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
+    """``progress`` (a copy) as ``pen``'s entry of ``/draw_progress``."""
     set_entry(bb, keys.DRAW_PROGRESS, pen, dict(progress))
 
 
@@ -117,11 +121,11 @@ def _across(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     return v - n * float(n @ v)
 
 
-def _lift_along_axis(ctx: Any, pen: str, distance: float) -> SkillRun:
+def lift_along_axis(ctx: SkillContext, pen: str, distance: float) -> SkillRun:
     """The held pen straight up along its own axis by ``distance`` [m]."""
     q0 = ctx.robot.joint_positions()
     T_tcp = ctx.belief.fk(q0)
-    axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]
+    axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
     T_up = Pose(T_tcp.position + distance * axis, T_tcp.quaternion)
     yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(pen,)).trajectory, "lift off")
 
@@ -159,12 +163,12 @@ class DrawWithImpedance(Skill):
         if not plans or prm.pen not in plans:
             raise PlanningFailed(f"nothing to draw for pen '{prm.pen}' (no MapStrokes result)")
         plan: LayerPlan = plans[prm.pen]
-        progress = _progress(self.bb, prm.pen)
+        progress = read_progress(self.bb, prm.pen)
         if progress["done"]:
             self.feedback_message = "already drawn"
             return
         progress.update(reason="", kind="")
-        _store_progress(self.bb, prm.pen, progress)
+        store_progress(self.bb, prm.pen, progress)
         self._touch = None
         if prm.localize and prm.impedance:
             data = self.bb.get(keys.TOUCH) if self.bb.exists(keys.TOUCH) else None
@@ -177,9 +181,9 @@ class DrawWithImpedance(Skill):
             if start < len(stroke.poses) - 1:
                 yield from self._draw_stroke(si, stroke, start, progress)
             progress.update(stroke=si + 1, index=0)
-            _store_progress(self.bb, prm.pen, progress)
+            store_progress(self.bb, prm.pen, progress)
         progress.update(done=True, reason="")
-        _store_progress(self.bb, prm.pen, progress)
+        store_progress(self.bb, prm.pen, progress)
         self.feedback_message = f"'{prm.pen}': {len(plan.strokes)} strokes drawn"
 
     def _probe_points(self, plan: LayerPlan, progress: dict[str, Any]) -> list[tuple[int, int]]:
@@ -210,11 +214,11 @@ class DrawWithImpedance(Skill):
                 progress.update(kept)
                 if failure.get("kind") == MOVED_IN_HAND:
                     progress.update(reason=failure["reason"], kind=MOVED_IN_HAND)
-                    _store_progress(self.bb, self.params.pen, progress)
+                    store_progress(self.bb, self.params.pen, progress)
                     raise
-                _store_progress(self.bb, self.params.pen, progress)
+                store_progress(self.bb, self.params.pen, progress)
                 self.ctx.log_event("probe_failed", pen=self.params.pen, stroke=si, index=k, reason=str(exc))
-                yield from _lift_along_axis(self.ctx, self.params.pen, self.params.approach)
+                yield from lift_along_axis(self.ctx, self.params.pen, self.params.approach)
                 break
         self._store_touch(kept["stroke"], "probe")
 
@@ -533,71 +537,7 @@ class DrawWithImpedance(Skill):
         if contact is not None:
             self._log_contact(si, contact[0], contact[1], next_index - 1)
         progress.update(stroke=si, index=next_index, reason=reason, kind=kind)
-        _store_progress(self.bb, self.params.pen, progress)
+        store_progress(self.bb, self.params.pen, progress)
         self._store_touch(si)
         self.ctx.log_event("draw_error", pen=self.params.pen, stroke=si, index=next_index - 1, reason=reason)
         raise ExecutionError(reason)
-
-
-@dataclass(frozen=True)
-class RecoverParams:
-    pen: str
-    lift: float = quantity("length", 0.015)
-    max_recoveries: int = 16  # in all, for this pen
-    max_repeats: int = 3  # errors in a row, each within ``repeat_window`` points of the last
-    repeat_window: int = 4
-
-
-@register_skill("RecoverError", params=RecoverParams)
-class RecoverError(Skill):
-    """After a drawing error: pause, lift the pen off the surface along its axis, count the
-    recovery. Drawing then resumes at the point after the failed one (``/draw_progress``).
-
-    FAILURE (after lifting) when the error is not recoverable by skipping a point:
-    ``max_repeats`` errors in a row, each within ``repeat_window`` points of the last (the
-    pen has moved in the hand, or the surface is not where it is believed) — the tree then
-    re-estimates the in-hand pose and re-plans, and drawing resumes at the index reached;
-    and after ``max_recoveries`` in all; at once when the error says the pen has moved in the
-    hand (contact far past the believed surface). FAILURE without moving when there is no error.
-    """
-
-    def __init__(self, name: str, params: RecoverParams) -> None:
-        super().__init__(name, params)
-        self.bb = self.attach_blackboard_client(name=name)
-        self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
-
-    def run(self) -> SkillRun:
-        ctx, prm = self.ctx, self.params
-        progress = _progress(self.bb, prm.pen)
-        if progress["done"] or not progress["reason"]:
-            raise ExecutionError(f"no drawing error of '{prm.pen}' to recover from")
-        if progress["recoveries"] >= prm.max_recoveries:
-            raise ExecutionError(f"unrecoverable: {progress['recoveries']} recoveries already; "
-                                 f"last error: {progress['reason']}")
-        att = ctx.belief.attachment
-        if att is None or att.pen != prm.pen:
-            raise ExecutionError(f"cannot recover '{prm.pen}': it is not in the hand")
-        self.feedback_message = f"lifting after: {progress['reason']}"
-        yield from _lift_along_axis(ctx, prm.pen, prm.lift)
-        stroke, index = progress["stroke"], progress["index"] - 1
-        if progress.get("kind") == MOVED_IN_HAND:
-            progress["streak"] = 0
-            _store_progress(self.bb, prm.pen, progress)
-            reason = f"unrecoverable by skipping points: {progress['reason']}"
-            ctx.log_event("unrecoverable", pen=prm.pen, stroke=stroke, index=index + 1, reason=reason)
-            raise ExecutionError(reason)
-        last = progress.get("last_error")
-        repeated = last is not None and last[0] == stroke and 0 <= index - last[1] <= prm.repeat_window
-        streak = progress.get("streak", 0) + 1 if repeated else 1
-        progress.update(last_error=(stroke, index), streak=streak)
-        if streak >= prm.max_repeats:
-            progress["streak"] = 0
-            _store_progress(self.bb, prm.pen, progress)
-            reason = (f"unrecoverable by skipping points: {streak} errors in a row up to stroke {stroke} "
-                      f"point {index} (last: {progress['reason']})")
-            ctx.log_event("unrecoverable", pen=prm.pen, stroke=stroke, index=index, reason=reason)
-            raise ExecutionError(reason)
-        progress["recoveries"] += 1
-        _store_progress(self.bb, prm.pen, progress)
-        ctx.log_event("recovery", pen=prm.pen, stroke=stroke, index=index, reason=progress["reason"])
-        self.feedback_message = f"recovered ({progress['recoveries']}): resuming at point {progress['index']}"

@@ -16,7 +16,8 @@ from drawbot.drawing.metrics import force_in_band, ink_metrics
 from sim.evaluate import landed_plan
 from sim.session import Session
 from skills import keys
-from skills.draw import DrawParams, DrawWithImpedance, RecoverError, RecoverParams
+from skills.draw import DrawParams, DrawWithImpedance
+from skills.recover import RecoverError, RecoverParams
 from skills.mapstrokes import MapStrokes, MapStrokesParams
 from skills.pick import Pick, PickParams
 
