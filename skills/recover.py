@@ -7,10 +7,11 @@ from dataclasses import dataclass
 import py_trees
 
 from drawbot.bt.registry import quantity, register_skill
+from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.errors import ExecutionError
 from skills import keys
 from skills.base import Skill, SkillRun
-from skills.draw import MOVED_IN_HAND, lift_along_axis, read_progress, store_progress
+from skills.draw import lift_along_axis, read_progress, store_progress
 
 
 @dataclass(frozen=True)

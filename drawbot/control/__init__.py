@@ -1,1 +1,2 @@
-"""Control laws for drawing: force filtering and admittance along the surface normal."""
+"""Control for drawing: the stroke's phase machine (:mod:`~drawbot.control.drawing`), force
+filtering, admittance along the surface normal, error detection and touch localisation."""

@@ -7,8 +7,11 @@ the planned strokes, and the true tip force.
 from __future__ import annotations
 
 
+from collections.abc import Callable
+
 import numpy as np
 import py_trees
+import pytest
 from skilltest import Status, blackboard, context, tick_tree
 
 from drawbot.config.scene import FaultsConfig, GraspFault, SceneConfig, TargetFault
@@ -16,6 +19,7 @@ from drawbot.drawing.metrics import force_in_band, ink_metrics
 from sim.evaluate import landed_plan
 from sim.session import Session
 from skills import keys
+from drawbot.control.detection import ErrorDetector
 from skills.draw import DrawParams, DrawWithImpedance
 from skills.recover import RecoverError, RecoverParams
 from skills.mapstrokes import MapStrokes, MapStrokesParams
@@ -105,21 +109,21 @@ def test_a_target_displaced_after_perception_is_still_inked_where_planned() -> N
         assert blackboard(keys.DRAW_PROGRESS)["red"]["recoveries"] == 0  # type: ignore[index]
 
 
-def test_an_error_lifts_skips_the_point_and_continues() -> None:
+def test_an_error_lifts_skips_the_point_and_continues(monkeypatch: pytest.MonkeyPatch) -> None:
+    original = ErrorDetector.check
+    fired: list[int] = []
+
+    def failing_check(self: ErrorDetector, k: int, force_n: float, t_s: float,
+                      deviation_m: Callable[[], float]) -> str | None:
+        if k >= 30 and not fired:
+            fired.append(k)
+            return f"injected deviation at stroke {self.stroke} point {k}"
+        return original(self, k, force_n, t_s, deviation_m)
+
+    monkeypatch.setattr(ErrorDetector, "check", failing_check)
     with _session() as session:
         ctx = context(session)
         draw = DrawWithImpedance("draw", DrawParams(pen="blue"))
-        original = draw._check
-        fired = []
-
-        def failing_check(si, k, *args):  # type: ignore[no-untyped-def]
-            if k >= 30 and not fired:
-                fired.append(k)
-                draw._fail(si, k + 1, args[-3], f"injected deviation at stroke {si} point {k}",
-                           (args[-2], args[-1]))
-            return original(si, k, *args)
-
-        draw._check = failing_check  # type: ignore[method-assign]
         history = tick_tree(_draw_tree("blue", draw), ctx)
         assert history[-1]["job"] == Status.SUCCESS
         failed_at = fired[0]
