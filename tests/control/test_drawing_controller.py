@@ -224,7 +224,9 @@ def test_contact_this_far_past_the_believed_surface_says_the_pen_has_moved_in_th
     run = _draw(ContactWorld(_plane(-0.008)), _line(0.02), start=7)
     failure = run.failure
     assert failure is not None and failure.kind == MOVED_IN_HAND and failure.next_index == 7
-    assert "8.0 mm past the believed surface" in failure.reason or "mm past" in failure.reason
+    assert failure.reason.startswith(MOVED_IN_HAND) and failure.reason.endswith("at stroke 0 point 7")
+    depth_mm = float(failure.reason.split("contact ")[1].split(" mm")[0])
+    assert 8.0 <= depth_mm <= 9.0  # the plane's 8 mm, the springs' give at 1.8 N and the filter's lag
     assert not run.of(ContactEnded)
 
 
