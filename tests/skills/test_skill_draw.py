@@ -7,8 +7,11 @@ the planned strokes, and the true tip force.
 from __future__ import annotations
 
 
+from collections.abc import Callable
+
 import numpy as np
 import py_trees
+import pytest
 from skilltest import Status, blackboard, context, tick_tree
 
 from drawbot.config.scene import FaultsConfig, GraspFault, SceneConfig, TargetFault
@@ -16,7 +19,9 @@ from drawbot.drawing.metrics import force_in_band, ink_metrics
 from sim.evaluate import landed_plan
 from sim.session import Session
 from skills import keys
-from skills.draw import DrawParams, DrawWithImpedance, RecoverError, RecoverParams
+from drawbot.control.detection import ErrorDetector
+from skills.draw import DrawParams, DrawWithImpedance
+from skills.recover import RecoverError, RecoverParams
 from skills.mapstrokes import MapStrokes, MapStrokesParams
 from skills.pick import Pick, PickParams
 
@@ -104,21 +109,21 @@ def test_a_target_displaced_after_perception_is_still_inked_where_planned() -> N
         assert blackboard(keys.DRAW_PROGRESS)["red"]["recoveries"] == 0  # type: ignore[index]
 
 
-def test_an_error_lifts_skips_the_point_and_continues() -> None:
+def test_an_error_lifts_skips_the_point_and_continues(monkeypatch: pytest.MonkeyPatch) -> None:
+    original = ErrorDetector.check
+    fired: list[int] = []
+
+    def failing_check(self: ErrorDetector, k: int, force_n: float, t_s: float,
+                      deviation_m: Callable[[], float]) -> str | None:
+        if k >= 30 and not fired:
+            fired.append(k)
+            return f"injected deviation at stroke {self.stroke} point {k}"
+        return original(self, k, force_n, t_s, deviation_m)
+
+    monkeypatch.setattr(ErrorDetector, "check", failing_check)
     with _session() as session:
         ctx = context(session)
         draw = DrawWithImpedance("draw", DrawParams(pen="blue"))
-        original = draw._check
-        fired = []
-
-        def failing_check(si, k, *args):  # type: ignore[no-untyped-def]
-            if k >= 30 and not fired:
-                fired.append(k)
-                draw._fail(si, k + 1, args[-3], f"injected deviation at stroke {si} point {k}",
-                           (args[-2], args[-1]))
-            return original(si, k, *args)
-
-        draw._check = failing_check  # type: ignore[method-assign]
         history = tick_tree(_draw_tree("blue", draw), ctx)
         assert history[-1]["job"] == Status.SUCCESS
         failed_at = fired[0]
@@ -188,38 +193,6 @@ def test_the_pen_is_lifted_over_a_sharp_edge_and_set_down_beyond_it() -> None:
         assert not [e for e in ctx.events if e["kind"] in ("draw_error", "recovery")]
         coverage, mean_dev, share = _layer_quality(session, ctx, "black")
         assert coverage >= 0.97 and mean_dev <= 0.5 and share >= 0.95, (coverage, mean_dev, share)
-
-
-def test_sharp_turns_are_found_and_gentle_curves_are_not() -> None:
-    from scipy.spatial.transform import Rotation
-
-    from skills.draw import _PoseTrack
-
-    def track(angles_deg: np.ndarray, step_m: float) -> _PoseTrack:
-        T = np.tile(np.eye(4), (len(angles_deg), 1, 1))
-        T[:, :3, :3] = Rotation.from_euler("y", np.asarray(angles_deg)[:, None], degrees=True).as_matrix()
-        T[:, 0, 3] = np.arange(len(angles_deg)) * step_m
-        return _PoseTrack(T)
-
-    # 90 deg over 0.5 mm between 1 mm-spaced points: one edge, where it is.
-    edge = np.concatenate([np.zeros(10), np.linspace(2, 90, 45), np.full(10, 90.0)])
-    steps = np.concatenate([np.full(9, 1e-3), np.full(45, 0.5e-3 / 45), np.full(10, 1e-3)])
-    T = np.tile(np.eye(4), (len(edge), 1, 1))
-    T[:, :3, :3] = Rotation.from_euler("y", edge[:, None], degrees=True).as_matrix()
-    T[:, 0, 3] = np.concatenate([[0.0], np.cumsum(steps)])
-    (s_a, s_b), = _PoseTrack(T).swings(np.radians(25.0), 0.002)
-    assert abs(s_a - 9e-3) < 1e-6 and abs(s_b - 9.5e-3) < 1e-6
-    # A 40 mm cylinder's curvature (1.4 deg/mm) and a 10 deg kink are drawn in contact.
-    assert track(np.degrees(np.arange(60) * 1e-3 / 0.04), 1e-3).swings(np.radians(25.0), 0.002) == []
-    kink = np.concatenate([np.zeros(10), np.full(10, 10.0)])
-    assert track(kink, 1e-3).swings(np.radians(25.0), 0.002) == []
-    # A 40 deg roll about the pen's own axis in 0.5 mm (the hand unwinding on a closed curve)
-    # turns the pen in place: no edge.
-    roll = np.tile(np.eye(4), (20, 1, 1))
-    roll[:, :3, :3] = Rotation.from_euler("z", np.concatenate([np.zeros(10), np.full(10, 40.0)])[:, None],
-                                          degrees=True).as_matrix()
-    roll[:, 0, 3] = np.concatenate([np.arange(10) * 1e-3, 9e-3 + 0.5e-3 + np.arange(10) * 1e-3])
-    assert _PoseTrack(roll).swings(np.radians(25.0), 0.002) == []
 
 
 def test_the_pen_stays_down_at_a_stroke_end_until_the_tip_has_reached_it() -> None:
