@@ -7,7 +7,7 @@ import numpy.typing as npt
 import pybullet as p
 
 from drawbot.geometry import Pose
-from drawbot.motion.limits import as_joint_vector
+from drawbot.trajectory.limits import as_joint_vector
 from drawbot.planning.kinematics import SerialChain
 
 PANDA_URDF = "franka_panda/panda.urdf"

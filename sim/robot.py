@@ -13,7 +13,7 @@ import time
 import numpy as np
 import numpy.typing as npt
 
-from drawbot.motion.limits import as_joint_vector
+from drawbot.trajectory.limits import as_joint_vector
 from sim.panda import FINGER_MAX
 from sim.plant import Plant
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from drawbot.config.scene import FaultsConfig, SceneConfig
-from drawbot.motion.rrt import seed_ompl
+from drawbot.trajectory.rrt import seed_ompl
 from sim.belief import Belief
 from sim.camera import CameraView
 from sim.plant import Plant

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from drawbot.config.scene import SceneConfig
 from drawbot.interfaces import Camera, Robot
-from drawbot.motion.limits import JointLimits, panda_limits
+from drawbot.trajectory.limits import JointLimits, panda_limits
 
 log = logging.getLogger("drawbot.events")
 

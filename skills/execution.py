@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from drawbot.errors import ExecutionError
-from drawbot.motion.timing import JointTrajectory
+from drawbot.trajectory.timing import JointTrajectory
 from skills.base import SkillRun
 from skills.context import SkillContext
 

@@ -11,8 +11,8 @@ from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.store import grasp_opening_m, pen_grasps
-from drawbot.grasps import Grasp, rank_grasps_for_pick, small_grasp_set
-from drawbot.motion.planner import PlannedMotion
+from drawbot.grasping.grasp import Grasp, rank_grasps_for_pick, small_grasp_set
+from drawbot.trajectory.moves import PlannedMotion
 from skills import keys
 from skills.base import Skill, SkillRun, read_table, set_entry
 from skills.execution import follow, hold, wait_gripper

@@ -10,7 +10,7 @@ import py_trees
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.motion.planner import PlannedMotion
+from drawbot.trajectory.moves import PlannedMotion
 from sim.panda import HOME_Q
 from skills import keys
 from skills.base import Skill, SkillRun, set_entry

@@ -8,8 +8,8 @@ import numpy as np
 
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.motion.limits import JointLimits
-from drawbot.motion.planner import PlannedMotion, plan_cartesian_motion, plan_joint_motion
+from drawbot.trajectory.limits import JointLimits
+from drawbot.trajectory.moves import PlannedMotion, plan_cartesian_motion, plan_joint_motion
 from skills.context import SkillContext
 
 if TYPE_CHECKING:

@@ -25,7 +25,7 @@ sys.modules["pybullet_data"] = None
 import drawbot
 import drawbot.bt.loader, drawbot.bt.snapshots, drawbot.bt.render, drawbot.report
 import drawbot.config.scene, drawbot.config.run
-import drawbot.motion.planner, drawbot.motion.timing, drawbot.grasps, drawbot.pen_model
+import drawbot.trajectory.moves, drawbot.trajectory.timing, drawbot.grasping.grasp, drawbot.pen_model
 import drawbot.interfaces, drawbot.perception.rack
 assert "drawbot.cli.exec" not in sys.modules, "import drawbot must not load the CLI"
 assert "skills" not in sys.modules and "sim" not in sys.modules

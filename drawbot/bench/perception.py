@@ -179,7 +179,7 @@ def run_in_hand(
     results: dict[tuple[str, str], Samples],
 ) -> None:
 
-    from drawbot.grasps import rank_grasps_for_pick, small_grasp_set
+    from drawbot.grasping.grasp import rank_grasps_for_pick, small_grasp_set
     from drawbot.perception.inhand import InHandConfig, estimate_in_hand, inspection_poses
     from drawbot.planning.keyposes import INSPECTION_CENTRE_M
 

@@ -116,8 +116,8 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
     """Build task ``name`` and measure reasoning and planning on it."""
     from drawbot.grasping.reasoning import GraspReasoner, search_order
     from drawbot.grasping.store import pen_grasps
-    from drawbot.motion.limits import panda_limits
-    from drawbot.planning.motion import MotionOptions, plan_task_motion
+    from drawbot.trajectory.limits import panda_limits
+    from drawbot.planning.task_motion import MotionOptions, plan_task_motion
     from sim.panda import panda_chain
     from sim.scene_checks import BeliefChecks
     from sim.tasks import TASK_DIAMETER_M, build_task
@@ -200,7 +200,7 @@ def measure_checks(n: int = 3000, seed: int = 0, n_segments: int = 200) -> dict[
     every batched answer equals the one-at-a-time answer.
     """
     from drawbot.config.scene import SceneConfig
-    from drawbot.grasps import grasp_pose
+    from drawbot.grasping.grasp import grasp_pose
     from sim.belief import Belief
     from sim.panda import HOME_Q, panda_chain
     from sim.scene_checks import BeliefChecks
@@ -247,7 +247,7 @@ def measure_checks(n: int = 3000, seed: int = 0, n_segments: int = 200) -> dict[
 
 def _segment(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     """The configurations a planner's segment check visits from ``q0`` to ``q1``."""
-    from drawbot.planning.motion import CHECK_STEP_RAD
+    from drawbot.planning.task_motion import CHECK_STEP_RAD
 
     k = max(2, int(np.ceil(np.max(np.abs(q1 - q0)) / CHECK_STEP_RAD)) + 1)
     return np.asarray(q0 + np.linspace(0.0, 1.0, k)[:, None] * (q1 - q0))
@@ -324,7 +324,7 @@ def _warm_up(seed: int) -> None:
     import toppra  # noqa: F401
     import toppra.algorithm  # noqa: F401
 
-    from drawbot.motion.rrt import seed_ompl
+    from drawbot.trajectory.rrt import seed_ompl
 
     seed_ompl(seed)
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from drawbot.config.scene import PenSpec
 from drawbot.grasping.gripper import PANDA_GRIPPER, GripperBoxes
-from drawbot.grasps import Grasp, grasp_pose
+from drawbot.grasping.grasp import Grasp, grasp_pose
 from drawbot.pen_model import SHOULDER_LENGTH, pen_mesh
 
 log = logging.getLogger(__name__)

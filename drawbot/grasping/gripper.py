@@ -1,7 +1,7 @@
 """A box model of the Panda hand and fingers in the TCP frame, for grasp annotation.
 
 TCP frame: +z approach, +y finger opening, +x across the pads (see
-:mod:`drawbot.grasps`). Each finger is a box x ∈ ±``pad_half_width_m``,
+:mod:`drawbot.grasping.grasp`). Each finger is a box x ∈ ±``pad_half_width_m``,
 |y| ∈ [opening, opening + ``finger_thickness_m``], z ∈ [``finger_z_min_m``,
 ``finger_z_max_m``]; the palm is a box behind the fingers. The numbers are the
 bounds of the Panda's collision meshes (``finger.obj``, ``hand.obj``) placed

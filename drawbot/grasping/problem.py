@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from drawbot.geometry import Pose
-from drawbot.grasps import Grasp
+from drawbot.grasping.grasp import Grasp
 from drawbot.planning.penposes import PenPoseSequence
 
 

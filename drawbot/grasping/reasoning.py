@@ -35,7 +35,7 @@ import numpy as np
 from drawbot.errors import PlanningFailed
 from drawbot.grasping.problem import (GraspVerdict, ReasoningOptions, ReasoningProblem, ReasoningResult,
                                       SceneChecks)
-from drawbot.grasps import Grasp
+from drawbot.grasping.grasp import Grasp
 from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.penposes import facing_angle_rad, offset_along_axis
 
@@ -398,7 +398,7 @@ def search_order(grasps: Sequence[Grasp], problem: ReasoningProblem,
                  base_xy: tuple[float, float] = (0.0, 0.0)) -> list[Grasp]:
     """The grasps in the order to reason them: palm toward the robot at the pick first (the
     ranking a pick uses), so early stopping finds a common grasp after few trials."""
-    from drawbot.grasps import rank_grasps_for_pick
+    from drawbot.grasping.grasp import rank_grasps_for_pick
 
     return rank_grasps_for_pick(tuple(grasps), problem.T_world_pen_pick, base_xy)
 

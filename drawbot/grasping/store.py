@@ -13,7 +13,7 @@ from drawbot.config.scene import PenSpec
 from drawbot.errors import ConfigError
 from drawbot.geometry import Pose
 from drawbot.grasping.annotate import DATA_FILE, annotate, pen_geometry, radius_at
-from drawbot.grasps import Grasp
+from drawbot.grasping.grasp import Grasp
 
 log = logging.getLogger(__name__)
 

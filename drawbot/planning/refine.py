@@ -20,12 +20,12 @@ import numpy.typing as npt
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
-from drawbot.motion.limits import JointLimits
-from drawbot.motion.planner import PlannedMotion
-from drawbot.planning.drawing import time_drawing
+from drawbot.trajectory.limits import JointLimits
+from drawbot.trajectory.moves import PlannedMotion
+from drawbot.trajectory.stroke_timing import time_drawing
 from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.lines import plan_line
-from drawbot.planning.motion import MotionOptions, MotionSegment, ModeChecker, chain_ik
+from drawbot.planning.task_motion import MotionOptions, MotionSegment, ModeChecker, chain_ik
 from drawbot.planning.penposes import offset_along_axis
 from drawbot.planning.transfer import plan_transfer
 

@@ -10,10 +10,10 @@ import numpy as np
 import numpy.typing as npt
 
 from drawbot.errors import PlanningFailed
-from drawbot.motion.limits import JointLimits
-from drawbot.motion.planner import PlannedMotion
-from drawbot.motion.rrt import plan_rrt_connect
-from drawbot.motion.timing import time_point_to_point, time_polyline
+from drawbot.trajectory.limits import JointLimits
+from drawbot.trajectory.moves import PlannedMotion
+from drawbot.trajectory.rrt import plan_rrt_connect
+from drawbot.trajectory.timing import time_point_to_point, time_polyline
 
 SegmentCheck = Callable[[np.ndarray, np.ndarray], "str | None"]
 

@@ -15,10 +15,10 @@ from drawbot.geometry import Pose
 from drawbot.grasping.reasoning import (GraspReasoner, ReasoningProblem, reason_common_grasps,
                                         search_order)
 from drawbot.grasping.store import pen_grasps
-from drawbot.motion.limits import panda_limits
-from drawbot.motion.timing import check_trajectory
+from drawbot.trajectory.limits import panda_limits
+from drawbot.trajectory.timing import check_trajectory
 from drawbot.planning.keyposes import inspection_pen_poses
-from drawbot.planning.motion import plan_task_motion
+from drawbot.planning.task_motion import plan_task_motion
 from drawbot.planning.penposes import PenPoseSequence
 from sim.panda import HOME_Q, panda_chain
 from sim.scene_checks import BeliefChecks

@@ -11,9 +11,9 @@ import pytest
 from panda_dh import HOME, panda_dh_chain
 
 from drawbot.errors import PlanningFailed
-from drawbot.motion.limits import panda_limits
-from drawbot.motion.timing import check_trajectory
-from drawbot.planning.drawing import peak_tip_speed, time_drawing
+from drawbot.trajectory.limits import panda_limits
+from drawbot.trajectory.timing import check_trajectory
+from drawbot.trajectory.stroke_timing import peak_tip_speed, time_drawing
 from drawbot.planning.kinematics import solve_ik
 from drawbot.planning.transfer import plan_transfer
 
@@ -96,8 +96,8 @@ PROBE = r"""
 import json, numpy as np, sys
 sys.path.insert(0, "tests/planning")
 from panda_dh import panda_dh_chain
-from drawbot.motion.limits import panda_limits
-from drawbot.motion.rrt import seed_ompl
+from drawbot.trajectory.limits import panda_limits
+from drawbot.trajectory.rrt import seed_ompl
 from drawbot.planning.transfer import plan_transfer
 import test_planning_timing as t
 seed_ompl(11)

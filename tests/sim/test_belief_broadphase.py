@@ -15,10 +15,10 @@ from scipy.spatial.transform import Rotation
 
 from drawbot.config.scene import SceneConfig
 from drawbot.geometry import Pose
-from drawbot.grasps import grasp_pose
+from drawbot.grasping.grasp import grasp_pose
 from drawbot.pen_model import pen_parts
 from drawbot.planning.kinematics import solve_ik
-from drawbot.planning.motion import ModeChecker
+from drawbot.planning.task_motion import ModeChecker
 from drawbot.planning.spheres import part_vertices
 from sim.belief import Belief
 from sim.panda import HOME_Q, panda_chain

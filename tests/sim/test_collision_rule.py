@@ -13,9 +13,9 @@ import pytest
 
 from drawbot.config.scene import SceneConfig
 from drawbot.geometry import Pose
-from drawbot.grasps import grasp_pose
-from drawbot.motion.limits import panda_limits
-from drawbot.planning.motion import ModeChecker
+from drawbot.grasping.grasp import grasp_pose
+from drawbot.trajectory.limits import panda_limits
+from drawbot.planning.task_motion import ModeChecker
 from drawbot.planning.transfer import plan_transfer
 from sim.belief import Belief
 from sim.collision import TABLE_CLEARANCE_M, TARGET_CLEARANCE_M, held_pen_clearances

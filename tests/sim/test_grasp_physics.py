@@ -17,8 +17,8 @@ from skilltest_path import add_skilltest_path
 add_skilltest_path()
 from skilltest import context, make_session, tick_tree  # noqa: E402
 
-from drawbot.motion.limits import panda_limits  # noqa: E402
-from drawbot.motion.timing import time_point_to_point  # noqa: E402
+from drawbot.trajectory.limits import panda_limits  # noqa: E402
+from drawbot.trajectory.timing import time_point_to_point  # noqa: E402
 from sim.session import Session  # noqa: E402
 from skills.execution import follow  # noqa: E402
 from skills.pick import Pick, PickParams  # noqa: E402

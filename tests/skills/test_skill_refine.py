@@ -12,7 +12,7 @@ from grasptest import circle_plan, put
 from skilltest import Status, blackboard, context, tick_tree
 
 from drawbot.geometry import Pose
-from drawbot.motion.timing import check_trajectory
+from drawbot.trajectory.timing import check_trajectory
 from sim.session import Session
 from skills import keys
 from skills.grasping import GraspParams, InvalidateGrasp, InvalidateGraspParams, NextGrasp, ReasonGrasps, \

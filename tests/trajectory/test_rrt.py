@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from drawbot.motion.rrt import plan_rrt_connect, seed_ompl
+from drawbot.trajectory.rrt import plan_rrt_connect, seed_ompl
 
 LO, HI = -np.full(4, 3.0), np.full(4, 3.0)
 
@@ -42,7 +42,7 @@ def plans(valid: Callable[[np.ndarray], bool] = _valid, simplify_s: float = 0.5
 FRESH = r"""
 import json, sys
 sys.path.insert(0, {tests!r})
-from motion.test_rrt import plans, seed_ompl
+from trajectory.test_rrt import plans, seed_ompl
 seed_ompl({seed})
 print(json.dumps(plans()))
 """

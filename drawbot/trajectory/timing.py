@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from drawbot.errors import PlanningFailed
-from drawbot.motion.limits import JointLimits, as_joint_vector
+from drawbot.trajectory.limits import JointLimits, as_joint_vector
 
 
 ACCEL_PLANNING_MARGIN = 0.88

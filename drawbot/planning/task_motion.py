@@ -28,9 +28,9 @@ import numpy as np
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
-from drawbot.motion.limits import JointLimits
-from drawbot.motion.planner import PlannedMotion
-from drawbot.planning.drawing import time_drawing
+from drawbot.trajectory.limits import JointLimits
+from drawbot.trajectory.moves import PlannedMotion
+from drawbot.trajectory.stroke_timing import time_drawing
 from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.lines import plan_line
 from drawbot.planning.transfer import plan_transfer

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from drawbot.errors import PlanningFailed
-from drawbot.motion.limits import JointLimits, panda_limits
-from drawbot.motion.planner import interpolate_poses, plan_joint_motion
-from drawbot.motion.timing import check_trajectory, time_path, time_point_to_point
+from drawbot.trajectory.limits import JointLimits, panda_limits
+from drawbot.trajectory.moves import interpolate_poses, plan_joint_motion
+from drawbot.trajectory.timing import check_trajectory, time_path, time_point_to_point
 from drawbot.geometry import Pose
 
 LIMITS = panda_limits(0.3)

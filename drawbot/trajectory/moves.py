@@ -16,9 +16,9 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.motion.limits import JointLimits
-from drawbot.motion.rrt import plan_rrt_connect
-from drawbot.motion.timing import JointTrajectory, densify, time_path, time_point_to_point, time_polyline
+from drawbot.trajectory.limits import JointLimits
+from drawbot.trajectory.rrt import plan_rrt_connect
+from drawbot.trajectory.timing import JointTrajectory, densify, time_path, time_point_to_point, time_polyline
 
 IkFn = Callable[[Pose, np.ndarray], np.ndarray]
 FkFn = Callable[[np.ndarray], Pose]

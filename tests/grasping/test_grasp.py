@@ -4,7 +4,7 @@ import numpy as np
 
 from drawbot.config.scene import PenSpec
 from drawbot.geometry import Pose
-from drawbot.grasps import grasp_pose, rank_grasps_for_pick, small_grasp_set
+from drawbot.grasping.grasp import grasp_pose, rank_grasps_for_pick, small_grasp_set
 
 SPEC = PenSpec(name="red")
 

@@ -13,8 +13,8 @@ import numpy as np
 import numpy.typing as npt
 
 from drawbot.errors import PlanningFailed
-from drawbot.motion.limits import JointLimits
-from drawbot.motion.timing import ACCEL_PLANNING_MARGIN, JointTrajectory, StillTrajectory, ToppraTrajectory
+from drawbot.trajectory.limits import JointLimits
+from drawbot.trajectory.timing import ACCEL_PLANNING_MARGIN, JointTrajectory, StillTrajectory, ToppraTrajectory
 
 TipFn = Callable[[np.ndarray], np.ndarray]
 

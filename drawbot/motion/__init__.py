@@ -1,1 +1,0 @@
-"""Joint-space motion: limits, time-parameterisation (ruckig, toppra) and path checks."""
