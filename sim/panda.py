@@ -7,8 +7,8 @@ import numpy.typing as npt
 import pybullet as p
 
 from drawbot.geometry import Pose
-from drawbot.trajectory.limits import as_joint_vector
 from drawbot.planning.kinematics import SerialChain
+from drawbot.trajectory.limits import as_joint_vector
 
 PANDA_URDF = "franka_panda/panda.urdf"
 ARM_JOINTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6)

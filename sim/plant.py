@@ -30,8 +30,17 @@ from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
 from sim.culling import TargetCulling, point_speed, time_to_travel, travel, turn_angle
 from sim.ink import InkRecorder
-from sim.panda import (ARM_JOINTS, FINGER_JOINTS, FINGER_LINKS, FINGER_MAX, GRIPPER_LINKS,
-                       HAND_JOINT, HAND_LINK, TCP_LINK, Panda)
+from sim.panda import (
+    ARM_JOINTS,
+    FINGER_JOINTS,
+    FINGER_LINKS,
+    FINGER_MAX,
+    GRIPPER_LINKS,
+    HAND_JOINT,
+    HAND_LINK,
+    TCP_LINK,
+    Panda,
+)
 from sim.world import World
 
 log = logging.getLogger(__name__)

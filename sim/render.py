@@ -9,7 +9,6 @@ import numpy.typing as npt
 import pybullet as p
 from matplotlib import pyplot as plt
 
-
 InkLayer = tuple[np.ndarray, tuple[float, float, float]]  # (N, 3) world points [m], RGB in [0, 1]
 
 

@@ -23,8 +23,8 @@ from drawbot.planning.penposes import PenPoseSequence, pen_pose_sequence
 from drawbot.strokes.model import Drawing
 from drawbot.strokes.shapes import circle
 from drawbot.surfaces.base import Surface
-from drawbot.surfaces.mesh import MeshSurface
 from drawbot.surfaces.cloud import PointCloudSurface
+from drawbot.surfaces.mesh import MeshSurface
 from sim.belief import Belief
 
 TASKS = ("a", "b", "c", "d")
@@ -111,9 +111,9 @@ def _bunny_anchor(surface: Surface, T_world_object: Pose) -> np.ndarray:
 
 def _captured_top(belief: Belief, seed: int) -> Surface:
     """The cylinder target seen by the depth camera: its top face, in the object frame."""
+    from sim import bodies
     from sim.camera import DepthCamera
     from sim.world import World
-    from sim import bodies
 
     world = World("capture")
     try:

@@ -3,5 +3,18 @@
 Importing this package registers every skill.
 """
 
-from skills import conditions, detect, draw, grasping, inhand, mapstrokes, motion, pick, place  # noqa: F401
-from skills import recover, refine, show  # noqa: F401  (registration side effects)
+# Imported for their registration side effects.
+from skills import (  # noqa: F401
+    conditions,
+    detect,
+    draw,
+    grasping,
+    inhand,
+    mapstrokes,
+    motion,
+    pick,
+    place,
+    recover,
+    refine,
+    show,
+)

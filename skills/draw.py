@@ -23,8 +23,17 @@ from drawbot.bt.registry import quantity, register_skill
 from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.control.drawing import DrawingController, Wrist
 from drawbot.control.drawing_config import DrawingConfig
-from drawbot.control.events import (ContactEnded, EdgeAhead, Event, Failed, Measurement, ProbeFailed, Relocating,
-                                    SampleDue, Touched)
+from drawbot.control.events import (
+    ContactEnded,
+    EdgeAhead,
+    Event,
+    Failed,
+    Measurement,
+    ProbeFailed,
+    Relocating,
+    SampleDue,
+    Touched,
+)
 from drawbot.control.touch import TouchConfig, TouchEstimate
 from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed

@@ -10,7 +10,13 @@ import py_trees
 
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import PlanningFailed
-from drawbot.grasping.reasoning import GraspReasoner, ReasoningOptions, ReasoningProblem, ReasoningResult, search_order
+from drawbot.grasping.reasoning import (
+    GraspReasoner,
+    ReasoningOptions,
+    ReasoningProblem,
+    ReasoningResult,
+    search_order,
+)
 from drawbot.grasping.store import pen_grasps
 from drawbot.planning.keyposes import INSPECTION_CENTRE_M, inspection_pen_poses
 from drawbot.planning.penposes import PenPoseSequence

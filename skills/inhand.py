@@ -18,6 +18,7 @@ from skills.detect import pose_list
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
 
+
 @dataclass(frozen=True)
 class InHandEstimateParams:
     pen: str

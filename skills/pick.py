@@ -10,14 +10,13 @@ import py_trees
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.grasping.store import grasp_opening_m, pen_grasps
 from drawbot.grasping.grasp import Grasp, rank_grasps_for_pick, small_grasp_set
+from drawbot.grasping.store import grasp_opening_m, pen_grasps
 from drawbot.trajectory.moves import PlannedMotion
 from skills import keys
 from skills.base import Skill, SkillRun, read_table, set_entry
 from skills.execution import follow, hold, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
-
 
 WIDTH_TOLERANCE = 0.004  # [m] finger gap vs the barrel diameter that still counts as holding it
 

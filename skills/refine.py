@@ -9,8 +9,8 @@ import py_trees
 from drawbot.bt.registry import quantity, register_skill
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.planning.task_motion import MotionOptions
 from drawbot.planning.refine import refine_and_replan
+from drawbot.planning.task_motion import MotionOptions
 from skills import keys
 from skills.base import Skill, SkillRun, read_table
 from skills.grasping import belief_chain, belief_checks

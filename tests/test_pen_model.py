@@ -139,7 +139,7 @@ def test_collision_parts_fit_inside_the_nominal_pen() -> None:
         SPEC.tip_base_radius, abs=1e-12)
     assert np.linalg.norm(shoulder[:, :2], axis=1).max() + margin == pytest.approx(
         SPEC.barrel_radius, abs=1e-12)
-    cylinders = sorted((pt.radius for pt in parts if pt.kind == "cylinder"))
+    cylinders = sorted(pt.radius for pt in parts if pt.kind == "cylinder")
     assert cylinders == [SPEC.barrel_radius, SPEC.cap_radius]
     top = max(pt.T_pen_part.position[2] + pt.length / 2 for pt in parts if pt.kind == "cylinder")
     assert top == pytest.approx(SPEC.length, abs=1e-12)

@@ -157,7 +157,7 @@ def run_rack(
             det = detect_rack_pens(cloud, plane, layout, config=cfg)
             cpu = (time.process_time() - cpu0) / max(len(det.pens), 1)
             s = results.setdefault(("rack_pose", mode), Samples())
-            for name, why in det.failures.items():
+            for why in det.failures.values():
                 s.failures.append(f"case {case}: {why}")
             for name, d in det.pens.items():
                 T_true = truth[name]

@@ -104,8 +104,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _problem(task: Any, pen: str) -> Any:
     from drawbot.grasping.reasoning import ReasoningProblem
-    from sim.panda import HOME_Q
     from drawbot.planning.keyposes import inspection_pen_poses
+    from sim.panda import HOME_Q
 
     b = task.belief
     return ReasoningProblem(b.pen_estimates[pen], inspection_pen_poses(pen_length_m=b.pen_specs[pen].length),
@@ -116,8 +116,8 @@ def run_task(name: str, args: argparse.Namespace) -> TaskRow:
     """Build task ``name`` and measure reasoning and planning on it."""
     from drawbot.grasping.reasoning import GraspReasoner, search_order
     from drawbot.grasping.store import pen_grasps
-    from drawbot.trajectory.limits import panda_limits
     from drawbot.planning.task_motion import MotionOptions, plan_task_motion
+    from drawbot.trajectory.limits import panda_limits
     from sim.panda import panda_chain
     from sim.scene_checks import BeliefChecks
     from sim.tasks import TASK_DIAMETER_M, build_task

@@ -38,8 +38,20 @@ import numpy as np
 from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
 from drawbot.control.detection import MOVED_IN_HAND, PRESSING_SHARE, ErrorDetector
 from drawbot.control.drawing_config import DrawingConfig
-from drawbot.control.events import (Command, ContactEnded, EdgeAhead, Event, Failed, Measurement, Phase,
-                                    ProbeFailed, Relocating, SampleDue, Touched, TouchReading)
+from drawbot.control.events import (
+    Command,
+    ContactEnded,
+    EdgeAhead,
+    Event,
+    Failed,
+    Measurement,
+    Phase,
+    ProbeFailed,
+    Relocating,
+    SampleDue,
+    Touched,
+    TouchReading,
+)
 from drawbot.control.force import ForceFilter, ForceFilterConfig, axial_contact_force, turned_tare
 from drawbot.control.touch import TouchEstimate, rate_limited
 from drawbot.geometry import Pose
@@ -69,7 +81,7 @@ class Wrist:
     sigma_n: float
 
 
-class _Stop(Exception):
+class _StrokeFailedError(Exception):
     """Raised inside a step to end the stroke with a failure."""
 
     def __init__(self, failure: Failed) -> None:
@@ -140,7 +152,7 @@ class DrawingController:
         q_from = self.q_cmd
         try:
             T_cmd = self._step(m)
-        except _Stop as stop:
+        except _StrokeFailedError as stop:
             self._events.append(stop.failure)
             self.phase = Phase.DONE
             return Command(q_from, q_from, None, tuple(self._events), done=True)
@@ -207,7 +219,7 @@ class DrawingController:
             # belief has it in the hand: skipping points will not help, re-estimate.
             reason = self.detector.contact_too_deep(k, adm.depth)
             if reason is not None:
-                raise _Stop(Failed(reason, k, MOVED_IN_HAND))
+                raise _StrokeFailedError(Failed(reason, k, MOVED_IN_HAND))
         if pressing and self.touch is not None and not self.relocated:
             # The first touch of this approach: where is the surface? If the estimate now
             # moves the drawing across the surface, lift, shift in the air, land again.
@@ -226,7 +238,7 @@ class DrawingController:
             self._events.append(ProbeFailed(k, f"no contact {adm.depth * 1e3:.0f} mm past the believed surface"))
             self.phase = Phase.LIFT
         elif adm.saturated:
-            raise _Stop(Failed(self.detector.never_reached(k, adm.depth), k + 1))
+            raise _StrokeFailedError(Failed(self.detector.never_reached(k, adm.depth), k + 1))
 
     def _hold_probe(self, k: int, f: float, T_nom: Pose, T_meas: Pose) -> None:
         """Held at the point in force control; one reading once the force is in band, then lift."""
@@ -366,7 +378,7 @@ class DrawingController:
     def _fail_in_contact(self, reason: str, next_index: int) -> None:
         """Stop with ``reason``, booking the contact up to the failed point."""
         self._events.append(ContactEnded(self.t_contact, self._t_s, self.contact_from, next_index - 1))
-        raise _Stop(Failed(reason, next_index))
+        raise _StrokeFailedError(Failed(reason, next_index))
 
     # -- kinematics -----------------------------------------------------------------------
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Union
 
 import numpy as np
 
@@ -137,7 +136,7 @@ class Failed:
         return self.next_index - 1
 
 
-Event = Union[Touched, Relocating, EdgeAhead, ContactEnded, TouchReading, ProbeFailed, SampleDue, Failed]
+Event = Touched | Relocating | EdgeAhead | ContactEnded | TouchReading | ProbeFailed | SampleDue | Failed
 
 
 @dataclass(frozen=True)

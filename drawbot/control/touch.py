@@ -211,7 +211,7 @@ class TouchEstimate:
                             for name, src in self.sources.items()}}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any] | None, config: TouchConfig | None = None) -> "TouchEstimate":
+    def from_dict(cls, data: dict[str, Any] | None, config: TouchConfig | None = None) -> TouchEstimate:
         est = cls(config)
         if data:
             est.rejected = int(data.get("rejected", 0))

@@ -8,8 +8,16 @@
 """
 
 from drawbot.grasping.annotate import annotate
-from drawbot.grasping.reasoning import (GraspReasoner, GraspVerdict, ReasoningOptions, ReasoningProblem,
-                                        ReasoningResult, SceneChecks, reason_common_grasps, search_order)
+from drawbot.grasping.reasoning import (
+    GraspReasoner,
+    GraspVerdict,
+    ReasoningOptions,
+    ReasoningProblem,
+    ReasoningResult,
+    SceneChecks,
+    reason_common_grasps,
+    search_order,
+)
 from drawbot.grasping.store import grasp_opening_m, pen_grasps
 
 __all__ = ["GraspReasoner", "GraspVerdict", "ReasoningOptions", "ReasoningProblem", "ReasoningResult",

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from drawbot.config.scene import PenSpec
-from drawbot.grasping.gripper import PANDA_GRIPPER, GripperBoxes
 from drawbot.grasping.grasp import Grasp, grasp_pose
+from drawbot.grasping.gripper import PANDA_GRIPPER, GripperBoxes
 from drawbot.pen_model import SHOULDER_LENGTH, pen_mesh
 
 log = logging.getLogger(__name__)

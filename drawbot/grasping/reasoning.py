@@ -33,9 +33,14 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from drawbot.errors import PlanningFailed
-from drawbot.grasping.problem import (GraspVerdict, ReasoningOptions, ReasoningProblem, ReasoningResult,
-                                      SceneChecks)
 from drawbot.grasping.grasp import Grasp
+from drawbot.grasping.problem import (
+    GraspVerdict,
+    ReasoningOptions,
+    ReasoningProblem,
+    ReasoningResult,
+    SceneChecks,
+)
 from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.penposes import facing_angle_rad, offset_along_axis
 
@@ -131,7 +136,7 @@ class GraspReasoner:
         self._closing_stage(ch, progress=0.5 / n_keys)
         self._local_stage(ch, "pre-pick", T_pre, "pick", held=False, progress=1 / n_keys)
         self._local_stage(ch, "lift", T_lift, "pick", held=True, progress=2 / n_keys)
-        for s, seq in enumerate(pb.strokes):
+        for s in range(n_strokes):
             label = f"stroke {s + 1} of {n_strokes}: " if n_strokes > 1 else ""
             base = (3 + 2 * s) / n_keys
             self._draw_stage(ch, pb, s, label, base, 1 / n_keys)

@@ -45,8 +45,8 @@ from drawbot.mapping.base import MappedDrawing, MappedLayer, Mapper, SurfacePath
 from drawbot.mapping.baseline import OrthogonalProjection
 from drawbot.mapping.chebyshev import ChebyshevNet
 from drawbot.mapping.di import DirectWalk
-from drawbot.mapping.geodesic import GeodesicDecal
 from drawbot.mapping.ei import EstimatedWalk
+from drawbot.mapping.geodesic import GeodesicDecal
 from drawbot.mapping.ii import Interpolated
 from drawbot.mapping.si import SinglePoint
 from drawbot.strokes.model import Drawing

@@ -129,8 +129,9 @@ class Mapper(ABC):
 
     name: str = "mapper"
 
-    def prepare(self, surface: Surface) -> None:
-        """Build the per-surface structures (samples, trees) ahead of ``map``."""
+    def prepare(self, surface: Surface) -> None:  # noqa: B027 (an optional hook, not abstract)
+        """Build the per-surface structures (samples, trees) ahead of ``map``; by default,
+        none: a method with nothing to build need not override it."""
 
     def map(self, drawing: Drawing, surface: Surface, anchor_m: npt.ArrayLike,
             orientation: npt.ArrayLike) -> MappedDrawing:

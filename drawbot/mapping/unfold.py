@@ -21,8 +21,8 @@ from drawbot.errors import MappingError
 from drawbot.mapping.base import TangentFrame
 from drawbot.surfaces.base import Surface
 from drawbot.surfaces.cloud import PointCloudSurface
-from drawbot.surfaces.reconstruct import smooth_mesh
 from drawbot.surfaces.mesh import MeshSurface
+from drawbot.surfaces.reconstruct import smooth_mesh
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,10 +14,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from drawbot.errors import PlanningFailed
+from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.trajectory.limits import JointLimits
 from drawbot.trajectory.moves import PlannedMotion
 from drawbot.trajectory.timing import time_path
-from drawbot.planning.kinematics import SerialChain, solve_ik
 
 SegmentCheck = Callable[[np.ndarray, np.ndarray], "str | None"]
 

@@ -20,14 +20,14 @@ import numpy.typing as npt
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
+from drawbot.planning.kinematics import SerialChain, solve_ik
+from drawbot.planning.lines import plan_line
+from drawbot.planning.penposes import offset_along_axis
+from drawbot.planning.task_motion import ModeChecker, MotionOptions, MotionSegment, chain_ik
+from drawbot.planning.transfer import plan_transfer
 from drawbot.trajectory.limits import JointLimits
 from drawbot.trajectory.moves import PlannedMotion
 from drawbot.trajectory.stroke_timing import time_drawing
-from drawbot.planning.kinematics import SerialChain, solve_ik
-from drawbot.planning.lines import plan_line
-from drawbot.planning.task_motion import MotionOptions, MotionSegment, ModeChecker, chain_ik
-from drawbot.planning.penposes import offset_along_axis
-from drawbot.planning.transfer import plan_transfer
 
 
 @dataclass(frozen=True)

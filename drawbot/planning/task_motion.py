@@ -28,12 +28,12 @@ import numpy as np
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
-from drawbot.trajectory.limits import JointLimits
-from drawbot.trajectory.moves import PlannedMotion
-from drawbot.trajectory.stroke_timing import time_drawing
 from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.lines import plan_line
 from drawbot.planning.transfer import plan_transfer
+from drawbot.trajectory.limits import JointLimits
+from drawbot.trajectory.moves import PlannedMotion
+from drawbot.trajectory.stroke_timing import time_drawing
 
 log = logging.getLogger(__name__)
 

@@ -47,8 +47,9 @@ class Surface(ABC):
 
     name: str
 
-    def prepare(self) -> None:
-        """Build the query structures now, so later queries measure only query time."""
+    def prepare(self) -> None:  # noqa: B027 (an optional hook, not abstract)
+        """Build the query structures now, so later queries measure only query time; by
+        default, nothing: a surface that builds nothing ahead need not override it."""
 
     @abstractmethod
     def project(self, points_m: npt.ArrayLike) -> Projection:

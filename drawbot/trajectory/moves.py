@@ -18,7 +18,13 @@ from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.trajectory.limits import JointLimits
 from drawbot.trajectory.rrt import plan_rrt_connect
-from drawbot.trajectory.timing import JointTrajectory, densify, time_path, time_point_to_point, time_polyline
+from drawbot.trajectory.timing import (
+    JointTrajectory,
+    densify,
+    time_path,
+    time_point_to_point,
+    time_polyline,
+)
 
 IkFn = Callable[[Pose, np.ndarray], np.ndarray]
 FkFn = Callable[[np.ndarray], Pose]

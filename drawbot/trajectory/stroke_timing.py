@@ -14,7 +14,12 @@ import numpy.typing as npt
 
 from drawbot.errors import PlanningFailed
 from drawbot.trajectory.limits import JointLimits
-from drawbot.trajectory.timing import ACCEL_PLANNING_MARGIN, JointTrajectory, StillTrajectory, ToppraTrajectory
+from drawbot.trajectory.timing import (
+    ACCEL_PLANNING_MARGIN,
+    JointTrajectory,
+    StillTrajectory,
+    ToppraTrajectory,
+)
 
 TipFn = Callable[[np.ndarray], np.ndarray]
 

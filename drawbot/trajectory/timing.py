@@ -19,7 +19,6 @@ import numpy.typing as npt
 from drawbot.errors import PlanningFailed
 from drawbot.trajectory.limits import JointLimits, as_joint_vector
 
-
 ACCEL_PLANNING_MARGIN = 0.88
 
 

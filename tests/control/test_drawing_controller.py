@@ -20,8 +20,17 @@ from scipy.spatial.transform import Rotation
 from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.control.drawing import DrawingController, TrackIk, Wrist
 from drawbot.control.drawing_config import DrawingConfig
-from drawbot.control.events import (Command, ContactEnded, EdgeAhead, Failed, Measurement, Phase, SampleDue, Touched,
-                                    TouchReading)
+from drawbot.control.events import (
+    Command,
+    ContactEnded,
+    EdgeAhead,
+    Failed,
+    Measurement,
+    Phase,
+    SampleDue,
+    Touched,
+    TouchReading,
+)
 from drawbot.control.touch import TouchEstimate
 from drawbot.geometry import Pose
 from drawbot.geometry.track import PoseTrack

@@ -12,14 +12,18 @@ from scipy.spatial.transform import Rotation
 
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.grasping.reasoning import (GraspReasoner, ReasoningProblem, reason_common_grasps,
-                                        search_order)
+from drawbot.grasping.reasoning import (
+    GraspReasoner,
+    ReasoningProblem,
+    reason_common_grasps,
+    search_order,
+)
 from drawbot.grasping.store import pen_grasps
+from drawbot.planning.keyposes import inspection_pen_poses
+from drawbot.planning.penposes import PenPoseSequence
+from drawbot.planning.task_motion import plan_task_motion
 from drawbot.trajectory.limits import panda_limits
 from drawbot.trajectory.timing import check_trajectory
-from drawbot.planning.keyposes import inspection_pen_poses
-from drawbot.planning.task_motion import plan_task_motion
-from drawbot.planning.penposes import PenPoseSequence
 from sim.panda import HOME_Q, panda_chain
 from sim.scene_checks import BeliefChecks
 from sim.tasks import build_task

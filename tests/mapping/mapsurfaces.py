@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from drawbot.surfaces import procedural as P
+from drawbot.surfaces import procedural
 
 _PREPARED: dict[tuple[str, tuple[tuple[str, Any], ...]], Any] = {}
 
@@ -15,7 +15,7 @@ def surface(name: str, **kwargs: Any) -> Any:
     """``procedural.SURFACES[name](**kwargs)``, prepared, cached by name and arguments."""
     key = (name, tuple(sorted(kwargs.items())))
     if key not in _PREPARED:
-        s = P.SURFACES[name](**kwargs)
+        s = procedural.SURFACES[name](**kwargs)
         s.prepare()
         _PREPARED[key] = s
     return _PREPARED[key]

@@ -1,9 +1,10 @@
 import numpy as np
 import pytest
+from mapsurfaces import surface, top
 
 from drawbot.mapping.base import tangent_frame
 from drawbot.mapping.chebyshev import _cone_and, build_net
-from mapsurfaces import surface, top
+
 
 def queries(s, n=400, seed=0):
     """Points near the surface, well off it and beyond its edge."""

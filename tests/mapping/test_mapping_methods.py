@@ -1,13 +1,15 @@
 import numpy as np
 import pytest
+from mapsurfaces import surface as _surface
+from mapsurfaces import top
 
 from drawbot.errors import MappingError
 from drawbot.mapping import MAPPERS, get_mapper, map_drawing
 from drawbot.mapping.metrics import evaluate, global_errors_m, local_errors
 from drawbot.strokes import shapes
 from drawbot.strokes.model import Drawing, Stroke
-from drawbot.surfaces import procedural as P
-from mapsurfaces import surface as _surface, top
+from drawbot.surfaces import procedural
+
 
 def surface(name):
     """The box at 50 cells a side (the default is finer than these tests need)."""
@@ -153,7 +155,7 @@ def test_parameterisations_and_ei_work_on_a_cloud():
 
 
 def test_geodesic_walks_its_rays_where_the_tracer_is_unavailable():
-    s = P.cylinder_mesh()
+    s = procedural.cylinder_mesh()
     s.__dict__["_geodesic_tracer"] = (s, None)  # as for a mesh geometry-central rejects
     drawing = shapes.lattice_drawing(0.060, 7, 61)
     mapped = map_drawing(drawing, s, top(s), X, method="geodesic")

@@ -11,11 +11,11 @@ import pytest
 from panda_dh import HOME, panda_dh_chain
 
 from drawbot.errors import PlanningFailed
-from drawbot.trajectory.limits import panda_limits
-from drawbot.trajectory.timing import check_trajectory
-from drawbot.trajectory.stroke_timing import peak_tip_speed, time_drawing
 from drawbot.planning.kinematics import solve_ik
 from drawbot.planning.transfer import plan_transfer
+from drawbot.trajectory.limits import panda_limits
+from drawbot.trajectory.stroke_timing import peak_tip_speed, time_drawing
+from drawbot.trajectory.timing import check_trajectory
 
 CHAIN = panda_dh_chain()
 LIMITS = panda_limits(0.3)

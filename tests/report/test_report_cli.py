@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from drawbot.cli import bench, exec as exec_cli
+from drawbot.cli import bench
+from drawbot.cli import exec as exec_cli
 
 
 def test_bench_report_rewrites_the_report(run_folder: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -18,13 +18,20 @@ from drawbot.geometry import Pose
 from drawbot.grasping.grasp import grasp_pose
 from drawbot.pen_model import pen_parts
 from drawbot.planning.kinematics import solve_ik
-from drawbot.planning.task_motion import ModeChecker
 from drawbot.planning.spheres import part_vertices
+from drawbot.planning.task_motion import ModeChecker
 from sim.belief import Belief
 from sim.panda import HOME_Q, panda_chain
 from sim.scene_checks import BeliefChecks
-from sim.sphere_model import (LINK_MARGIN_M, LINK_SPHERES, PEN_MARGIN_M, TABLE_PAIRS, link_group,
-                              link_hull_vertices, pen_spheres)
+from sim.sphere_model import (
+    LINK_MARGIN_M,
+    LINK_SPHERES,
+    PEN_MARGIN_M,
+    TABLE_PAIRS,
+    link_group,
+    link_hull_vertices,
+    pen_spheres,
+)
 
 PEN = "red"
 T_TCP_PEN = grasp_pose(0.06, math.pi, True).inverse()

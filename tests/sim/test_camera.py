@@ -13,10 +13,17 @@ from matplotlib import pyplot as plt
 
 from drawbot.config.scene import CameraSpec, TargetSpec
 from drawbot.errors import ConfigError
+from drawbot.interfaces import Camera
 from drawbot.perception.cloud import PointCloud
 from sim.bodies import spawn_table, spawn_target
-from drawbot.interfaces import Camera
-from sim.camera import CameraView, DepthCamera, Intrinsics, egl_available, egl_loaded, load_egl_renderer
+from sim.camera import (
+    CameraView,
+    DepthCamera,
+    Intrinsics,
+    egl_available,
+    egl_loaded,
+    load_egl_renderer,
+)
 from sim.render import render_image
 
 BOX = TargetSpec(shape="box", size=(0.10, 0.06, 0.04), position=(0.48, 0.08), yaw=0.3)

@@ -14,9 +14,9 @@ import pytest
 from drawbot.config.scene import SceneConfig
 from drawbot.geometry import Pose
 from drawbot.grasping.grasp import grasp_pose
-from drawbot.trajectory.limits import panda_limits
 from drawbot.planning.task_motion import ModeChecker
 from drawbot.planning.transfer import plan_transfer
+from drawbot.trajectory.limits import panda_limits
 from sim.belief import Belief
 from sim.collision import TABLE_CLEARANCE_M, TARGET_CLEARANCE_M, held_pen_clearances
 from sim.panda import HOME_Q

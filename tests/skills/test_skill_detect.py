@@ -8,7 +8,6 @@ FAILURE naming the pen (or a SUCCESS that skips it, when asked to).
 
 from __future__ import annotations
 
-
 import numpy as np
 import py_trees
 import pytest
@@ -20,7 +19,6 @@ from drawbot.perception.register import axis_angle_between
 from sim.session import Session
 from skills import keys
 from skills.detect import DetectScene, DetectSceneParams
-
 
 SESSION_ARGS = dict(seed=4)
 

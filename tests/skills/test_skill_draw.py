@@ -6,7 +6,6 @@ the planned strokes, and the true tip force.
 
 from __future__ import annotations
 
-
 from collections.abc import Callable
 
 import numpy as np
@@ -15,15 +14,15 @@ import pytest
 from skilltest import Status, blackboard, context, tick_tree
 
 from drawbot.config.scene import FaultsConfig, GraspFault, SceneConfig, TargetFault
+from drawbot.control.detection import ErrorDetector
 from drawbot.drawing.metrics import force_in_band, ink_metrics
 from sim.evaluate import landed_plan
 from sim.session import Session
 from skills import keys
-from drawbot.control.detection import ErrorDetector
 from skills.draw import DrawParams, DrawWithImpedance
-from skills.recover import RecoverError, RecoverParams
 from skills.mapstrokes import MapStrokes, MapStrokesParams
 from skills.pick import Pick, PickParams
+from skills.recover import RecoverError, RecoverParams
 
 NO_GRASP_FAULT = GraspFault(axial=0.0, tilt=0.0)
 

@@ -13,9 +13,14 @@ from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.planning.penposes import PenPoseSequence
 from sim.session import Session
 from skills import keys
-from skills.grasping import GraspParams, InvalidateGrasp, InvalidateGraspParams, NextGrasp, ReasonGrasps, \
-    ReasonGraspsParams
-
+from skills.grasping import (
+    GraspParams,
+    InvalidateGrasp,
+    InvalidateGraspParams,
+    NextGrasp,
+    ReasonGrasps,
+    ReasonGraspsParams,
+)
 
 SESSION_ARGS = dict(seed=3)
 

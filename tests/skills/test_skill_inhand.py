@@ -8,7 +8,6 @@ the plant's true in-hand pose, which the skill never reads.
 
 from __future__ import annotations
 
-
 import numpy as np
 import py_trees
 from skilltest import Scripted, Status, blackboard, context, tick_tree
@@ -18,7 +17,6 @@ from sim.session import Session
 from skills import keys
 from skills.inhand import InHandEstimate, InHandEstimateParams
 from skills.pick import Pick, PickParams
-
 
 SESSION_ARGS = dict(seed=7, axial=0.004, tilt=np.radians(3.0))
 

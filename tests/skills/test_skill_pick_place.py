@@ -6,7 +6,6 @@ and against the plant's ground truth (which the skills never read).
 
 from __future__ import annotations
 
-
 import numpy as np
 import py_trees
 from skilltest import Scripted, Status, blackboard, context, tick_tree
@@ -18,7 +17,6 @@ from skills.motion import MoveToJoints, MoveToJointsParams
 from skills.pick import Pick, PickParams
 from skills.place import PlacePen, PlacePenParams
 from skills.show import ShowToCamera, ShowToCameraParams
-
 
 SESSION_ARGS = dict(seed=3, axial=0.002, tilt=0.03)
 

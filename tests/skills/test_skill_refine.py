@@ -15,10 +15,15 @@ from drawbot.geometry import Pose
 from drawbot.trajectory.timing import check_trajectory
 from sim.session import Session
 from skills import keys
-from skills.grasping import GraspParams, InvalidateGrasp, InvalidateGraspParams, NextGrasp, ReasonGrasps, \
-    ReasonGraspsParams
+from skills.grasping import (
+    GraspParams,
+    InvalidateGrasp,
+    InvalidateGraspParams,
+    NextGrasp,
+    ReasonGrasps,
+    ReasonGraspsParams,
+)
 from skills.refine import RefineReplan, RefineReplanParams
-
 
 SESSION_ARGS = dict(seed=4)
 

@@ -2,14 +2,13 @@ import numpy as np
 import pytest
 
 from drawbot.errors import MappingError
-from drawbot.surfaces import MeshSurface, PointCloudSurface
-from drawbot.surfaces import procedural as P
+from drawbot.surfaces import MeshSurface, PointCloudSurface, procedural
 from drawbot.surfaces.reconstruct import smooth_mesh
 
 
 @pytest.fixture(scope="module")
 def sphere():
-    return P.sphere_mesh()
+    return procedural.sphere_mesh()
 
 
 def test_table_one_sphere_counts(sphere):
@@ -32,13 +31,13 @@ def test_projection_is_exact_and_normals_outward(sphere):
 
 
 def test_beyond_the_rim_is_off_surface():
-    cyl = P.cylinder_mesh()
+    cyl = procedural.cylinder_mesh()
     proj = cyl.project(np.array([[0.0, 0.0, 0.05], [0.08, 0.0, 0.05]]))
     assert proj.on_surface.tolist() == [True, False]
 
 
 def test_box_is_closed_with_sharp_edges():
-    box = P.box_mesh(cells_per_side=10)
+    box = procedural.box_mesh(cells_per_side=10)
     assert not box.boundary_edges.any()
     proj = box.project(np.array([[0.049, 0.0, 0.06]]))
     assert np.allclose(proj.normals[0], [0, 0, 1])
@@ -60,7 +59,7 @@ def test_mesh_file_round_trip_and_errors(tmp_path):
     import trimesh
 
     path = tmp_path / "cyl.ply"
-    cyl = P.cylinder_mesh(n_rings=4)
+    cyl = procedural.cylinder_mesh(n_rings=4)
     trimesh.Trimesh(cyl.vertices_m * 1e3, cyl.faces).export(path)
     loaded = MeshSurface.load(path, scale_to_m=1e-3)
     assert np.allclose(loaded.bounds_m[1], cyl.bounds_m[1], atol=1e-9)
@@ -83,7 +82,7 @@ def test_cloud_validation():
 
 
 def test_cloud_surface_is_near_truth_and_outward():
-    cloud = P.cylinder_cloud()
+    cloud = procedural.cylinder_cloud()
     lo, hi = cloud.bounds_m
     assert np.allclose((hi - lo) * 1e3, [101, 89, 30.5], atol=1.5)
     y = np.linspace(-0.03, 0.03, 50)
@@ -98,7 +97,7 @@ def test_cloud_surface_is_near_truth_and_outward():
 
 @pytest.fixture(scope="module")
 def cylinder_cloud():
-    return P.cylinder_cloud()
+    return procedural.cylinder_cloud()
 
 
 def test_ball_pivoting_builds_a_manifold_mesh(cylinder_cloud):

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from drawbot.errors import PlanningFailed
+from drawbot.geometry import Pose
 from drawbot.trajectory.limits import JointLimits, panda_limits
 from drawbot.trajectory.moves import interpolate_poses, plan_joint_motion
 from drawbot.trajectory.timing import check_trajectory, time_path, time_point_to_point
-from drawbot.geometry import Pose
 
 LIMITS = panda_limits(0.3)
 
