@@ -113,7 +113,7 @@ class BeliefCollisions:
         S = np.linspace(0.0, 1.0, n)
         Q = a + S[:, None] * (b - a)
         clear = self._broad_clear(Q, ignore_pens)
-        for s, q, ok in zip(S, Q, clear):
+        for s, q, ok in zip(S, Q, clear, strict=True):
             if ok:
                 continue
             hits = self.hits(q, ignore_pens=ignore_pens)

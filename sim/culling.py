@@ -98,7 +98,7 @@ class TargetCulling:
         self.next_step = 0  # the plant step of the next update
         # reach of each link about its centre of mass (spheres in the URDF frame, COM offset there)
         self._reach_com = {}
-        for link, cv in zip(self.links, covers):
+        for link, cv in zip(self.links, covers, strict=True):
             com = np.asarray(p.getDynamicsInfo(arm, link, physicsClientId=c)[3])
             self._reach_com[link] = float(np.max(np.linalg.norm(cv.centres - com, axis=1) + cv.radii))
         self._build_grid(GRID_REACH_M)
@@ -174,7 +174,7 @@ class TargetCulling:
             self._ow = (*inv.R.ravel().tolist(), *inv.position.tolist())
         dt = plant.dt
         t_min = CULL_CHECK_STEPS * dt
-        for i, link, state in zip(rows, links, states):
+        for i, link, state in zip(rows, links, states, strict=True):
             (px, py, pz), quat = state[4], state[5]
             r = p.getMatrixFromQuaternion(quat)  # row-major 3x3
             world = [(r[0] * x + r[1] * y + r[2] * z + px, r[3] * x + r[4] * y + r[5] * z + py,
@@ -184,13 +184,14 @@ class TargetCulling:
             if gap is not None and step < self._expires[link]:  # the last exact gap, less the motion since
                 turn = turn_angle(self._ref_quat[link], quat)
                 gap -= max(math.dist(w, w0) + turn * rad
-                           for w, w0, rad in zip(world, self._ref_world[link], self._radii_of[i]))
+                           for w, w0, rad in zip(world, self._ref_world[link], self._radii_of[i], strict=True))
             else:
                 gap = None
             if gap is not None and gap > travel(speed, t_min):
                 clear = gap  # enough to stay off: the spheres need not be looked up
             else:
-                clear = min(self._grid_distance(x, y, z) - k for (x, y, z), k in zip(world, self._slack_of[i]))
+                clear = min(self._grid_distance(x, y, z) - k
+                            for (x, y, z), k in zip(world, self._slack_of[i], strict=True))
                 if clear < EXACT_RANGE_M:  # the spheres cannot tell: measure the gap
                     if gap is None or gap <= travel(speed, t_min):
                         gap = self._exact(link, world, quat, step)

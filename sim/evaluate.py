@@ -44,7 +44,7 @@ def landed_plan(plant: Plant, strokes_world: list[np.ndarray], normals_world: li
 
     inv = plant.T_world_target.inverse()
     out: list[np.ndarray] = []
-    for pts, nrm in zip(strokes_world, normals_world):
+    for pts, nrm in zip(strokes_world, normals_world, strict=True):
         start = pts + reach_m * nrm
         end = pts - reach_m * nrm
         hits = p.rayTestBatch(start.tolist(), end.tolist(), physicsClientId=plant.client)

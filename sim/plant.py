@@ -251,10 +251,10 @@ class Plant:
         a, d = qa.tolist(), ((qb - qa) / max(1, n)).tolist()
         total = [0.0] * 6
         for j in range(1, n + 1):
-            q = [x + j * dx for x, dx in zip(a, d)]
+            q = [x + j * dx for x, dx in zip(a, d, strict=True)]
             self._send_arm(q, _ZERO7_LIST)
             self.step(1)
-            total = [t + w for t, w in zip(total, self._wrench_list())]
+            total = [t + w for t, w in zip(total, self._wrench_list(), strict=True)]
         self._q_cmd, self._qd_cmd = np.array(qb, dtype=float), _ZERO7
         return np.array(total) / max(1, n)
 
@@ -426,7 +426,7 @@ class Plant:
             p.setCollisionFilterPair(self.panda.body, body, link, -1, 0, physicsClientId=c)
         # The fingers stay where they closed on the barrel (their collisions with the pen are
         # off now: the constraint holds it).
-        for j, pos in zip(FINGER_JOINTS, self.panda.finger_positions()):
+        for j, pos in zip(FINGER_JOINTS, self.panda.finger_positions(), strict=True):
             p.setJointMotorControl2(self.panda.body, j, p.POSITION_CONTROL, targetPosition=float(pos),
                                     force=self._finger_force, physicsClientId=c)
         disp = self._sample_displacement()
@@ -560,7 +560,7 @@ class Plant:
             self._noise_next = 0
         e = self._wrench_noise[self._noise_next]
         self._noise_next += 1
-        return [a + b for a, b in zip(w, e)]
+        return [a + b for a, b in zip(w, e, strict=True)]
 
     # ---- ground truth (evaluator only) --------------------------------------
     def true_pen_pose(self, pen: str) -> Pose:

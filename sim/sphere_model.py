@@ -156,7 +156,7 @@ def _build_panda_spheres(belief: BeliefScene, chain: SerialChain) -> PandaSphere
                        if frozenset((a, b)) in model.pairs)
     finally:
         panda.set_q(q)
-        for j, v in zip(FINGER_JOINTS, fingers):
+        for j, v in zip(FINGER_JOINTS, fingers, strict=True):
             p.resetJointState(body, j, float(v), 0.0, physicsClientId=c)
     return dataclasses.replace(model, tables=tables)
 
@@ -169,10 +169,10 @@ def _pair_table(belief: BeliefScene, chain: SerialChain, spheres: ArmSpheres, a:
     frame_b = b if b in ARM_JOINTS else ARM_JOINTS[-1]
     joints = tuple(range(a + 1, frame_b + 1))
     lower, upper = chain.lower[list(joints)], chain.upper[list(joints)]
-    n = tuple(int(np.ceil((hi - lo) / step_rad)) + 1 for lo, hi in zip(lower, upper))
+    n = tuple(int(np.ceil((hi - lo) / step_rad)) + 1 for lo, hi in zip(lower, upper, strict=True))
     d = np.empty(n)
     for idx in np.ndindex(*n):
-        for j, i, lo in zip(joints, idx, lower):
+        for j, i, lo in zip(joints, idx, lower, strict=True):
             p.resetJointState(body, ARM_JOINTS[j], float(lo + i * step_rad), 0.0, physicsClientId=c)
         cps = p.getClosestPoints(body, body, TABLE_MAX_M, a, b, physicsClientId=c)
         d[idx] = min([TABLE_MAX_M] + [cp[8] for cp in cps])
@@ -207,7 +207,7 @@ def arm_spheres(model: PandaSpheres, fingers_m: tuple[float, float],
     (its spheres in the TCP frame); hand, fingers and pen ride on link 7's frame."""
     sets: list[tuple[int, str, SphereSet]] = [(j, link_group(j), model.links[j]) for j in ARM_JOINTS]
     T_l7 = {HAND_LINK: model.T_l7_hand}
-    for f, d in zip(FINGER_JOINTS, fingers_m):
+    for f, d in zip(FINGER_JOINTS, fingers_m, strict=True):
         T = model.T_hand_finger0[f].copy()
         T[:3, 3] += d * model.finger_axis[f]
         T_l7[f] = model.T_l7_hand @ T
@@ -306,7 +306,7 @@ def scene_obstacles(belief: BeliefScene, skip_bodies: Collection[int], model: Pa
             for link in range(-1, p.getNumJoints(body, physicsClientId=c)):
                 _shape_obstacles(c, body, link, tag, acc)
     base = model.links[-1].transformed(model.T_world_base)
-    for centre, r in zip(base.centres, base.radii):
+    for centre, r in zip(base.centres, base.radii, strict=True):
         acc["ball"].append((centre, r, "base"))
     return _pack(floor_z, acc)
 

@@ -184,7 +184,8 @@ def run(args: argparse.Namespace) -> int:
     jobs = [(e, a) for e in experiments for a in ARMS]
     names = list(dict.fromkeys(_tree(e, a) for e, a in jobs))  # a tree shared by two arms runs once
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        results = dict(zip(names, pool.map(lambda n: _run_tree(args.trees, n, args.seed, args.out), names)))
+        runs = pool.map(lambda n: _run_tree(args.trees, n, args.seed, args.out), names)
+        results = dict(zip(names, runs, strict=True))
     rows = [_arm_row(e, a, results[_tree(e, a)]) for e, a in jobs]
     print(f"ablations (seed {args.seed}); ground truth from each run folder under {args.out}")
     print("coverage / mean dev: against the plan on the object; 'landed': against the plan as it lands on "

@@ -84,7 +84,7 @@ def summarise(case: str, template: str, s: Samples) -> dict[str, Any]:
     """One JSON row: the issue's keys plus maxima, failures and (in hand) the errors before correction."""
     pos_lim, axis_lim = SUCCESS[case]
     n = len(s.pos_m) + len(s.failures)
-    ok = sum(1 for p, a in zip(s.pos_m, s.axis_rad) if p <= pos_lim and a <= axis_lim)
+    ok = sum(1 for p, a in zip(s.pos_m, s.axis_rad, strict=True) if p <= pos_lim and a <= axis_lim)
     row: dict[str, Any] = {
         "case": case,
         "template": template,

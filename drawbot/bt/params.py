@@ -166,7 +166,7 @@ def _build_tuple(
         raise where.error(node, f"expected a list of {len(args)} values, got {len(items)}")
     return tuple(
         build_value(t, item, where.index(i), dimension)
-        for i, (t, item) in enumerate(zip(args, items))
+        for i, (t, item) in enumerate(zip(args, items, strict=True))
     )
 
 

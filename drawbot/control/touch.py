@@ -141,7 +141,7 @@ class TouchEstimate:
             along = vec.T @ fits[1][1]
             along[np.abs(along) < cfg.significance * np.sqrt(np.maximum(lam, 0.0))] = 0.0
             mean_t = w[1] * (vec @ along)
-            mixed = sum((wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits)),
+            mixed = sum((wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits, strict=True)),
                         np.zeros((3, 3)))
             self._cache = (mean_t, mixed, float(w[0]))
         return self._cache

@@ -36,7 +36,7 @@ class InkMetrics:
 
 def _densify(stroke: np.ndarray, step: float) -> np.ndarray:
     out = [stroke[:1]]
-    for a, b in zip(stroke[:-1], stroke[1:]):
+    for a, b in zip(stroke[:-1], stroke[1:], strict=True):
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
         out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
     return np.concatenate(out)
@@ -62,7 +62,7 @@ def ink_metrics(planned: list[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetrics:
         ok = near[:-1] & near[1:]
         covered_len += float(np.sum(seg[ok]))
         run = 0.0
-        for good, length in zip(ok, seg):
+        for good, length in zip(ok, seg, strict=True):
             if good:
                 if run > COVER_RADIUS_M:
                     gaps.append(run * 1e3)

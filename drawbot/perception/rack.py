@@ -60,7 +60,7 @@ class RackLayout:
     @property
     def pens_top_z_m(self) -> float:
         """Height [m] of the highest seated pen's top."""
-        return max(float(T.apply([0.0, 0.0, p.length])[2]) for T, p in zip(self.slots, self.pens))
+        return max(float(T.apply([0.0, 0.0, p.length])[2]) for T, p in zip(self.slots, self.pens, strict=True))
 
     def slot_of(self, pen: str) -> int:
         names = [p.name for p in self.pens]

@@ -106,7 +106,7 @@ class _Level:
         self.row = np.empty(len(owner), dtype=int)
         self.buckets: list[tuple[int, np.ndarray]] = []
         width = [max(4, 1 << (len(m) - 1).bit_length()) for _, m in owner]  # padded: fewer tables
-        keys = sorted({(f, w) for (f, _), w in zip(owner, width)})
+        keys = sorted({(f, w) for (f, _), w in zip(owner, width, strict=True)})
         for n, (f, w) in enumerate(keys):
             ids = [c for c, (fc, _) in enumerate(owner) if fc == f and width[c] == w]
             self.bucket[ids], self.row[ids] = n, np.arange(len(ids))
@@ -124,7 +124,7 @@ class _Level:
         order = np.argsort(which, kind="stable")
         h, b, which = h[order], b[order], which[order]
         present, starts = np.unique(which, return_index=True)
-        for n, lo, hi in zip(present.tolist(), starts.tolist(), starts[1:].tolist() + [len(h)]):
+        for n, lo, hi in zip(present.tolist(), starts.tolist(), starts[1:].tolist() + [len(h)], strict=True):
             fi, members = self.buckets[n]
             sel = slice(lo, hi)
             bs = b[sel]
@@ -153,7 +153,7 @@ class _TableSet:
         for t, table in enumerate(tables):
             bound = table.bound if table.bound.ndim == 2 else table.bound[:, None]
             padded = np.pad(bound, 1, constant_values=-np.inf)
-            for d, (j, lo, st) in enumerate(zip(table.joints, table.lower, table.step)):
+            for d, (j, lo, st) in enumerate(zip(table.joints, table.lower, table.step, strict=True)):
                 self.A[j, 2 * t + d], self.c[2 * t + d] = 1.0 / st, 1.0 - lo / st
             if table.bound.ndim == 1:
                 self.c[2 * t + 1] = 1.0
@@ -283,13 +283,13 @@ class BroadPhase:
         ga, gb = sp.group[ii], sp.group[jj]
         keep = want[ga, gb]
         gap = np.linalg.norm(sp.centres[ii] - sp.centres[jj], axis=1) - sp.radii[ii] - sp.radii[jj]
-        for a, b in zip(*np.nonzero(np.triu(want | want.T))):
+        for a, b in zip(*np.nonzero(np.triu(want | want.T)), strict=True):
             if self.bounds.frame[a] == self.bounds.frame[b]:
                 pair = ((ga == a) & (gb == b)) | ((ga == b) & (gb == a))
                 if np.all(gap[pair & keep] > EPS_M):
                     keep &= ~pair
         return [(int(i), int(j), int(min(x, y)), int(max(x, y)))
-                for i, j, x, y in zip(ii[keep], jj[keep], ga[keep], gb[keep])]
+                for i, j, x, y in zip(ii[keep], jj[keep], ga[keep], gb[keep], strict=True)]
 
     @property
     def n_pairs(self) -> int:

@@ -65,7 +65,7 @@ def probe_points(T_world_pen: Sequence[np.ndarray], points_m: Sequence[npt.Array
     cands: list[tuple[int, int]] = []
     margins: list[float] = []
     axes = []
-    for si, (ax, pts) in enumerate(zip(stroke_axes, points_m)):
+    for si, (ax, pts) in enumerate(zip(stroke_axes, points_m, strict=True)):
         idx, margin = flat_points(pts, ax)
         cands += [(si, k) for k in idx]
         margins += margin

@@ -149,8 +149,9 @@ def _fill_small_holes(v: np.ndarray, f: np.ndarray, cloud: PointCloudSurface,
     holes = [lp for lp in loops[:-1] if 3 <= len(lp) <= max_edges]
     if not holes:
         return v, f
-    directed = set(zip(f[:, 0].tolist(), f[:, 1].tolist())) | set(
-        zip(f[:, 1].tolist(), f[:, 2].tolist())) | set(zip(f[:, 2].tolist(), f[:, 0].tolist()))
+    directed = (set(zip(f[:, 0].tolist(), f[:, 1].tolist(), strict=True))
+                | set(zip(f[:, 1].tolist(), f[:, 2].tolist(), strict=True))
+                | set(zip(f[:, 2].tolist(), f[:, 0].tolist(), strict=True)))
     centres = cloud.project(np.array([v[lp].mean(axis=0) for lp in holes])).points_m
     new_faces = []
     for k, lp in enumerate(holes):

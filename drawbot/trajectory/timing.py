@@ -186,7 +186,7 @@ def densify(waypoints: npt.ArrayLike, max_step: float) -> np.ndarray:
     """Insert points so no joint moves more than ``max_step`` between consecutive waypoints."""
     W = np.asarray(waypoints, dtype=float)
     out = [W[0]]
-    for a, b in zip(W[:-1], W[1:]):
+    for a, b in zip(W[:-1], W[1:], strict=True):
         n = int(max(1, np.ceil(np.max(np.abs(b - a)) / max_step)))
         out.extend(a + (b - a) * k / n for k in range(1, n + 1))
     return np.array(out)

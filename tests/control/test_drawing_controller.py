@@ -201,8 +201,8 @@ def test_the_force_settles_at_the_target_on_a_spring_surface_with_noise() -> Non
     run = _draw(world, _line(0.03))
     assert run.done and run.failure is None
     assert run.sequence() == [Phase.APPROACH, Phase.TRACE, Phase.CATCH_UP, Phase.LIFT]
-    t_touch = next(t for t, p in zip(run.t_s, run.phases) if p is Phase.TRACE)
-    held = [f for t, f, p in zip(run.t_s, run.force_n, run.phases)
+    t_touch = next(t for t, p in zip(run.t_s, run.phases, strict=True) if p is Phase.TRACE)
+    held = [f for t, f, p in zip(run.t_s, run.force_n, run.phases, strict=True)
             if t >= t_touch + 0.3 and p in (Phase.TRACE, Phase.CATCH_UP)]
     assert len(held) > 60 and max(abs(f - 3.0) for f in held) < 0.3, (min(held), max(held))
     assert run.force_n[-1] == 0.0 and run.tips[-1][2] > 0.011  # lifted back to the approach height
@@ -222,7 +222,7 @@ def test_a_surface_3_mm_further_than_believed_is_found_and_read() -> None:
     assert run.done and run.failure is None
     first = run.of(TouchReading)[0]
     assert first.accepted and abs(first.reading_m - (-0.003 - 1.8 / 5000.0)) < 5e-5, first.reading_m
-    traced = [f for p, f in zip(run.phases, run.force_n) if p is Phase.TRACE]
+    traced = [f for p, f in zip(run.phases, run.force_n, strict=True) if p is Phase.TRACE]
     assert abs(traced[-1] - 3.0) < 0.1
     assert touch.readings >= 2
 
@@ -280,8 +280,8 @@ def test_contact_lost_past_a_cliff_is_reported() -> None:
     assert failure is not None and failure.reason.startswith("contact lost at stroke 0 point"), failure
     k = int(failure.reason.split("point ")[1].split(" ")[0])
     assert 15 <= k <= 18  # 0.3 s at 20 mm/s past the cliff, after the filter's lag
-    t_touch = next(t for t, p in zip(run.t_s, run.phases) if p is Phase.TRACE)
-    t_low = next(t for t, f in zip(run.t_s, run.force_n) if t > t_touch + 0.1 and f < 0.25 * 3.0)
+    t_touch = next(t for t, p in zip(run.t_s, run.phases, strict=True) if p is Phase.TRACE)
+    t_low = next(t for t, f in zip(run.t_s, run.force_n, strict=True) if t > t_touch + 0.1 and f < 0.25 * 3.0)
     # loss_time after the force fell, plus the filter's lag and the check every other step
     assert 0.3 <= run.t_s[-1] - t_low <= 0.4
 
@@ -322,11 +322,11 @@ def test_the_pen_hops_a_sharp_edge_lift_swing_settle_approach() -> None:
     assert run.sequence() == [Phase.APPROACH, Phase.TRACE, Phase.CATCH_UP, Phase.HOP, Phase.SWING, Phase.SETTLE,
                               Phase.APPROACH, Phase.TRACE, Phase.CATCH_UP, Phase.LIFT]
     assert len(run.of(EdgeAhead)) == 1 and len(run.of(Touched)) == 2
-    swing = [(f, tip) for p, f, tip in zip(run.phases, run.force_n, run.tips) if p is Phase.SWING]
+    swing = [(f, tip) for p, f, tip in zip(run.phases, run.force_n, run.tips, strict=True) if p is Phase.SWING]
     assert max(f for f, _ in swing) == 0.0
     # Round the corner at the clearance (3 mm), less the arm's lag behind the lift (0.6 mm).
     assert min(float(np.linalg.norm(tip)) for _, tip in swing) > 0.0024
-    second = [f for i, (p, f) in enumerate(zip(run.phases, run.force_n))
+    second = [f for i, (p, f) in enumerate(zip(run.phases, run.force_n, strict=True))
               if p is Phase.TRACE and i > run.phases.index(Phase.SWING)]
     assert abs(second[-1] - 3.0) < 0.3
     first, other = run.of(ContactEnded)
@@ -347,8 +347,9 @@ def test_a_gentle_fold_is_drawn_in_contact() -> None:
         T[i, :3, 3] = (x, 0.0, z)
     run = _draw(ContactWorld((fold,)), T)
     assert run.done and run.failure is None and not run.of(EdgeAhead)
-    t_touch = next(t for t, p in zip(run.t_s, run.phases) if p is Phase.TRACE)
-    traced = [f for t, p, f in zip(run.t_s, run.phases, run.force_n) if p is Phase.TRACE and t > t_touch + 0.3]
+    t_touch = next(t for t, p in zip(run.t_s, run.phases, strict=True) if p is Phase.TRACE)
+    traced = [f for t, p, f in zip(run.t_s, run.phases, run.force_n, strict=True)
+              if p is Phase.TRACE and t > t_touch + 0.3]
     assert max(abs(f - 3.0) for f in traced) < 1.0, (min(traced), max(traced))
 
 

@@ -66,21 +66,21 @@ def _brute_force(chain: SerialChain, sp: ArmSpheres, o: Obstacles, q: np.ndarray
                  pairs: set[frozenset[str]]) -> bool:
     """Every sphere against every obstacle and wanted sphere, one by one, with plain geometry."""
     F = chain.link_frames(q[None])[0]
-    W = [F[f, :3, :3] @ c + F[f, :3, 3] for f, c in zip(sp.frame, sp.centres)]
-    for s, (x, r) in enumerate(zip(W, sp.radii)):
+    W = [F[f, :3, :3] @ c + F[f, :3, 3] for f, c in zip(sp.frame, sp.centres, strict=True)]
+    for s, (x, r) in enumerate(zip(W, sp.radii, strict=True)):
         extra = clear_to.get(sp.groups[sp.group[s]], 0.0)
         if x[2] - r <= o.floor_z:
             return False
-        for T, h in zip(o.box_T, o.box_half):
+        for T, h in zip(o.box_T, o.box_half, strict=True):
             local = T[:3, :3].T @ (x - T[:3, 3])
             if np.linalg.norm(np.maximum(np.abs(local) - h, 0.0)) <= r + extra:
                 return False
-        for T, rad, hl in zip(o.cyl_T, o.cyl_radius, o.cyl_half):
+        for T, rad, hl in zip(o.cyl_T, o.cyl_radius, o.cyl_half, strict=True):
             local = T[:3, :3].T @ (x - T[:3, 3])
             d = np.hypot(max(np.hypot(local[0], local[1]) - rad, 0.0), max(abs(local[2]) - hl, 0.0))
             if d <= r + extra:
                 return False
-        for cb, rb in zip(o.ball_centres, o.ball_radii):
+        for cb, rb in zip(o.ball_centres, o.ball_radii, strict=True):
             if np.linalg.norm(x - cb) <= r + rb + extra:
                 return False
         for t in range(s + 1, len(W)):

@@ -107,7 +107,8 @@ def test_every_pair_pybullet_checks_is_checked(world: dict[str, Any]) -> None:
     phase = chk._broad_phase(None)
     names = phase.spheres.groups
     tested = {frozenset((names[phase.spheres.group[i]], names[phase.spheres.group[j]]))
-              for level in phase._levels for f in level.fines if f.kind == "self" for i, j in zip(f.s, f.k)}
+              for level in phase._levels for f in level.fines if f.kind == "self"
+              for i, j in zip(f.s, f.k, strict=True)}
     tested |= {frozenset(t.links) for t in phase.tables}
     for a, b_ in (tuple(pr) for pr in model.pairs):
         if a >= 0 and b_ >= 0:

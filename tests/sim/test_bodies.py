@@ -91,7 +91,7 @@ def test_pens_settle_upright_in_the_rack(scratch: int) -> None:
     rack = spawn_rack(scratch, RackSpec(), len(pens), pens)
     bodies = [spawn_pen(scratch, spec, rack.slot_poses[i]) for i, spec in enumerate(pens)]
     step(scratch, 1.0)
-    for spec, body, slot in zip(pens, bodies, rack.slot_poses):
+    for spec, body, slot in zip(pens, bodies, rack.slot_poses, strict=True):
         T = pen_pose(scratch, body, spec)
         assert tilt_deg(T) < 2.0, spec.name
         assert T.distance_to(slot) < 0.002, spec.name

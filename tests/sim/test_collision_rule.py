@@ -106,7 +106,7 @@ def test_a_transfer_planned_with_the_held_checks_is_accepted_by_the_executor(wor
     held = ModeChecker(checks, T_TCP_PEN)
     m = plan_transfer(q0, q1, panda_limits(), held.first_collision, held.is_valid, b.panda.lower, b.panda.upper,
                       seed=0, timeout_s=2.0)
-    for a, c in zip(m.waypoints[:-1], m.waypoints[1:]):
+    for a, c in zip(m.waypoints[:-1], m.waypoints[1:], strict=True):
         assert b.first_collision_on_segment(a, c) is None, m.method
     for t in np.linspace(0.0, m.trajectory.duration, max(2, int(m.trajectory.duration * 100))):
         assert b.collisions(m.trajectory.sample(float(t))[0]) == [], (m.method, t)

@@ -114,7 +114,7 @@ def test_the_transfers_it_plans_pass_the_execution_time_check(session: Session) 
     try:
         for seg in transfers:
             W = seg.motion.waypoints
-            for a, c in zip(W[:-1], W[1:]):
+            for a, c in zip(W[:-1], W[1:], strict=True):
                 assert b.first_collision_on_segment(a, c) is None, seg.name
             traj = seg.motion.trajectory
             for t in np.linspace(0.0, traj.duration, max(2, int(traj.duration * 100))):
