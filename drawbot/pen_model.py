@@ -232,7 +232,7 @@ def _clip(spec: PenSpec, alpha: float, theta_count: int, profile_len: int,
     # Shared vertices on the cap: ring index of (z_h) and top ring, angles 0 (y=-w) and 1 (y=+w).
     top, mid = 1 + (profile_len - 1) * n, 1 + (profile_len - 2) * n
     shared = {(0, -1): top, (0, +1): top + 1, (5, -1): mid, (5, +1): mid + 1}
-    new_verts = []
+    new_verts: list[tuple[float, float, float]] = []
     index: dict[tuple[int, int], int] = dict(shared)
     for i, (x, z) in enumerate(outline):
         for s in (-1, +1):
@@ -242,9 +242,9 @@ def _clip(spec: PenSpec, alpha: float, theta_count: int, profile_len: int,
     faces: list[tuple[int, int, int]] = []
     plus = [index[(i, +1)] for i in range(6)]
     minus = [index[(i, -1)] for i in range(6)]
-    for tri in ((0, 1, 4), (0, 4, 5), (1, 2, 3), (1, 3, 4)):
-        faces.append(tuple(plus[t] for t in tri))
-        faces.append(tuple(minus[t] for t in reversed(tri)))
+    for a, b, c in ((0, 1, 4), (0, 4, 5), (1, 2, 3), (1, 3, 4)):
+        faces.append((plus[a], plus[b], plus[c]))
+        faces.append((minus[c], minus[b], minus[a]))
     for i in range(5):  # strips for edges A→B … E→F (not F→A)
         a_m, b_m, a_p, b_p = minus[i], minus[i + 1], plus[i], plus[i + 1]
         faces += [(a_m, b_m, b_p), (a_m, b_p, a_p)]

@@ -25,10 +25,11 @@ def render_rgb(client: int, eye: npt.ArrayLike, target: npt.ArrayLike, width: in
         raise ValueError(f"image size must be positive, got {width}x{height}")
     eye_v = np.asarray(eye, dtype=float).reshape(3)
     target_v = np.asarray(target, dtype=float).reshape(3)
+    up_v = np.asarray(up, dtype=float).reshape(3)
     distance = float(np.linalg.norm(target_v - eye_v))
     if distance < 1e-6:
         raise ValueError("eye and target must differ")
-    view = p.computeViewMatrix(eye_v.tolist(), target_v.tolist(), list(up),
+    view = p.computeViewMatrix(eye_v.tolist(), target_v.tolist(), up_v.tolist(),
                                physicsClientId=client)
     proj = p.computeProjectionMatrixFOV(fov_y_deg, width / height, 0.02 * distance,
                                         20.0 * distance, physicsClientId=client)

@@ -143,7 +143,7 @@ def _target_views(plant: Any) -> dict[str, tuple[tuple[float, ...], tuple[float,
     """Two close views of the target's side facing the robot (where drawings go), 40 deg apart."""
     c = plant.T_world_target.position
     yaw = float(np.arctan2(-c[1], -c[0]))
-    views = {}
+    views: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
     for name, dyaw in (("drawing_left", 0.35), ("drawing_right", -0.35)):
         d = np.array([np.cos(yaw + dyaw), np.sin(yaw + dyaw), 0.0])
         eye = c + 0.30 * d + np.array([0.0, 0.0, 0.16])

@@ -7,6 +7,7 @@ displaced is judged by where the drawing landed on the object.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +43,7 @@ def _densify(stroke: np.ndarray, step: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def ink_metrics(planned: list[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetrics:
+def ink_metrics(planned: Sequence[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetrics:
     """Compare ``ink`` (M, 3) with the ``planned`` polylines (each (N, 3)), same frame, [m]."""
     strokes = [np.asarray(s, dtype=float).reshape(-1, 3) for s in planned]
     strokes = [s for s in strokes if len(s) >= 2]

@@ -118,7 +118,7 @@ def tangent_frame(surface: Surface, anchor_m: npt.ArrayLike, orientation: npt.Ar
                            f"off surface {surface.name!r} (tolerance {tolerance_m * 1e3:.2f} mm)")
     n = proj.normals[0]
     x = direction - n * float(direction @ n)
-    if np.linalg.norm(x) < 1e-6 * max(np.linalg.norm(direction), 1e-300):
+    if np.linalg.norm(x) < 1e-6 * max(float(np.linalg.norm(direction)), 1e-300):
         raise MappingError("orientation is parallel to the surface normal at the anchor")
     x /= np.linalg.norm(x)
     return TangentFrame(proj.points_m[0], x, np.cross(n, x), n)
@@ -167,7 +167,7 @@ def check_on_surface(mapped: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
             continue
         bad = np.flatnonzero(~ok)
         seg = stroke.segment_lengths_m
-        off_len = float(sum(seg[max(i - 1, 0)] for i in bad)) if len(seg) else 0.0
+        off_len = float(sum(seg[max(i - 1, 0)] for i in bad.tolist())) if len(seg) else 0.0
         raise MappingError(
             f"{label} runs off surface {surface_name!r}: points {bad[0]}..{bad[-1]} of "
             f"{len(stroke)} ({len(bad)} points, {off_len * 1e3:.1f} mm of "

@@ -32,10 +32,11 @@ class PointCloud:
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"points must have shape (N, 3), got {np.shape(points)}")
         col = np.full_like(pts, 0.5) if colours is None else np.array(colours, dtype=float)
+        col_shape = col.shape  # as given, before an empty array becomes (0, 3)
         if col.size == 0:
             col = col.reshape(0, 3)
         if col.shape != pts.shape:
-            raise ValueError(f"colours must have shape {pts.shape}, got {np.shape(colours)}")
+            raise ValueError(f"colours must have shape {pts.shape}, got {col_shape}")
         pts.setflags(write=False)
         col.setflags(write=False)
         object.__setattr__(self, "points", pts)

@@ -348,11 +348,10 @@ def axis_angle_between(T_a: Pose, T_b: Pose) -> float:
 
 
 @functools.lru_cache(maxsize=1)
-def _o3d() -> object:
+def _quiet_open3d() -> None:
     import open3d as o3d
 
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)  # no per-call warnings
-    return o3d
 
 
 def ransac_hypothesis(
@@ -366,23 +365,27 @@ def ransac_hypothesis(
 
     Returns T_world_obj, or None when RANSAC finds no correspondence set.
     """
-    o3d = _o3d()
-    reg = o3d.pipelines.registration  # type: ignore[attr-defined]
+    import open3d as o3d
 
-    def prep(points: np.ndarray, normals: np.ndarray) -> tuple[object, object]:
-        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))  # type: ignore[attr-defined]
-        pc.normals = o3d.utility.Vector3dVector(normals)  # type: ignore[attr-defined]
+    _quiet_open3d()
+    reg = o3d.pipelines.registration
+
+    def prep(points: np.ndarray, normals: np.ndarray
+             ) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+        pc.normals = o3d.utility.Vector3dVector(normals)
         pc = pc.voxel_down_sample(voxel_m)
-        feat = reg.compute_fpfh_feature(
+        # The binding defaults ``indices`` to every point; Open3D's stub makes it required.
+        feat = reg.compute_fpfh_feature(  # type: ignore[call-arg]
             pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel_m, max_nn=60)
-        )  # type: ignore[attr-defined]
+        )
         return pc, feat
 
     if len(template) < 10 or len(scene.points) < 10:
         return None
     src, f_src = prep(template.points, template.normals)
     dst, f_dst = prep(scene.points, scene.normals)
-    o3d.utility.random.seed(int(seed))  # type: ignore[attr-defined]
+    o3d.utility.random.seed(int(seed))
     dist = 2.0 * voxel_m
     result = reg.registration_ransac_based_on_feature_matching(
         src,

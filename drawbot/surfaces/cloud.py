@@ -73,7 +73,8 @@ class PointCloudSurface(Surface):
         path = os.fspath(path)
         if not os.path.isfile(path):
             raise MappingError(f"{path}: point cloud file not found")
-        pcd = o3d.io.read_point_cloud(path, remove_nan_points=False)
+        # The binding takes a filesystem path, a str included; Open3D's stub says os.PathLike.
+        pcd = o3d.io.read_point_cloud(path, remove_nan_points=False)  # type: ignore[arg-type]
         pts = np.asarray(pcd.points) * scale_to_m
         nrm = np.asarray(pcd.normals) if pcd.has_normals() else None
         return cls(pts, nrm, name=name or os.path.splitext(os.path.basename(path))[0],

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import os
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +13,9 @@ import numpy.typing as npt
 from drawbot.errors import MappingError
 from drawbot.surfaces.base import Projection, Surface, as_points_3d
 from drawbot.surfaces.vec import norm, normalize
+
+if TYPE_CHECKING:
+    import open3d as o3d
 
 _log = logging.getLogger(__name__)
 
@@ -104,13 +108,15 @@ class MeshSurface(Surface):
         return (counts[inverse.ravel()] == 1).reshape(-1, 3)
 
     @cached_property
-    def _scene(self) -> object:
+    def _scene(self) -> o3d.t.geometry.RaycastingScene:
         import open3d as o3d
 
         scene = o3d.t.geometry.RaycastingScene()
         mesh = o3d.t.geometry.TriangleMesh()
-        mesh.vertex.positions = o3d.core.Tensor(self.vertices_m.astype(np.float32))
-        mesh.triangle.indices = o3d.core.Tensor(self.faces.astype(np.uint32))
+        # Open3D's stub makes Tensor's dtype and device required; they default to the array's
+        # dtype and the CPU.
+        mesh.vertex.positions = o3d.core.Tensor(self.vertices_m.astype(np.float32))  # type: ignore[call-overload]
+        mesh.triangle.indices = o3d.core.Tensor(self.faces.astype(np.uint32))  # type: ignore[call-overload]
         scene.add_triangles(mesh)
         return scene
 
@@ -148,7 +154,7 @@ class MeshSurface(Surface):
         import open3d as o3d
 
         q = as_points_3d(points_m)
-        res = self._scene.compute_closest_points(  # type: ignore[attr-defined]
+        res = self._scene.compute_closest_points(
             o3d.core.Tensor.from_numpy(q.astype(np.float32)), nthreads=QUERY_THREADS)
         fid = res["primitive_ids"].numpy().astype(np.int64)
         uv = res["primitive_uvs"].numpy().astype(float)
@@ -205,7 +211,8 @@ class MeshSurface(Surface):
         import open3d as o3d
 
         rays = np.hstack([origins_m, directions]).astype(np.float32)
-        res = self._scene.cast_rays(o3d.core.Tensor(rays),  # type: ignore[attr-defined]
+        # Open3D's stub makes Tensor's dtype and device required (see _scene).
+        res = self._scene.cast_rays(o3d.core.Tensor(rays),  # type: ignore[call-overload]
                                     nthreads=QUERY_THREADS)
         return res["t_hit"].numpy().astype(float)
 

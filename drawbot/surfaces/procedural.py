@@ -31,6 +31,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from drawbot.surfaces.base import Surface
 from drawbot.surfaces.cloud import PointCloudSurface
 from drawbot.surfaces.mesh import MeshSurface
 
@@ -150,7 +151,7 @@ def helmet_cloud(half_length_m: float = 0.0995, half_width_m: float = 0.083,
     return _scan(height, half_width_m, half_length_m, pixel_m, noise_m, seed, "helmet_cloud")
 
 
-SURFACES = {
+SURFACES: dict[str, Callable[..., Surface]] = {
     "box_mesh": box_mesh,
     "cylinder_mesh": cylinder_mesh,
     "sphere_mesh": sphere_mesh,

@@ -31,21 +31,42 @@ class JointTrajectory(Protocol):
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]: ...
 
 
+class _RuckigPath(Protocol):
+    """What :class:`RuckigTrajectory` uses of a ``ruckig.Trajectory`` (ruckig has no type
+    stubs): the duration [s] and (q, qd, qdd) at a time [s]."""
+
+    @property
+    def duration(self) -> float: ...
+
+    def at_time(self, time: float) -> tuple[list[float], list[float], list[float]]: ...
+
+
+class _ToppraPath(Protocol):
+    """What :class:`ToppraTrajectory` uses of the path toppra's ``compute_trajectory``
+    returns (toppra has no type stubs): the duration [s] and ``path(t, order)``, the
+    ``order``-th time derivative of q at ``t`` [s]."""
+
+    @property
+    def duration(self) -> float: ...
+
+    def __call__(self, t: float, order: int = 0) -> np.ndarray: ...
+
+
 @dataclass(frozen=True)
 class RuckigTrajectory:
     """A point-to-point trajectory computed by ruckig."""
 
     q_start: np.ndarray
     q_goal: np.ndarray
-    _trajectory: object = field(repr=False)
+    _trajectory: _RuckigPath = field(repr=False)
 
     @property
     def duration(self) -> float:
-        return float(self._trajectory.duration)  # type: ignore[attr-defined]
+        return float(self._trajectory.duration)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         t = min(max(t, 0.0), self.duration)
-        q, qd, _ = self._trajectory.at_time(t)  # type: ignore[attr-defined]
+        q, qd, _ = self._trajectory.at_time(t)
         return np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
 
 
@@ -106,17 +127,17 @@ class ToppraTrajectory:
     """A path through waypoints, time-optimal under velocity/acceleration limits (toppra)."""
 
     waypoints: np.ndarray
-    _trajectory: object = field(repr=False)
+    _trajectory: _ToppraPath = field(repr=False)
 
     @property
     def duration(self) -> float:
-        return float(self._trajectory.duration)  # type: ignore[attr-defined]
+        return float(self._trajectory.duration)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         t = min(max(t, 0.0), self.duration)
         traj = self._trajectory
-        q = np.asarray(traj(t), dtype=float)  # type: ignore[operator]
-        qd = np.asarray(traj(t, 1), dtype=float)  # type: ignore[operator]
+        q = np.asarray(traj(t), dtype=float)
+        qd = np.asarray(traj(t, 1), dtype=float)
         return q, qd
 
 
