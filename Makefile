@@ -1,4 +1,5 @@
-# drawbot: `make run` sets up and runs the main job, `make test` sets up and runs the tests.
+# drawbot: `make run` sets up and runs the main job, `make test` sets up and runs the tests,
+# `make lint` sets up and runs ruff and mypy (CI runs test and lint: .ci/run).
 SHELL := /bin/bash
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
