@@ -83,7 +83,7 @@ def build_task(name: str, *, tilt_rad: float = 0.0, method: str = DEFAULT_METHOD
         surface, T_obj_cloud, mesh_path = _helmet()
         belief = Belief(_scene_with(TargetSpec(shape="mesh", mesh=str(mesh_path), position=(0.52, -0.05))))
         tgt = belief.target
-        surface = PointCloudSurface(T_obj_cloud.apply(surface.points_m), name="helmet_cloud",  # type: ignore[attr-defined]
+        surface = PointCloudSurface(T_obj_cloud.apply(surface.points_m), name="helmet_cloud",
                                     viewpoint_m=np.array([0.0, 0.0, 1.0]))
         lo, hi = surface.bounds_m
         anchor = surface.project(np.array([[0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2]]])).points_m[0]

@@ -25,7 +25,7 @@ _INSPECT_RPY = tuple(Rotation.from_matrix(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 
 class ShowToCameraParams:
     pen: str
     position: tuple[float, float, float] = quantity("length", (0.45, 0.05, 0.40))
-    rpy: tuple[float, float, float] = quantity("angle", _INSPECT_RPY)  # type: ignore[assignment]
+    rpy: tuple[float, float, float] = quantity("angle", _INSPECT_RPY)
     radius: float = quantity("length", 0.015)  # points within this distance of the assumed axis count
     min_points: int = 150
 

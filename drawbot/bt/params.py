@@ -64,7 +64,7 @@ def build_fields(
         raise TypeError(f"{cls!r} is not a dataclass")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     hints = _type_hints(cls)
-    items = [] if is_null(node) else mapping_items(node, where)  # type: ignore[arg-type]
+    items = [] if is_null(node) else mapping_items(node, where)
     kwargs: dict[str, Any] = {}
     for key, key_node, value_node in items:
         if key in fields:

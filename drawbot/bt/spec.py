@@ -181,5 +181,5 @@ def build_behaviour(spec: NodeSpec) -> py_trees.behaviour.Behaviour:
     if entry is None:
         raise ConfigError(f"skill '{spec.skill}' is no longer registered", key_path=spec.key_path)
     if entry.params is None:
-        return entry.cls(name=spec.name)  # type: ignore[no-any-return]
-    return entry.cls(name=spec.name, params=spec.options)  # type: ignore[no-any-return]
+        return entry.cls(name=spec.name)
+    return entry.cls(name=spec.name, params=spec.options)

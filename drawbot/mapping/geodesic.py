@@ -58,7 +58,7 @@ def tracing_mesh(surface: Surface) -> tuple[MeshSurface, object | None]:
     oriented manifold without duplicate or unreferenced vertices)."""
     cached = surface.__dict__.get("_geodesic_tracer")
     if cached is not None:
-        return cached  # type: ignore[no-any-return]
+        return cached
     import potpourri3d as pp3d
 
     mesh = surface_mesh(surface)

@@ -261,7 +261,7 @@ def _register_in_slot(
     spec = next(p for p in layout.pens if p.name == name)
     T_slot = layout.slots[slot]
     top = layout.top_z_m + ABOVE_RACK_M
-    prior = PositionPrior(tuple(T_slot.position), (SEAT_SIGMA_M,) * 3)  # type: ignore[arg-type]
+    prior = PositionPrior(tuple(T_slot.position), (SEAT_SIGMA_M,) * 3)
 
     def visible(pw: np.ndarray) -> np.ndarray:
         return pw[:, 2] > top

@@ -28,7 +28,7 @@ def smooth_mesh(cloud: PointCloudSurface, max_fold_deg: float = 60.0) -> MeshSur
     """
     cached = cloud.__dict__.get("_smooth_mesh")
     if cached is not None:
-        return cached  # type: ignore[no-any-return]
+        return cached
     raw = cloud.as_mesh()
     v = cloud.project(raw.vertices_m).points_m
     f = np.array(raw.faces)
