@@ -18,6 +18,7 @@ import numpy.typing as npt
 import pybullet as p
 
 from drawbot.geometry import Pose
+from drawbot.geometry.rotation import matrix_to_quat
 from drawbot.planning.broadphase import BroadPhase
 from sim.belief_scene import BeliefScene
 from sim.bodies import pen_inertial_frame
@@ -140,7 +141,7 @@ class BeliefChecks:
             pos, orn = p.multiplyTransforms(s[4], s[5], *pos_orn)
         else:
             T_com = T_world_tcp @ T_tcp_com
-            pos, orn = T_com[:3, 3].tolist(), _quat(T_com[:3, :3])
+            pos, orn = T_com[:3, 3].tolist(), matrix_to_quat(T_com[:3, :3]).tolist()
         p.resetBasePositionAndOrientation(self.pen_body, pos, orn, physicsClientId=self.client)
         p.performCollisionDetection(physicsClientId=self.client)
         self.checks += 1
@@ -258,23 +259,3 @@ def _configs(Q: npt.ArrayLike) -> np.ndarray:
     if Qa.ndim != 2 or Qa.shape[1] != len(ARM_JOINTS):
         raise ValueError(f"Q must have shape (B, {len(ARM_JOINTS)}), got {Qa.shape}")
     return Qa
-
-
-def _quat(R: np.ndarray) -> list[float]:
-    """Quaternion (x, y, z, w) of a rotation matrix (3, 3), without scipy's overhead."""
-    m00, m01, m02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
-    m10, m11, m12 = float(R[1, 0]), float(R[1, 1]), float(R[1, 2])
-    m20, m21, m22 = float(R[2, 0]), float(R[2, 1]), float(R[2, 2])
-    tr = m00 + m11 + m22
-    if tr > 0.0:
-        s = 2.0 * (tr + 1.0) ** 0.5
-        return [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s]
-    if m00 > m11 and m00 > m22:
-        s = 2.0 * (1.0 + m00 - m11 - m22) ** 0.5
-        return [0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s]
-    if m11 > m22:
-        s = 2.0 * (1.0 + m11 - m00 - m22) ** 0.5
-        return [(m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s]
-    s = 2.0 * (1.0 + m22 - m00 - m11) ** 0.5
-    return [(m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s]
-

@@ -31,22 +31,24 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """Quaternion of a rotation matrix (Shepperd's method); the nearest rotation for a
-    slightly non-orthogonal one is left to the normalisation in ``Pose``."""
-    m = np.asarray(R, dtype=float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    """Quaternion (4,) of a rotation matrix (3, 3) (Shepperd's method); the nearest rotation for
+    a slightly non-orthogonal one is left to the normalisation in ``Pose``. In plain floats:
+    a numpy scalar costs several times as much per operation, and this runs for every pose
+    made from a matrix and every held-pen check of the planners."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(R, dtype=float).tolist()
+    tr = m00 + m11 + m22
     if tr > 0.0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s]
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        q = [0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s]
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        q = [(m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s]
     else:
-        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        q = [(m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s]
     return np.array(q)
 
 
@@ -58,6 +60,21 @@ def slerp(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
         return (1 - u) * a + u * b
     sin = math.sin(theta)
     return (math.sin((1 - u) * theta) / sin) * a + (math.sin(u * theta) / sin) * b
+
+
+def quat_about_z(angle_rad: float) -> np.ndarray:
+    """Unit quaternion (4,) of a turn by ``angle_rad`` about z."""
+    return np.array([0.0, 0.0, np.sin(0.5 * angle_rad), np.cos(0.5 * angle_rad)])
+
+
+def rolls_about_z(roll_rad: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) homogeneous turns about z by each of ``roll_rad`` (N,): a pen's rolls about
+    its axis, right-multiplied onto pen poses."""
+    c, s = np.cos(roll_rad), np.sin(roll_rad)
+    R = np.zeros((len(roll_rad), 4, 4))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = c, -s, s, c
+    R[:, 2, 2] = R[:, 3, 3] = 1.0
+    return R
 
 
 def rotvec_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:

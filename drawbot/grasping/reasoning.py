@@ -33,6 +33,7 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from drawbot.errors import PlanningFailed
+from drawbot.geometry.rotation import rolls_about_z
 from drawbot.grasping.grasp import Grasp
 from drawbot.grasping.problem import (
     GraspVerdict,
@@ -45,14 +46,6 @@ from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.penposes import facing_angle_rad, offset_along_axis
 
 log = logging.getLogger(__name__)
-
-
-def _rz(roll: np.ndarray) -> np.ndarray:
-    c, s = np.cos(roll), np.sin(roll)
-    R = np.zeros((len(roll), 4, 4))
-    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = c, -s, s, c
-    R[:, 2, 2] = R[:, 3, 3] = 1.0
-    return R
 
 
 class _Chunk:
@@ -252,7 +245,7 @@ class GraspReasoner:
         T_hover_pen = offset_along_axis(T_pen[0], pb.hover_m)
         order = {}
         for i, r in enumerate(rows):
-            R = (T_hover_pen @ _rz(cands) @ ch.T_pen_tcp[r])[:, :3, :3]
+            R = (T_hover_pen @ rolls_about_z(cands) @ ch.T_pen_tcp[r])[:, :3, :3]
             turn = np.arccos(np.clip((np.einsum("kij,ij->k", R, R_prev[i]) - 1) / 2, -1, 1))
             order[r] = cands[np.argsort(turn)][: self.opt.n_base_rolls]
         base_roll = np.zeros(len(ch.grasps))
@@ -260,7 +253,7 @@ class GraspReasoner:
         for c in range(self.opt.n_base_rolls):
             T_hover = np.repeat(np.eye(4)[None], len(ch.grasps), axis=0)
             for r in pending:
-                T_hover[r] = T_hover_pen @ _rz(order[r][c:c + 1])[0] @ ch.T_pen_tcp[r]
+                T_hover[r] = T_hover_pen @ rolls_about_z(order[r][c:c + 1])[0] @ ch.T_pen_tcp[r]
             failed = self._global_stage(ch, name, T_hover, [pb.q_home], True, base, rows=np.array(pending),
                                         per_row_seeds=[[ch.q[r][prev]] for r in pending],
                                         final=c == self.opt.n_base_rolls - 1)
@@ -274,7 +267,7 @@ class GraspReasoner:
         rows = self._rows(ch)
         if len(rows) == 0:
             return
-        T0 = T_pen[0] @ _rz(base_roll) @ ch.T_pen_tcp
+        T0 = T_pen[0] @ rolls_about_z(base_roll) @ ch.T_pen_tcp
         res = solve_ik(self.chain, T0[rows], np.array([ch.q[r][name] for r in rows]),
                        iterations=self.opt.global_iterations, max_step_rad=0.1)
         for i, r in enumerate(rows):
@@ -304,7 +297,7 @@ class GraspReasoner:
             T_end = offset_along_axis(T_pen[-1], pb.hover_m)
             T_up = np.repeat(np.eye(4)[None], len(ch.grasps), axis=0)
             for r in rows:
-                T_up[r] = T_end @ _rz(np.array([ch.rolls[r][-1][-1]]))[0] @ ch.T_pen_tcp[r]
+                T_up[r] = T_end @ rolls_about_z(np.array([ch.rolls[r][-1][-1]]))[0] @ ch.T_pen_tcp[r]
             self._local_stage(ch, f"hover end {s + 1}", T_up, f"stroke end {s + 1}", True, base + width)
 
     def _track(self, ch: _Chunk, rows: np.ndarray, live: np.ndarray, q_path: np.ndarray, roll: np.ndarray,
@@ -333,7 +326,7 @@ class GraspReasoner:
                 if len(cand) == 0:
                     continue
                 r_try = r_try[within]
-                goals = T_pen[k] @ _rz(base_roll[cand] + r_try) @ ch.T_pen_tcp[rows[cand]]
+                goals = T_pen[k] @ rolls_about_z(base_roll[cand] + r_try) @ ch.T_pen_tcp[rows[cand]]
                 q_prev = q_path[cand, k - 1]
                 seed = q_prev + (q_prev - q_path[cand, k - 2]) if k >= 2 else q_prev
                 seed = np.clip(seed, self.chain.lower, self.chain.upper)
@@ -365,7 +358,7 @@ class GraspReasoner:
                     ch.fail(r, "drawing", f"{label}no IK at {where} (nearest miss {best_err[i] * 1e3:.1f} mm)",
                             prog, float(best_err[i]))
                 elif why == "collision":
-                    goal = T_pen[k] @ _rz(np.array([base_roll[i] + roll[i, k - 1]]))[0] @ ch.T_pen_tcp[r]
+                    goal = T_pen[k] @ rolls_about_z(np.array([base_roll[i] + roll[i, k - 1]]))[0] @ ch.T_pen_tcp[r]
                     q_try = solve_ik(self.chain, goal[None], q_path[i, k - 1][None],
                                      iterations=opt.track_iterations).q[0]
                     ch.fail(r, "drawing", f"{label}collision at {where} "

@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from drawbot.config.scene import PenSpec
 from drawbot.errors import PerceptionError
 from drawbot.geometry.pose import Pose
+from drawbot.geometry.rotation import quat_about_z
 from drawbot.pen_model import TriangleMesh, pen_mesh
 from drawbot.perception.register import (
     ROLL_OBSERVABLE_RAD,
@@ -233,7 +234,7 @@ class _Search:
         cfg = self.config
         n = max(1, cfg.roll_hypotheses)
         starts = [
-            (T_prior @ Pose((0.0, 0.0, dz), _rz(2 * np.pi * k / n)), "prior")
+            (T_prior @ Pose((0.0, 0.0, dz), quat_about_z(2 * np.pi * k / n)), "prior")
             for dz in cfg.axial_offsets_m
             for k in range(n)
         ]
@@ -295,8 +296,4 @@ def _resolve_roll(search: _Search, profile: RollProfile, T_best: Pose, T_prior: 
     want = roll_about_z(T_best, T_prior)
     turns = profile.offsets_rad[close]
     turn = float(turns[np.argmin(np.abs(np.angle(np.exp(1j * (turns - want)))))])
-    return search.fine(T_best @ Pose((0.0, 0.0, 0.0), _rz(turn)), "")[1]
-
-
-def _rz(angle: float) -> np.ndarray:
-    return np.array([0.0, 0.0, np.sin(0.5 * angle), np.cos(0.5 * angle)])
+    return search.fine(T_best @ Pose((0.0, 0.0, 0.0), quat_about_z(turn)), "")[1]

@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.geometry.rotation import rolls_about_z
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
 from drawbot.planning.kinematics import SerialChain, solve_ik
 from drawbot.planning.lines import plan_line
@@ -46,14 +47,6 @@ class DrawingMotion:
         return float(sum(s.motion.trajectory.duration for s in self.segments))
 
 
-def _rz(roll: np.ndarray) -> np.ndarray:
-    c, s = np.cos(roll), np.sin(roll)
-    R = np.zeros((len(roll), 4, 4))
-    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = c, -s, s, c
-    R[:, 2, 2] = R[:, 3, 3] = 1.0
-    return R
-
-
 #: Roll offsets [rad] about the pen axis tried, in order, when a stroke's planned rolls do not fit
 #: the corrected grasp (the hand may then graze the table or the target).
 ROLL_OFFSETS_RAD = tuple(np.radians(a) for a in (0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0))
@@ -63,7 +56,7 @@ def _refine_stroke(chain: SerialChain, checks: SceneChecks, seq: object, q_old: 
                    T_pen_tcp: np.ndarray, T_tcp_pen: Pose, label: str, max_joint_step_rad: float,
                    touch_m: float) -> np.ndarray:
     N = len(seq)  # type: ignore[arg-type]
-    goals = seq.T_world_pen @ _rz(rolls) @ T_pen_tcp  # type: ignore[attr-defined]
+    goals = seq.T_world_pen @ rolls_about_z(rolls) @ T_pen_tcp  # type: ignore[attr-defined]
     res = solve_ik(chain, goals, q_old, iterations=40, max_step_rad=0.1)
     bad = np.flatnonzero(~res.converged)
     if len(bad):
@@ -130,7 +123,7 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
     prev = np.asarray(q_now, dtype=float)
     g = verdict.grasp.index
     for s, (seq, q_path, rolls) in enumerate(zip(problem.strokes, q_strokes, roll_list, strict=True), start=1):
-        T_hover = offset_along_axis(seq.T_world_pen[0], problem.hover_m) @ _rz(rolls[:1])[0] @ T_pen_tcp
+        T_hover = offset_along_axis(seq.T_world_pen[0], problem.hover_m) @ rolls_about_z(rolls[:1])[0] @ T_pen_tcp
         try:
             q_hover = ik(Pose.from_matrix(T_hover), q_path[0])
             m = plan_transfer(prev, q_hover, limits, held.first_collision, held.is_valid, chain.lower,
@@ -147,7 +140,7 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
 
             traj = time_drawing(q_path, limits, tips, options.tip_speed_mps)
             segs.append(MotionSegment(f"stroke {s}", "draw", PlannedMotion(traj, q_path, "drawing"), True))
-            T_up = offset_along_axis(seq.T_world_pen[-1], problem.hover_m) @ _rz(rolls[-1:])[0] @ T_pen_tcp
+            T_up = offset_along_axis(seq.T_world_pen[-1], problem.hover_m) @ rolls_about_z(rolls[-1:])[0] @ T_pen_tcp
             q_up = ik(Pose.from_matrix(T_up), q_path[-1])
             m = plan_line(chain, q_path[-1], q_up, limits.scaled(0.5, 0.5, 0.5), touch.first_collision,
                           step_m=options.line_step_m)
