@@ -20,9 +20,11 @@ SUBCOMMANDS: dict[str, str] = {
     "perception": "drawbot.bench.perception",
     "sweep": "drawbot.bench.sweep",
     "ablations": "drawbot.bench.ablations",
+    "digests": "drawbot.bench.digests",
     "report": "drawbot.cli.report_check",
 }
-HELP = {"report": "(re)write a run folder's report.html"}
+HELP = {"report": "(re)write a run folder's report.html",
+        "digests": "every tree's ink and samples digests: did a change alter behaviour?"}
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
