@@ -39,7 +39,7 @@ def run_tree(tree: str | Path, seed: int, folder: Path, max_sim_time: float | No
     when it wrote none; exit status; wall seconds; the last stderr line, the reason when no
     metrics were written)."""
     cmd = [sys.executable, "-m", "drawbot.cli.exec", str(tree), "--seed", str(seed), "--out", str(folder),
-           "--quiet", "--no-svg"]
+           "--quiet", "--no-svg", "--overwrite"]
     if max_sim_time is not None:
         cmd += ["--max-sim-time", str(max_sim_time)]
     t0 = time.perf_counter()

@@ -77,17 +77,33 @@ class Where:
         )
 
 
+#: Tree files larger than this are refused before they are read: a real tree is a few kB,
+#: and composing a 10 MB file took 97-158 s and up to 1.16 GB.
+MAX_TREE_FILE_BYTES = 1_000_000
+
+
 def compose_file(path: Path, display: str) -> yaml.Node | None:
     """Parse ``path`` into a node tree (None for an empty document).
 
     ``display`` is the file name used in messages (usually the path as the user
-    gave it). Raises ConfigError on unreadable files, syntax errors, duplicate
-    or non-string keys and merge keys.
+    gave it). Raises ConfigError on unreadable, oversized (over 1 MB) or non-UTF-8 files,
+    syntax errors, duplicate or non-string keys and merge keys.
     """
     try:
-        text = path.read_text(encoding="utf-8")
+        size = path.stat().st_size
+        if size > MAX_TREE_FILE_BYTES:
+            raise ConfigError(f"the file is {size / 1e6:.1f} MB; a tree file may hold at most "
+                              f"{MAX_TREE_FILE_BYTES / 1e6:.0f} MB", file=display)
+        data = path.read_bytes()
     except OSError as exc:
         raise ConfigError(f"cannot read file: {exc.strerror or exc}", file=display) from exc
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ConfigError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} cannot be read "
+                          "(save the file as UTF-8)", file=display, line=line, col=col) from exc
     return compose_text(text, display)
 
 

@@ -10,18 +10,26 @@ import argparse
 import datetime as _dt
 import json
 import logging
+import shutil
 import sys
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from drawbot.errors import ConfigError, DrawbotError
 
 log = logging.getLogger("drawbot.exec")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a bad option value as one line and exit 2 (not the usage block)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="drawbot-exec", description=__doc__.splitlines()[0])
+    ap = _Parser(prog="drawbot-exec", description=__doc__.splitlines()[0])
     ap.add_argument("tree", help="a tree YAML file, e.g. trees/multi_pen.yaml")
     ap.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     ap.add_argument("--gui", action="store_true", help="show the plant in PyBullet's GUI (needs a display)")
@@ -30,7 +38,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--check", action="store_true", help="validate the tree file and exit")
     ap.add_argument("--render", action="store_true", help="write the tree as text and SVG, no simulation")
     ap.add_argument("--out", type=Path, default=None, metavar="DIR",
-                    help="run folder (default runs/<date-time>-<tree>/)")
+                    help="run folder (default runs/<date-time>-<tree>/); must be new or empty")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="clear --out first when it holds an earlier run")
     ap.add_argument("--no-svg", action="store_true", help="skip the per-snapshot SVG files")
     ap.add_argument("--quiet", action="store_true", help="no live progress")
     return ap
@@ -79,10 +89,35 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"--max-sim-time must be positive, got {args.max_sim_time}")
     out = args.out or Path("runs") / f"{_stamp()}-{stem}"
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        _prepare_run_folder(out, args.overwrite)
+    except ConfigError as exc:
+        return _fail(str(exc))
     except OSError as exc:
         return _fail(f"cannot create run folder {out}: {exc.strerror}")
     return run(tree_file, args, out)
+
+
+#: Files only a run folder holds: ``--overwrite`` clears a folder with one of them, never another.
+RUN_FOLDER_MARKS = ("run.log", "metrics.json", "timeline.json", "snapshots.txt")
+
+
+def _prepare_run_folder(out: Path, overwrite: bool) -> None:
+    """Make ``out`` an empty run folder: created when absent; a non-empty one is refused
+    (its old snapshots would mix with the new ones) unless ``overwrite`` and it holds a run."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not overwrite:
+            raise ConfigError(f"--out {out}: the folder is not empty (pass --overwrite to replace the run in it)")
+        if not any((out / name).exists() for name in RUN_FOLDER_MARKS):
+            raise ConfigError(f"--out {out}: the folder holds no run ({', '.join(RUN_FOLDER_MARKS)}); "
+                              "it is not cleared")
+        for entry in out.iterdir():
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+    out.mkdir(parents=True, exist_ok=True)
 
 
 def _stamp() -> str:

@@ -304,3 +304,20 @@ def test_bad_tree_file_names_file_line_and_key_path(
 def test_missing_tree_file_is_a_config_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"nope\.yaml: cannot read file"):
         load_tree_file(tmp_path / "nope.yaml")
+
+
+def test_a_tree_file_in_latin_1_names_the_byte_line_and_column(tmp_path: Path) -> None:
+    path = tmp_path / "latin.yaml"
+    path.write_bytes("name: x\ntree:\n  Pick: {pen: r\xf6d}\n".encode("latin-1"))
+    with pytest.raises(ConfigError) as info:
+        load_tree_file(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}:3:16: not UTF-8 text: byte 0xf6"), message
+    assert "\n" not in message
+
+
+def test_a_tree_file_over_a_megabyte_is_refused_unread(tmp_path: Path) -> None:
+    path = tmp_path / "huge.yaml"
+    path.write_text("tree:\n  Home: null\n" + "# padding\n" * 120_000)
+    with pytest.raises(ConfigError, match=r"huge\.yaml: the file is 1\.2 MB; a tree file may hold at most 1 MB"):
+        load_tree_file(path)

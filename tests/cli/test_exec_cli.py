@@ -164,3 +164,29 @@ def test_circle_on_the_cylinder_end_to_end(tmp_path: Path) -> None:
     parts = timing["planning_s"] + timing["executing_s"] + timing["overhead_s"]
     assert abs(parts - timing["total_s"]) < 0.05 and timing["total_s"] <= metrics["wall_time_s"] + 0.01
     assert "time: planning" in out.stdout and "plant while drawing" in out.stdout
+
+
+def test_a_bad_option_value_is_one_line() -> None:
+    out = exec_("trees/pick_place.yaml", "--seed", "abc")
+    assert out.returncode == 2
+    line = _one_line(out.stderr)
+    assert "--seed" in line and "abc" in line and "drawbot-exec --help" in line
+
+
+def test_out_at_a_non_empty_folder_is_refused_unless_overwrite_and_a_run(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "notes.txt").write_text("mine")
+    out = exec_("trees/pick_place.yaml", "--out", str(run), "--max-sim-time", "0.5", "--quiet", "--no-svg")
+    assert out.returncode == 2 and "not empty" in _one_line(out.stderr) and "--overwrite" in out.stderr
+    out = exec_("trees/pick_place.yaml", "--out", str(run), "--overwrite", "--max-sim-time", "0.5", "--quiet")
+    assert out.returncode == 2 and "holds no run" in _one_line(out.stderr)
+    assert (run / "notes.txt").read_text() == "mine"  # never cleared: not a run folder
+    (run / "notes.txt").unlink()
+    (run / "snapshots").mkdir()
+    (run / "snapshots" / "9999_tick9999.svg").write_text("<svg/>")  # an earlier run's snapshot
+    (run / "run.log").write_text("an earlier run")
+    out = exec_("trees/pick_place.yaml", "--out", str(run), "--overwrite", "--max-sim-time", "0.5", "--quiet")
+    assert out.returncode == 1, out.stderr  # the sim-time limit
+    assert not (run / "snapshots" / "9999_tick9999.svg").exists()
+    assert (run / "metrics.json").is_file()
