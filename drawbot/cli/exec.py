@@ -11,6 +11,7 @@ import datetime as _dt
 import json
 import logging
 import shutil
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -135,8 +136,18 @@ def _setup_logging(out: Path) -> logging.Handler:
     return handler
 
 
+def _sigterm_as_interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM stops a run the way Ctrl-C does: at the next tick, with its folder written."""
+    raise KeyboardInterrupt("SIGTERM")
+
+
+#: Exit statuses of a run stopped by a signal (the shell's 128 + the signal's number).
+INTERRUPTED_STATUS = {"SIGINT": 130, "SIGTERM": 143}
+
+
 def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
     handler = _setup_logging(out)
+    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
         from drawbot.cli.runner import execute
 
@@ -145,6 +156,11 @@ def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
     except DrawbotError as exc:
         log.error("run failed: %s", exc)
         return _fail(str(exc))
+    except KeyboardInterrupt as exc:  # before the first tick or while the folder was written
+        which = exc.args[0] if exc.args else "SIGINT"
+        log.error("interrupted by %s outside the tick loop", which)
+        return _fail(f"interrupted by {which} before the run folder {out} was complete",
+                     INTERRUPTED_STATUS.get(which, 130))
     except Exception as exc:  # an internal error: one line here, the traceback in run.log
         log.error("internal error:\n%s", traceback.format_exc())
         return _fail(f"internal error: {type(exc).__name__}: {exc} (traceback in {out / 'run.log'})", 1)
@@ -157,6 +173,10 @@ def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
     from drawbot.cli.summary import print_summary
 
     print_summary(result.metrics, out, report)
+    if result.metrics["status"] == "interrupted":
+        reason = result.metrics["failure_reason"]
+        print(f"drawbot-exec: {reason}", file=sys.stderr)
+        return INTERRUPTED_STATUS.get("SIGTERM" if "SIGTERM" in reason else "SIGINT", 130)
     return 0 if result.metrics["success"] else 1
 
 

@@ -63,6 +63,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         stop_reason = ""
         tick = 0
         seen_events = 0
+        interrupted = False
         try:
             while True:
                 tick += 1
@@ -83,13 +84,18 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                 if tick >= tree_file.run.max_ticks:
                     stop_reason = f"tick limit of {tree_file.run.max_ticks} reached"
                     break
+        except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM as drawbot-exec turns it: stop cleanly
+            interrupted = True
+            stop_reason = f"interrupted by {exc.args[0] if exc.args else 'SIGINT'} at sim time " \
+                          f"{session.robot.sim_time:.1f} s; the folder holds the run up to there"
+            log.warning(stop_reason)
         finally:
             progress.close()
             if root.status == py_trees.common.Status.RUNNING:
                 root.stop(py_trees.common.Status.INVALID)
                 recorder.record(tick + 1)
             recorder.close()
-        status = root.status.name if not stop_reason else "TIMEOUT"
+        status = "interrupted" if interrupted else (root.status.name if not stop_reason else "TIMEOUT")
         plans = _blackboard(keys.DRAWING) or {}
         layers = _layer_rows(session.plant, plans, ctx.events)
         ink = _ink(session.plant)

@@ -190,3 +190,29 @@ def test_out_at_a_non_empty_folder_is_refused_unless_overwrite_and_a_run(tmp_pat
     assert out.returncode == 1, out.stderr  # the sim-time limit
     assert not (run / "snapshots" / "9999_tick9999.svg").exists()
     assert (run / "metrics.json").is_file()
+
+
+@pytest.mark.parametrize(("signal_name", "status"), [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_stops_the_run_cleanly_with_its_folder(tmp_path: Path, signal_name: str, status: int) -> None:
+    import signal
+    import time
+
+    run = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "drawbot.cli.exec", "trees/circle_cylinder.yaml", "--out", str(run),
+                             "--quiet", "--no-svg"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (run / "start_side.png").is_file() and time.monotonic() < deadline:  # the tick loop begins
+        time.sleep(0.1)
+    time.sleep(1.0)
+    proc.send_signal(getattr(signal, signal_name))
+    sent = time.monotonic()
+    _, stderr = proc.communicate(timeout=60)
+    stopped_s = time.monotonic() - sent
+    assert proc.returncode == status, stderr
+    assert "Traceback" not in stderr
+    assert f"interrupted by {signal_name}" in _one_line(stderr)
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["status"] == "interrupted" and metrics["success"] is False
+    assert metrics["failure_reason"].startswith(f"interrupted by {signal_name}")
+    assert (run / "report.html").is_file() and (run / "timeline.json").is_file()
+    assert stopped_s < 30, stopped_s  # a bound on hanging, not a timing claim
