@@ -113,7 +113,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         failed = [c for c in checks if not c["ok"]]
         success = status == "SUCCESS" and not failed
         if status != "SUCCESS":
-            failure = stop_reason or _failure_reason(root)
+            failure = (stop_reason or _failure_reason(root) or _last_skill_failure(ctx.events)
+                       or f"the tree ended {status} and no skill said why")
         elif failed:
             failure = "; ".join(f"{c['name']}: {c['detail']}" for c in failed)
         else:
@@ -130,6 +131,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "ticks": tick,
             "snapshots": len(recorder.timeline()["snapshots"]),
             "drawing": bool(plans),
+            "draws": _draws(root),
             "layers": layers,
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "touch": _touch_summary(session.plant),
@@ -288,6 +290,17 @@ def _failure_reason(root: py_trees.behaviour.Behaviour) -> str:
                 and not _under_inverter(node):
             reason = f"{node.name}: {node.feedback_message}"
     return reason
+
+
+def _last_skill_failure(events: list[dict[str, Any]]) -> str:
+    """The reason of the last skill that failed, when no failed leaf kept one."""
+    failed = [e for e in events if e["kind"] == "skill_failed" and e.get("reason")]
+    return f"{failed[-1]['skill']}: {failed[-1]['reason']}" if failed else ""
+
+
+def _draws(root: py_trees.behaviour.Behaviour) -> bool:
+    """Whether the tree means to draw: it holds a MapStrokes skill."""
+    return any(type(node).__name__ == "MapStrokes" for node in root.iterate())
 
 
 def _under_inverter(node: py_trees.behaviour.Behaviour) -> bool:

@@ -71,7 +71,7 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
                   f"{metrics['snapshots']} snapshots  →  {out}")
     bad = [c for c in metrics.get("checks", []) if not c["ok"]]
     console.print(f"checks: {len(metrics.get('checks', [])) - len(bad)}/{len(metrics.get('checks', []))} passed"
-                  + ("" if metrics.get("drawing") else "  (this tree draws nothing)"))
+                  + _drawing_note(metrics))
     timing = metrics.get("timing")
     if timing:
         console.print(f"time: planning {timing['planning_s']:.1f} s, executing {timing['executing_s']:.1f} s, "
@@ -86,3 +86,12 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
         console.print(f"reason: {metrics['failure_reason']}")
     if report is not None:
         console.print(f"report: {report}")
+
+
+def _drawing_note(metrics: dict[str, Any]) -> str:
+    """What the check count leaves out: a tree that draws nothing, or a drawing that never ran."""
+    if metrics.get("drawing"):
+        return ""
+    if metrics.get("draws"):
+        return "  (no drawing was made: the strokes were never mapped, so no drawing was checked)"
+    return "  (this tree draws nothing)"

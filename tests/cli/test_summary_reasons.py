@@ -1,0 +1,33 @@
+"""The run's summary and reasons never claim more than the run did."""
+
+from __future__ import annotations
+
+import py_trees
+
+from drawbot.cli.runner import _draws, _last_skill_failure
+from drawbot.cli.summary import _drawing_note
+
+
+def test_a_drawing_tree_that_never_mapped_says_no_drawing_was_checked() -> None:
+    assert _drawing_note({"drawing": True, "draws": True}) == ""
+    assert "no drawing was made" in _drawing_note({"drawing": False, "draws": True})
+    assert _drawing_note({"drawing": False, "draws": False}) == "  (this tree draws nothing)"
+    assert _drawing_note({"drawing": False}) == "  (this tree draws nothing)"  # folders from before 'draws'
+
+
+def test_the_last_failing_skill_is_the_reason_when_no_failed_leaf_kept_one() -> None:
+    events = [{"kind": "skill_failed", "skill": "Pick", "reason": "gripper closed on nothing"},
+              {"kind": "grasp_next", "pen": "red"},
+              {"kind": "skill_failed", "skill": "DetectScene", "reason": "no object seen"}]
+    assert _last_skill_failure(events) == "DetectScene: no object seen"
+    assert _last_skill_failure([{"kind": "placed", "pen": "red"}]) == ""
+
+
+def test_a_tree_draws_when_it_holds_map_strokes() -> None:
+    class MapStrokes(py_trees.behaviours.Success):
+        pass
+
+    with_map = py_trees.composites.Sequence("s", memory=True, children=[py_trees.behaviours.Success("a"),
+                                                                        MapStrokes("m")])
+    without = py_trees.composites.Sequence("s", memory=True, children=[py_trees.behaviours.Success("a")])
+    assert _draws(with_map) and not _draws(without)
