@@ -42,10 +42,10 @@ from drawbot.geometry.track import PoseTrack
 from drawbot.planning.probes import probe_points
 from drawbot.planning.rolls import choose_roll
 from skills import keys
-from skills.base import Skill, SkillRun, read_table, set_entry
-from skills.context import SkillContext
+from skills.base import Skill, SkillRun, read_table
 from skills.execution import follow, hold
-from skills.planning import ik_checked, joint_motion, line_motion
+from skills.planning import ik_checked, joint_motion
+from skills.progress import lift_along_axis, read_progress, store_progress
 
 log = logging.getLogger(__name__)
 
@@ -103,37 +103,8 @@ class DrawParams:
     end_catch_up: float = quantity("time", CONTROL.end_catch_up_s)
 
     def control(self) -> DrawingConfig:
-        """The controller's parameters."""
-        return DrawingConfig(
-            speed_mps=self.speed, force_n=self.force, band_n=self.band, gain=self.gain, approach_m=self.approach,
-            approach_speed_mps=self.approach_speed, lift_speed_mps=self.lift_speed, impedance=self.impedance,
-            detect_errors=self.detect_errors, max_deviation_m=self.max_deviation,
-            max_turn_rate_rad_s=self.max_turn_rate, max_force_n=self.max_force, loss_time_s=self.loss_time,
-            control_every=self.control_every, max_contact_depth_m=self.max_contact_depth,
-            lift_at_edges=self.lift_at_edges, edge_turn_rad=self.edge_turn, edge_span_m=self.edge_span,
-            edge_clearance_m=self.edge_clearance, edge_landing_m=self.edge_landing, edge_settle_s=self.edge_settle,
-            localize_rate_mps=self.localize_rate, relocate_above_m=self.relocate_above,
-            probe_dwell_s=self.probe_dwell, end_tolerance_m=self.end_tolerance, end_catch_up_s=self.end_catch_up)
-
-
-def read_progress(bb: Any, pen: str) -> dict[str, Any]:
-    """A copy of ``pen``'s entry of ``/draw_progress`` (a fresh one when it has none)."""
-    entry = read_table(bb, keys.DRAW_PROGRESS).get(pen)
-    return dict(entry or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": "", "kind": ""})
-
-
-def store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
-    """``progress`` (a copy) as ``pen``'s entry of ``/draw_progress``."""
-    set_entry(bb, keys.DRAW_PROGRESS, pen, dict(progress))
-
-
-def lift_along_axis(ctx: SkillContext, pen: str, distance: float) -> SkillRun:
-    """The held pen straight up along its own axis by ``distance`` [m]."""
-    q0 = ctx.robot.joint_positions()
-    T_tcp = ctx.belief.fk(q0)
-    axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
-    T_up = Pose(T_tcp.position + distance * axis, T_tcp.quaternion)
-    yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(pen,)).trajectory, "lift off")
+        """The controller's parameters (each named here without its unit suffix)."""
+        return DrawingConfig.from_unitless(self)
 
 
 @register_skill("DrawWithImpedance", params=DrawParams)

@@ -11,7 +11,7 @@ from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.errors import ExecutionError
 from skills import keys
 from skills.base import Skill, SkillRun
-from skills.draw import lift_along_axis, read_progress, store_progress
+from skills.progress import lift_along_axis, read_progress, store_progress
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ parameters (whose defaults are these).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -75,3 +76,22 @@ class DrawingConfig:
     probe_dwell_s: float = 0.25
     end_tolerance_m: float = 0.0001
     end_catch_up_s: float = 0.3
+
+    @classmethod
+    def from_unitless(cls, params: Any) -> DrawingConfig:
+        """The config from an object whose attributes carry each field's name without its unit
+        suffix (``speed`` for ``speed_mps``, ``edge_turn`` for ``edge_turn_rad``), already in SI:
+        a tree's parameters, which name quantities the way YAML writes them (``speed: 20mm/s``)."""
+        return cls(**{f.name: getattr(params, unitless_name(f.name)) for f in fields(cls)})
+
+
+#: Unit suffixes of the config's field names, longest first.
+UNIT_SUFFIXES = ("_rad_s", "_mps", "_rad", "_n", "_m", "_s")
+
+
+def unitless_name(field_name: str) -> str:
+    """``field_name`` without its unit suffix: ``max_turn_rate_rad_s`` -> ``max_turn_rate``."""
+    for suffix in UNIT_SUFFIXES:
+        if field_name.endswith(suffix):
+            return field_name[: -len(suffix)]
+    return field_name

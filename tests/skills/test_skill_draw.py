@@ -218,3 +218,16 @@ def test_the_pen_stays_down_at_a_stroke_end_until_the_tip_has_reached_it() -> No
         assert caught and min(r["force_n"] for r in caught) > 0.6 * 3.0  # held down, in force control
         coverage, dev, in_band = _layer_quality(session, ctx, "black")
         assert coverage >= 0.99 and dev <= 0.5 and in_band >= 0.95, (coverage, dev, in_band)
+
+
+def test_the_skill_parameters_fill_every_controller_field_by_its_unitless_name() -> None:
+    from dataclasses import replace
+
+    from drawbot.control.drawing_config import DrawingConfig
+    from skills.draw import DrawParams
+
+    assert DrawParams(pen="black").control() == DrawingConfig()
+    tuned = replace(DrawParams(pen="black"), speed=0.01, edge_turn=0.5, max_turn_rate=0.2, loss_time=0.4)
+    control = tuned.control()
+    assert (control.speed_mps, control.edge_turn_rad, control.max_turn_rate_rad_s, control.loss_time_s) == \
+        (0.01, 0.5, 0.2, 0.4)

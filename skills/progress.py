@@ -1,0 +1,33 @@
+"""The drawing's state shared by DrawWithImpedance and RecoverError: the pen's progress on
+``/draw_progress`` (stroke, index, done, reason, kind, recoveries) and the lift along the pen axis."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from drawbot.geometry import Pose
+from skills import keys
+from skills.base import SkillRun, read_table, set_entry
+from skills.context import SkillContext
+from skills.execution import follow
+from skills.planning import line_motion
+
+
+def read_progress(bb: Any, pen: str) -> dict[str, Any]:
+    """A copy of ``pen``'s entry of ``/draw_progress`` (a fresh one when it has none)."""
+    entry = read_table(bb, keys.DRAW_PROGRESS).get(pen)
+    return dict(entry or {"stroke": 0, "index": 0, "done": False, "recoveries": 0, "reason": "", "kind": ""})
+
+
+def store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
+    """``progress`` (a copy) as ``pen``'s entry of ``/draw_progress``."""
+    set_entry(bb, keys.DRAW_PROGRESS, pen, dict(progress))
+
+
+def lift_along_axis(ctx: SkillContext, pen: str, distance: float) -> SkillRun:
+    """The held pen straight up along its own axis by ``distance`` [m]."""
+    q0 = ctx.robot.joint_positions()
+    T_tcp = ctx.belief.fk(q0)
+    axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
+    T_up = Pose(T_tcp.position + distance * axis, T_tcp.quaternion)
+    yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(pen,)).trajectory, "lift off")
