@@ -173,10 +173,10 @@ def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
     from drawbot.cli.summary import print_summary
 
     print_summary(result.metrics, out, report)
-    if result.metrics["status"] == "interrupted":
-        reason = result.metrics["failure_reason"]
-        print(f"drawbot-exec: {reason}", file=sys.stderr)
-        return INTERRUPTED_STATUS.get("SIGTERM" if "SIGTERM" in reason else "SIGINT", 130)
+    signal_name = result.metrics.get("interrupted_by")
+    if signal_name:
+        print(f"drawbot-exec: {result.metrics['failure_reason']}", file=sys.stderr)
+        return INTERRUPTED_STATUS.get(signal_name, 130)
     return 0 if result.metrics["success"] else 1
 
 

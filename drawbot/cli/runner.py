@@ -63,7 +63,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         stop_reason = ""
         tick = 0
         seen_events = 0
-        interrupted = False
+        interrupted_by = ""  # the signal that stopped the run, if one did
         try:
             while True:
                 tick += 1
@@ -85,8 +85,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                     stop_reason = f"tick limit of {tree_file.run.max_ticks} reached"
                     break
         except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM as drawbot-exec turns it: stop cleanly
-            interrupted = True
-            stop_reason = f"interrupted by {exc.args[0] if exc.args else 'SIGINT'} at sim time " \
+            interrupted_by = str(exc.args[0]) if exc.args else "SIGINT"
+            stop_reason = f"interrupted by {interrupted_by} at sim time " \
                           f"{session.robot.sim_time:.1f} s; the folder holds the run up to there"
             log.warning(stop_reason)
         finally:
@@ -95,7 +95,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                 root.stop(py_trees.common.Status.INVALID)
                 recorder.record(tick + 1)
             recorder.close()
-        status = "interrupted" if interrupted else (root.status.name if not stop_reason else "TIMEOUT")
+        status = "interrupted" if interrupted_by else (root.status.name if not stop_reason else "TIMEOUT")
         plans = _blackboard(keys.DRAWING) or {}
         layers = _layer_rows(session.plant, plans, ctx.events)
         ink = _ink(session.plant)
@@ -126,6 +126,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "status": status,
             "success": success,
             "failure_reason": failure,
+            "interrupted_by": interrupted_by or None,
             "sim_time_s": round(session.robot.sim_time, 3),
             "wall_time_s": round(wall, 2),
             "ticks": tick,

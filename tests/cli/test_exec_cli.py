@@ -213,6 +213,7 @@ def test_a_signal_stops_the_run_cleanly_with_its_folder(tmp_path: Path, signal_n
     assert f"interrupted by {signal_name}" in _one_line(stderr)
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["status"] == "interrupted" and metrics["success"] is False
+    assert metrics["interrupted_by"] == signal_name
     assert metrics["failure_reason"].startswith(f"interrupted by {signal_name}")
     assert (run / "report.html").is_file() and (run / "timeline.json").is_file()
     assert stopped_s < 30, stopped_s  # a bound on hanging, not a timing claim
