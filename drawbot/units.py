@@ -52,3 +52,42 @@ def parse_quantity(value: object, dimension: str) -> float:
         known = ", ".join(table)
         raise ValueError(f"unit '{unit}' is not a {dimension} unit (known: {known})")
     return number * table[unit]
+
+
+#: The plausible range [SI] of every quantity of a dimension, checked at the YAML boundary
+#: (fields may narrow it): a contact or grip force over 50 N would break a pen or the
+#: object, and a tip or joint-space speed over 0.2 m/s is beyond what the drawing and the
+#: transfers are made for.
+PLAUSIBLE: dict[str, tuple[float, float]] = {
+    "force": (0.0, 50.0),
+    "speed": (0.0, 0.2),
+}
+
+# dimension -> (SI unit shown, (smaller unit, its factor) used below 1 SI unit)
+_SHOWN: dict[str, tuple[str, tuple[str, float] | None]] = {
+    "length": ("m", ("mm", 1e-3)),
+    "angle": ("deg", None),
+    "time": ("s", ("ms", 1e-3)),
+    "force": ("N", None),
+    "mass": ("kg", ("g", 1e-3)),
+    "speed": ("m/s", ("mm/s", 1e-3)),
+    "frequency": ("Hz", None),
+    "stiffness": ("N/m", None),
+    "torque": ("Nm", None),
+}
+
+
+def format_quantity(value: float, dimension: str) -> str:
+    """``value`` [SI] with a unit a person reads: 0.6 -> "600 mm", 40.0 -> "40 m", 0.5 rad -> "28.6 deg"."""
+    unit, smaller = _SHOWN.get(dimension, ("", None))
+    if dimension == "angle":
+        return f"{math.degrees(value):.3g} deg"
+    if smaller is not None and value != 0.0 and abs(value) < 1.0:
+        name, factor = smaller
+        return f"{value / factor:.4g} {name}"
+    return f"{value:.4g} {unit}".rstrip()
+
+
+def si_unit(dimension: str) -> str:
+    """The SI unit a bare number of ``dimension`` is read in ("m", "rad", "N", ...)."""
+    return next(iter(UNITS[dimension]))

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drawbot.bt.registry import register_skill
+from drawbot.bt.registry import pen_name, register_skill
 from drawbot.errors import DrawbotError
 from skills.base import Skill, SkillRun
 
 
 @dataclass(frozen=True)
 class HoldingPenParams:
-    pen: str = ""  # "" : any pen
+    pen: str = pen_name("")  # "" : any pen
 
 
 @register_skill("HoldingPen", params=HoldingPenParams)

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import numpy as np
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import MappingError, PerceptionError
 from drawbot.perception.pens import RegistrationConfig
 from drawbot.perception.rack import RackDetectConfig, RackLayout, detect_rack_pens, rack_layout
@@ -34,7 +34,7 @@ def pose_list(T: Any) -> list[list[float]]:
 
 @dataclass(frozen=True)
 class DetectSceneParams:
-    pens: tuple[str, ...] = ()  # empty: every pen of the scene
+    pens: tuple[str, ...] = pen_name(())  # empty: every pen of the scene
     target: bool = True
     target_model: Literal["mesh", "cloud"] = "mesh"
     allow_missing: bool = False  # SUCCESS with the missing pens reported, rather than FAILURE

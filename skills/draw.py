@@ -14,12 +14,12 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.control.drawing import DrawingController, Wrist
 from drawbot.control.drawing_config import DrawingConfig
@@ -58,7 +58,8 @@ TARE_HOLD_S = 0.15  # still above the first point before taring
 class DrawParams:
     """The skill's parameters; what they do is :class:`drawbot.control.drawing_config.DrawingConfig`'s."""
 
-    pen: str
+    reads_drawing: ClassVar[bool] = True  # works on /drawing[pen]: MapStrokes must give the pen a layer
+    pen: str = pen_name()
     speed: float = quantity("speed", CONTROL.speed_mps)  # tip speed along the stroke
     force: float = quantity("force", CONTROL.force_n)  # target contact force
     band: float = quantity("force", CONTROL.band_n)  # ± band counted as "in band"

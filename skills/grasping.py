@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import PlanningFailed
 from drawbot.grasping.reasoning import (
     GraspReasoner,
@@ -55,7 +55,8 @@ COM_NEAR_M = 0.03  # grasps within this of the pen's centre of mass (along its a
 
 @dataclass(frozen=True)
 class ReasonGraspsParams:
-    pen: str
+    reads_drawing: ClassVar[bool] = True  # works on /drawing[pen]: MapStrokes must give the pen a layer
+    pen: str = pen_name()
     stop_after: int = 0  # stop reasoning once this many common grasps are known (0: reason all)
     centre: tuple[float, float, float] = quantity("length", INSPECTION_CENTRE_M)
 
@@ -129,7 +130,7 @@ class ReasonGrasps(Skill):
 
 @dataclass(frozen=True)
 class GraspParams:
-    pen: str
+    pen: str = pen_name()
 
 
 @register_skill("NextGrasp", params=GraspParams)
@@ -173,7 +174,7 @@ class NextGrasp(Skill):
 
 @dataclass(frozen=True)
 class InvalidateGraspParams:
-    pen: str
+    pen: str = pen_name()
     reason: str = ""  # default: the last RefineReplan failure for this pen, if any
 
 

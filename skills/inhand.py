@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.perception.inhand import InHandConfig, estimate_in_hand, inspection_poses
 from drawbot.planning.keyposes import INSPECTION_CENTRE_M
@@ -21,7 +21,7 @@ from skills.planning import ik_checked, joint_motion
 
 @dataclass(frozen=True)
 class InHandEstimateParams:
-    pen: str
+    pen: str = pen_name()
     pose: int = 0  # which reachable inspection pose: 0 = the best ranked reachable one
     centre: tuple[float, float, float] = quantity("length", INSPECTION_CENTRE_M)
     template: Literal["uneven", "even"] = "uneven"

@@ -2,32 +2,183 @@
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.loader import register_tree_check
+from drawbot.bt.params import SceneContext
+from drawbot.bt.registry import (
+    ParamError,
+    did_you_mean,
+    file_path,
+    pen_name,
+    quantity,
+    register_skill,
+)
+from drawbot.config.scene import MAX_TARGET_M
 from drawbot.drawing import layer_plans
-from drawbot.errors import MappingError
+from drawbot.drawing.pens import PenChoice, assign_pens
+from drawbot.errors import ConfigError, DrawbotError, MappingError
 from drawbot.mapping import map_drawing
 from drawbot.strokes.model import Drawing
 from skills import keys
 from skills.base import Skill, SkillRun
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
 class MapStrokesParams:
     artwork: Literal["circle", "star", "text", "svg", "face"] = "circle"
     text: str = "DRAW"
-    svg: str = ""
-    size: float = quantity("length", 0.03)  # the artwork's larger side on the page
+    font: str = file_path("futural", kind="font", or_name=True)  # a Hershey font name or .jhf file
+    svg: str = file_path(kind="SVG")
+    size: float = quantity("length", 0.03, low=0.002, high=MAX_TARGET_M,
+                           what="an artwork's size")  # the artwork's larger side on the page
     height: float = quantity("length", 0.05)  # anchor height above the table
     azimuth: float | None = quantity("angle", None)  # side of the target (world yaw); None: facing the robot
     method: str = ""  # a drawbot.mapping method name; empty: the library's default
-    pens: tuple[str, ...] = ("black",)  # layer i is drawn by pens[i % len(pens)]
-    spacing: float = quantity("length", 0.001)  # point spacing along strokes
+    # Which pen draws which layer (drawbot.drawing.pens): omitted, the rack pen nearest each
+    # layer's colour; a list, layer i by the i-th pen; a mapping, layers by name or colour.
+    pens: tuple[str, ...] | dict[str, str] | None = pen_name(None)
+    spacing: float = quantity("length", 0.001, low=1e-4, high=0.01,
+                              what="the point spacing along strokes")
+
+    def validate(self, context: SceneContext | None) -> None:
+        """The artwork readable and drawable before anything runs: the mapping method
+        known, an SVG file for ``artwork: svg``, every character in the font; in the tree
+        loader also a pen per layer and an artwork the target can hold. Raises ParamError."""
+        from drawbot.mapping import MAPPERS
+
+        if self.method and self.method not in MAPPERS:
+            raise ParamError("method", f"unknown mapping method '{self.method}'"
+                                       f"{did_you_mean(self.method, sorted(MAPPERS))} (known: "
+                                       f"{', '.join(sorted(MAPPERS))})")
+        if self.artwork == "svg" and not self.svg:
+            raise ParamError("svg", "artwork 'svg' needs an SVG file ('svg: FILE', relative to the tree file)")
+        if self.artwork == "text":
+            from drawbot.strokes.text import describe_chars, missing_glyphs
+
+            try:
+                missing = missing_glyphs(self.text, self.font)
+            except DrawbotError as exc:
+                raise ParamError("font", str(exc)) from exc
+            if missing:
+                raise ParamError("text", f"font {self.font} has no glyph for {describe_chars(missing)}")
+        if context is None:
+            return
+        try:
+            drawing = build_artwork(self)
+        except DrawbotError as exc:
+            raise ParamError("svg" if self.artwork == "svg" else "artwork", str(exc)) from exc
+        try:
+            _, warnings = choose_pens(drawing, context.scene, self.pens)
+        except ValueError as exc:
+            raise ParamError("pens", str(exc)) from exc
+        for warning in warnings:
+            log.warning("MapStrokes: %s", warning)
+        problem = artwork_fit_problem(drawing, context.scene.target, self.height, self.azimuth)
+        if problem:
+            raise ParamError("size", problem)
+
+
+    def pen_choices(self, scene: Any) -> list[PenChoice]:
+        """Which pen draws which layer in ``scene`` (for ``drawbot-exec --check``)."""
+        return choose_pens(build_artwork(self), scene, self.pens)[0]
+
+
+@register_tree_check
+def check_layer_pens(tree_file: Any) -> None:
+    """Every pen a skill draws with (a parameter class with ``reads_drawing``) gets a layer
+    from the tree's MapStrokes; a pen given a layer that no skill draws with is a warning."""
+    specs = [s for s in tree_file.root.walk() if s.kind == "skill"]
+    mappers = [s for s in specs if isinstance(s.options, MapStrokesParams)]
+    if not mappers:
+        return
+    given: dict[str, list[str]] = {}
+    for spec in mappers:
+        for choice in spec.options.pen_choices(tree_file.scene):
+            given.setdefault(choice.pen, []).append(choice.layer)
+    drawn = set()
+    for spec in specs:
+        if not getattr(spec.options, "reads_drawing", False):
+            continue
+        pen = spec.options.pen
+        drawn.add(pen)
+        if pen not in given:
+            mark = spec.mark
+            listing = "; ".join(f"{p}: {', '.join(layers)}" for p, layers in given.items())
+            raise ConfigError(f"{spec.skill} works on pen '{pen}', but MapStrokes gives it no layer "
+                              f"(layers by pen: {listing})", file=mark.file if mark else None,
+                              line=mark.line if mark else None, col=mark.col if mark else None,
+                              key_path=f"{spec.key_path}.{spec.skill}.pen")
+    for pen, layers in given.items():
+        if drawn and pen not in drawn:
+            log.warning("MapStrokes: layer(s) %s go to pen '%s', which no skill of the tree draws with",
+                        ", ".join(layers), pen)
+
+
+def choose_pens(drawing: Drawing, scene: Any, pens: tuple[str, ...] | dict[str, str] | None
+                ) -> tuple[list[PenChoice], list[str]]:
+    """Each layer's pen from the scene's rack (:func:`drawbot.drawing.pens.assign_pens`)."""
+    rack = {p.name: tuple(p.colour[:3]) for p in scene.pens}
+    layers = [(layer.name, layer.color) for layer in drawing.layers]
+    return assign_pens(layers, rack, pens)
+
+
+def artwork_fit_problem(drawing: Drawing, target: Any, height: float, azimuth: float | None) -> str:
+    """Why the target cannot hold ``drawing`` anchored ``height`` above the table facing the
+    robot (or ``azimuth``), or "".
+
+    The bound is geometric and generous: the drawing's width must not exceed half the
+    target's girth at the anchor height (the side facing the robot), and its height the
+    length of the target's vertical section on that side (up the side and over the top,
+    never on the face standing on the table)."""
+    import trimesh
+
+    from drawbot.surfaces.targets import target_mesh
+    from sim.bodies import BUNNY_FILE
+
+    lo, hi = drawing.bounds_m()
+    width, tall = float(hi[0] - lo[0]), float(hi[1] - lo[1])
+    try:
+        mesh = target_mesh(target, BUNNY_FILE)
+    except DrawbotError:
+        return ""  # the scene reports its own mesh problems
+    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    top = float(mesh.vertices[:, 2].max())
+    if not 0.0 < height < top:
+        return f"anchor height {height * 1e3:.0f} mm is outside the target ({top * 1e3:.0f} mm tall)"
+    yaw = azimuth if azimuth is not None else float(np.arctan2(-target.position[1], -target.position[0]))
+    facing = np.array([np.cos(yaw - target.yaw), np.sin(yaw - target.yaw), 0.0])
+    girth = _section_length(tm, [0.0, 0.0, height], [0.0, 0.0, 1.0], None)
+    upright = _section_length(tm, [0.0, 0.0, 0.5 * top], np.cross(facing, [0.0, 0.0, 1.0]), facing)
+    across, up = 0.5 * girth, upright
+    if width <= across + 1e-6 and tall <= up + 1e-6:
+        return ""
+    return (f"the artwork is {width * 1e3:.0f} x {tall * 1e3:.0f} mm (size is its larger side) but the "
+            f"side of the {target.shape} facing the robot holds at most {across * 1e3:.0f} mm across (half "
+            f"its girth at {height * 1e3:.0f} mm) and {up * 1e3:.0f} mm up and over it")
+
+
+def _section_length(mesh: Any, origin: Any, normal: Any, side: np.ndarray | None) -> float:
+    """Length [m] of the mesh's section by a plane; with ``side``, only the part on that side
+    of the vertical axis, above the table face (z > 1 mm)."""
+    from trimesh.intersections import mesh_plane
+
+    segments = np.asarray(mesh_plane(mesh, plane_normal=normal, plane_origin=origin), dtype=float)
+    if len(segments) == 0:
+        return 0.0
+    lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
+    if side is not None:
+        mid = segments.mean(axis=1)
+        lengths = lengths[(mid[:, :2] @ side[:2] > 0.0) & (mid[:, 2] > 1e-3)]
+    return float(lengths.sum())
 
 
 def build_artwork(prm: MapStrokesParams) -> Drawing:
@@ -39,7 +190,7 @@ def build_artwork(prm: MapStrokesParams) -> Drawing:
     elif prm.artwork == "star":
         drawing = Drawing.single([shapes.star(0.5 * prm.size)], name="star")
     elif prm.artwork == "text":
-        drawing = text.text_drawing(prm.text, cap_height_m=prm.size, layer_per_letter=True)
+        drawing = text.text_drawing(prm.text, cap_height_m=prm.size, font=prm.font, layer_per_letter=True)
     elif prm.artwork == "face":
         drawing = shapes.pig_face(prm.size)
     else:
@@ -48,6 +199,20 @@ def build_artwork(prm: MapStrokesParams) -> Drawing:
         drawing = svg.load_svg(prm.svg)
     drawing = ops.fit(drawing, prm.size)
     return ops.resample_drawing(drawing, prm.spacing)
+
+
+#: Mapped points this close [m] to the target's lowest point lie on the face it stands on.
+TABLE_FACE_M = 0.5e-3
+
+
+def _refuse_table_face(mapped: Any, bottom_z: float) -> None:
+    """MappingError when the mapped drawing reaches the face the target stands on (a drawing
+    too large for the side it is on, clamped round the bottom edge): no pen can reach it."""
+    lowest = min((float(np.min(np.asarray(path.points_m)[:, 2])) for layer in mapped.layers
+                  for path in layer.paths), default=np.inf)
+    if lowest < bottom_z + TABLE_FACE_M:
+        raise MappingError("the mapped drawing runs onto the face the target stands on (it is too "
+                           "large for its side, or anchored too low): make it smaller or higher")
 
 
 @register_skill("MapStrokes", params=MapStrokesParams)
@@ -61,16 +226,7 @@ class MapStrokes(Skill):
     """
 
     def __init__(self, name: str, params: MapStrokesParams) -> None:
-        from pathlib import Path
-
-        from drawbot.mapping import MAPPERS
-
-        if params.method and params.method not in MAPPERS:
-            raise ValueError(f"unknown mapping method '{params.method}' (known: {', '.join(sorted(MAPPERS))})")
-        if params.artwork == "svg" and params.svg and not Path(params.svg).is_file():
-            raise ValueError(f"svg file '{params.svg}' not found (paths are relative to the working directory)")
-        if params.size <= 0:
-            raise ValueError(f"size must be positive, got {params.size} m")
+        params.validate(None)
         super().__init__(name, params)
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.DRAWING, access=py_trees.common.Access.WRITE)
@@ -116,10 +272,20 @@ class MapStrokes(Skill):
         from drawbot.mapping import DEFAULT_METHOD
 
         method = prm.method or DEFAULT_METHOD
+        try:
+            choices, warnings = choose_pens(drawing, self.ctx.scene, prm.pens)
+        except ValueError as exc:
+            raise MappingError(str(exc)) from exc
+        for warning in warnings:
+            log.warning("MapStrokes: %s", warning)
         mapped = map_drawing(drawing, surface, anchor, page_x, method=method)
-        plans = layer_plans(mapped, prm.pens, T)
+        _refuse_table_face(mapped, target.mesh.bounds[0][2])
+        plans = layer_plans(mapped, tuple(c.pen for c in choices), T)
         self.bb.set(keys.DRAWING, plans)
         total = sum(p.length_m for p in plans.values())
+        for choice in choices:
+            log.info("%s: %s", self.name, choice.describe())
+        self.ctx.log_event("pens_assigned", layers=[dataclasses.asdict(c) for c in choices])
         self.ctx.log_event("mapped", method=method, pens=list(plans), length_mm=round(total * 1e3, 1),
                            time_s=round(mapped.time_s, 4))
         self.feedback_message = (f"{prm.artwork} mapped with {method}: "

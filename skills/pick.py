@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.grasp import Grasp, rank_grasps_for_pick, small_grasp_set
@@ -23,7 +23,7 @@ WIDTH_TOLERANCE = 0.004  # [m] finger gap vs the barrel diameter that still coun
 
 @dataclass(frozen=True)
 class PickParams:
-    pen: str
+    pen: str = pen_name()
     grasp: int = -1  # index into the small grasp set; -1: the chosen grasp, else the best feasible
     use_choice: bool = True  # take /grasp_choice[pen] (NextGrasp) when there is one
     approach: float = quantity("length", 0.08)

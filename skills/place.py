@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.trajectory.moves import PlannedMotion
@@ -20,7 +20,7 @@ from skills.planning import ik_checked, joint_motion, line_motion
 
 @dataclass(frozen=True)
 class PlacePenParams:
-    pen: str
+    pen: str = pen_name()
     above: float = quantity("length", 0.10)  # height of the pre-place pose above the release pose
     drop: float = quantity("length", 0.008)  # tip height above the slot floor at release
     retreat: float = quantity("length", 0.08)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.errors import ExecutionError
 from skills import keys
@@ -16,7 +16,7 @@ from skills.progress import lift_along_axis, read_progress, store_progress
 
 @dataclass(frozen=True)
 class RecoverParams:
-    pen: str
+    pen: str = pen_name()
     lift: float = quantity("length", 0.015)
     max_recoveries: int = 16  # in all, for this pen
     max_repeats: int = 3  # errors in a row, each within ``repeat_window`` points of the last

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import py_trees
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.planning.refine import refine_and_replan
@@ -18,7 +18,7 @@ from skills.grasping import belief_chain, belief_checks
 
 @dataclass(frozen=True)
 class RefineReplanParams:
-    pen: str
+    pen: str = pen_name()
     tip_speed: float = quantity("speed", 0.02)
 
 

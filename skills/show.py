@@ -8,7 +8,7 @@ import numpy as np
 import py_trees
 from scipy.spatial.transform import Rotation
 
-from drawbot.bt.registry import quantity, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import ExecutionError, PerceptionError
 from drawbot.geometry import Pose
 from skills import keys
@@ -23,7 +23,7 @@ _INSPECT_RPY = tuple(Rotation.from_matrix(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 
 
 @dataclass(frozen=True)
 class ShowToCameraParams:
-    pen: str
+    pen: str = pen_name()
     position: tuple[float, float, float] = quantity("length", (0.45, 0.05, 0.40))
     rpy: tuple[float, float, float] = quantity("angle", _INSPECT_RPY)
     radius: float = quantity("length", 0.015)  # points within this distance of the assumed axis count

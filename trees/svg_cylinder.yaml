@@ -16,7 +16,7 @@ tree:
     children:
       - MoveToJoints: {name: home}
       - DetectScene: {}
-      - MapStrokes: {artwork: svg, svg: trees/art/wave.svg, size: 50mm, height: 50mm, pens: [blue, red]}
+      - MapStrokes: {artwork: svg, svg: art/wave.svg, size: 50mm, height: 50mm, pens: [blue, red]}
       - subtree: draw_cycle
         with: {pen: blue}
       - subtree: draw_cycle

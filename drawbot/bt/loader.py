@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,7 @@ import py_trees
 import yaml
 
 from drawbot.bt.nodes import NodeParser, SubtreeDef
-from drawbot.bt.params import build_fields
+from drawbot.bt.params import SceneContext, build_fields, validating_in
 from drawbot.bt.registry import did_you_mean
 from drawbot.bt.spec import NodeSpec, build_behaviour
 from drawbot.bt.yamlnodes import (
@@ -78,6 +79,19 @@ def register_section(key: str, dataclass_type: type) -> None:
     if _SECTIONS.get(key, dataclass_type) is not dataclass_type:
         raise ValueError(f"section '{key}' is already registered as {_SECTIONS[key].__name__}")
     _SECTIONS[key] = dataclass_type
+
+
+TreeCheck = Callable[["TreeFile"], None]
+_TREE_CHECKS: list[TreeCheck] = []
+
+
+def register_tree_check(check: TreeCheck) -> TreeCheck:
+    """Run ``check(tree_file)`` on every loaded tree, after its nodes are validated: a check
+    across nodes (e.g. that every pen a skill draws with gets a layer of the artwork). It
+    raises ConfigError. Returns ``check``, so it can decorate."""
+    if check not in _TREE_CHECKS:
+        _TREE_CHECKS.append(check)
+    return check
 
 
 def unregister_section(key: str) -> None:
@@ -132,10 +146,13 @@ def load_tree_file(path: str | Path) -> TreeFile:
         key: build_fields(_SECTIONS[key], node, where)
         for key, (node, where) in content.sections.items()
     }
+    scene = built.get("scene", SceneConfig())
     parser = NodeParser(content.subtrees)
     tree_node, tree_where = content.tree
-    root = parser.parse(tree_node, tree_where)
-    _check_unused_subtrees(parser, content.subtrees)
+    # Skill parameters are checked against the scene: pen names, and artwork that must fit.
+    with validating_in(SceneContext(pens=tuple(p.name for p in scene.pens), scene=scene)):
+        root = parser.parse(tree_node, tree_where)
+        _check_unused_subtrees(parser, content.subtrees)
     extra: dict[str, Any] = {}
     for key, cls in _SECTIONS.items():
         if key in _BUILTIN_SECTIONS:
@@ -148,13 +165,16 @@ def load_tree_file(path: str | Path) -> TreeFile:
         path=path,
         name=content.name or path.stem,
         description=content.description or "",
-        scene=built.get("scene", SceneConfig()),
+        scene=scene,
         faults=built.get("faults", FaultsConfig()),
         run=built.get("run", RunConfig()),
         sections=extra,
         root=root,
     )
     _check_construction(root)
+    with validating_in(SceneContext(pens=tuple(p.name for p in scene.pens), scene=scene)):
+        for check in _TREE_CHECKS:
+            check(tree_file)
     return tree_file
 
 

@@ -90,15 +90,50 @@ def did_you_mean(name: str, candidates: list[str] | tuple[str, ...] | Any) -> st
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def quantity(dimension: str, default: Any = dataclasses.MISSING) -> Any:
+def quantity(dimension: str, default: Any = dataclasses.MISSING, *,
+             low: float | None = None, high: float | None = None, what: str = "") -> Any:
     """A dataclass field holding an SI quantity of ``dimension`` ("length", "angle", ...).
 
     YAML may give it as a plain number (SI) or as a string with a unit ("25mm").
     Tuples of quantities use the same marker: ``quantity("length", (0.0, 0.0, 0.1))``.
+    ``low`` / ``high`` [SI] bound every value (element-wise in tuples), on top of the
+    dimension's plausible range (:data:`drawbot.units.PLAUSIBLE`); ``what`` names the
+    quantity in the message ("a target's radius").
     """
+    metadata = {"dimension": dimension, "low": low, "high": high, "what": what}
     if default is dataclasses.MISSING:
-        return dataclasses.field(metadata={"dimension": dimension})
-    return dataclasses.field(default=default, metadata={"dimension": dimension})
+        return dataclasses.field(metadata=metadata)
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def pen_name(default: Any = dataclasses.MISSING) -> Any:
+    """A field naming pens of the rack: a string, or strings in a tuple or as a mapping's values.
+
+    The tree loader checks every name against the scene's pens (an empty string passes:
+    "any pen"), so a pen the rack does not hold is an error before anything runs."""
+    if default is dataclasses.MISSING:
+        return dataclasses.field(metadata={"role": "pen"})
+    return dataclasses.field(default=default, metadata={"role": "pen"})
+
+
+def file_path(default: str = "", *, kind: str = "file", or_name: bool = False) -> Any:
+    """A field naming a file (``kind``: "mesh", "SVG", "font", ...).
+
+    The tree loader resolves a relative path against the folder of the tree file that names
+    it (as includes are), keeps an absolute one, and checks that the file exists; an empty
+    string means none. With ``or_name`` the value may instead be a built-in name (a font's):
+    only a value with a "/" or a "." is taken as a path."""
+    role = "name_or_path" if or_name else "path"
+    return dataclasses.field(default=default, metadata={"role": role, "kind": kind})
+
+
+class ParamError(ValueError):
+    """A parameter dataclass rejecting one of its fields: the loader reports it at that
+    field's line (``__post_init__`` or ``check_in_scene`` raise it)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 class isolated_registry:  # noqa: N801  (used as a context manager, like contextlib's)

@@ -62,6 +62,13 @@ def _fail(message: str, status: int = 2) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from drawbot.cli.warned import WarningCollector
+
+    with WarningCollector() as warned:
+        return _main(args, warned)
+
+
+def _main(args: argparse.Namespace, warned: Any) -> int:
     try:
         _import_skills()
         from drawbot.bt.loader import load_tree_file
@@ -74,6 +81,10 @@ def main(argv: list[str] | None = None) -> int:
 
         root = build_tree(tree_file)
         n = sum(1 for _ in root.iterate())
+        for line in _pen_lines(tree_file):
+            print(line)
+        for message in warned.messages:
+            print(f"drawbot-exec: warning: {message}", file=sys.stderr)
         print(f"{args.tree}: OK ({n} nodes)")
         return 0
     stem = Path(args.tree).stem
@@ -95,7 +106,18 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(str(exc))
     except OSError as exc:
         return _fail(f"cannot create run folder {out}: {exc.strerror}")
-    return run(tree_file, args, out)
+    return run(tree_file, args, out, warned)
+
+
+def _pen_lines(tree_file: Any) -> list[str]:
+    """Which pen draws which layer, per MapStrokes of the tree (what ``--check`` prints)."""
+    lines = []
+    for spec in tree_file.root.walk():
+        choose = getattr(spec.options, "pen_choices", None)
+        if spec.kind == "skill" and callable(choose):
+            for choice in choose(tree_file.scene):
+                lines.append(f"{spec.name}: {choice.describe()}")
+    return lines
 
 
 #: Files only a run folder holds: ``--overwrite`` clears a folder with one of them, never another.
@@ -145,7 +167,7 @@ def _sigterm_as_interrupt(signum: int, frame: Any) -> None:
 INTERRUPTED_STATUS = {"SIGINT": 130, "SIGTERM": 143}
 
 
-def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
+def run(tree_file: Any, args: argparse.Namespace, out: Path, warned: Any) -> int:
     handler = _setup_logging(out)
     signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
@@ -165,6 +187,7 @@ def run(tree_file: Any, args: argparse.Namespace, out: Path) -> int:
         log.error("internal error:\n%s", traceback.format_exc())
         return _fail(f"internal error: {type(exc).__name__}: {exc} (traceback in {out / 'run.log'})", 1)
     else:
+        result.metrics["warnings"] = warned.messages
         (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
         report = _write_report(out)
     finally:

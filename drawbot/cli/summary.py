@@ -62,6 +62,12 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
                           f"{e.get('index')}: {e['reason']}", overflow="fold")
         if len(recoveries) > 12:
             console.print(f"  ... {len(recoveries) - 12} more in metrics.json and report.html")
+    pens = next((e for e in events if e.get("kind") == "pens_assigned"), None)
+    if pens:
+        console.print("pens: " + "; ".join(f"{c['layer']} ({c['colour']}) -> {c['pen']} ({c['how']})"
+                                          for c in pens["layers"]), overflow="fold")
+    for message in metrics.get("warnings", []):
+        console.print(f"[yellow]warning:[/] {message}", overflow="fold", markup=True, highlight=False)
     style = "bold green" if metrics["success"] else "bold red"
     verdict = "SUCCESS" if metrics["success"] else (
         "FAILED" if metrics["status"] == "SUCCESS" else metrics["status"])

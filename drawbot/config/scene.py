@@ -11,7 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from drawbot.bt.registry import quantity
+import numpy as np
+
+from drawbot.bt.registry import ParamError, file_path, quantity
+from drawbot.errors import ConfigError
 
 RGBA = tuple[float, float, float, float]
 
@@ -83,6 +86,11 @@ class RackSpec:
                 0.5 * outer + RACK_PLATE_MARGIN)
 
 
+#: A target's sides [m] lie in this range: the arm's workspace and the pens' reach.
+MIN_TARGET_M = 0.005
+MAX_TARGET_M = 1.0
+
+
 @dataclass(frozen=True)
 class TargetSpec:
     """The object to draw on, standing on the table.
@@ -95,16 +103,43 @@ class TargetSpec:
     """
 
     shape: Literal["cylinder", "box", "sphere", "bunny", "mesh", "helmet"] = "cylinder"
-    radius: float = quantity("length", 0.040)
-    height: float = quantity("length", 0.100)
-    size: tuple[float, float, float] = quantity("length", (0.10, 0.10, 0.10))
-    mesh: str = ""
+    radius: float = quantity("length", 0.040, low=MIN_TARGET_M / 2, high=MAX_TARGET_M / 2,
+                             what="a target's radius")
+    height: float = quantity("length", 0.100, low=MIN_TARGET_M, high=MAX_TARGET_M,
+                             what="a target's height")
+    size: tuple[float, float, float] = quantity("length", (0.10, 0.10, 0.10), low=MIN_TARGET_M,
+                                                high=MAX_TARGET_M, what="a target's side")
+    mesh: str = file_path(kind="mesh")
     scale: float = 1.0
     position: tuple[float, float] = quantity("length", (0.55, -0.12))
     yaw: float = quantity("angle", 0.0)
     colour: tuple[float, float, float, float] = (0.92, 0.90, 0.85, 1.0)
     lateral_friction: float = 0.5
     lying: bool = False  # a cylinder on its side, its axis along the object's x (turned by ``yaw``)
+
+    def validate(self, context: object = None) -> None:
+        """A target the robot can hold a pen to: a positive scale, a mesh file for ``shape:
+        mesh``, and every side between :data:`MIN_TARGET_M` and :data:`MAX_TARGET_M` (a mesh
+        file is measured, after ``scale``). Raises ParamError."""
+        if not self.scale > 0:
+            raise ParamError("scale", f"scale must be positive, got {self.scale}")
+        if self.shape != "mesh":
+            return
+        if not self.mesh:
+            raise ParamError("mesh", "a target of shape 'mesh' needs a mesh file ('mesh: FILE')")
+        from drawbot.surfaces.targets import target_mesh
+
+        try:
+            extents = np.ptp(target_mesh(self).vertices, axis=0)
+        except ConfigError as exc:
+            raise ParamError("mesh", exc.reason) from exc
+        big = float(extents.max())
+        if big > MAX_TARGET_M or float(extents.min()) < MIN_TARGET_M:
+            sides = " x ".join(f"{e * 1e3:.0f}" for e in extents)
+            raise ParamError("mesh" if self.scale == 1.0 else "scale",
+                             f"the mesh is {sides} mm after scale {self.scale:g}; a target's side must be "
+                             f"{MIN_TARGET_M * 1e3:.0f} mm to {MAX_TARGET_M * 1e3:.0f} mm (mesh files are "
+                             "read in metres: scale 0.001 reads millimetres)")
 
 
 @dataclass(frozen=True)

@@ -51,17 +51,18 @@ class LayerPlan:
 
 def layer_plans(mapped: MappedDrawing, pens: tuple[str, ...], T_world_surface: Pose,
                 max_step_rad: float = np.radians(2.0)) -> dict[str, LayerPlan]:
-    """Assign mapped layers to pens in order and build each stroke's pen poses.
+    """Build each stroke's pen poses, grouped by pen: ``pens[i]`` draws layer i (several
+    layers may share a pen; :mod:`drawbot.drawing.pens` chooses them).
 
-    ``pens[i]`` draws layer i; with fewer pens than layers the pens repeat.
-    Raises MappingError when there is no pen or a layer is empty.
+    Raises MappingError when the pens are not one per layer or a pen gets no stroke.
     """
-    if not pens:
-        raise MappingError("no pen to draw with")
+    if len(pens) != len(mapped.layers):
+        raise MappingError(f"{len(mapped.layers)} layers but {len(pens)} pens ({', '.join(pens)}): "
+                           "one pen per layer")
     plans: dict[str, list[StrokePlan]] = {}
     colours: dict[str, str] = {}
     for i, layer in enumerate(mapped.layers):
-        pen = pens[i % len(pens)]
+        pen = pens[i]
         strokes = plans.setdefault(pen, [])
         colours.setdefault(pen, layer.color)
         for path in layer.paths:

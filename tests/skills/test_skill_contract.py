@@ -26,7 +26,7 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
     "PlacePen": ({"pen": "red"}, "holds nothing"),
     "DetectScene": ({"pens": ("purple",)}, "unknown pen 'purple'"),
     "InHandEstimate": ({"pen": "red"}, "holds nothing"),
-    "MapStrokes": ({"artwork": "svg", "svg": ""}, "needs an svg file"),
+    "MapStrokes": ({"height": 2.0}, "is outside the target"),
     "DrawWithImpedance": ({"pen": "red"}, "not in the hand"),
     "RecoverError": ({"pen": "red"}, "no drawing error"),
     "ReasonGrasps": ({"pen": "red"}, "no drawing for pen 'red'"),
