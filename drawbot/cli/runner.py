@@ -134,6 +134,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "drawing": bool(plans),
             "draws": _draws(root),
             "layers": layers,
+            # which pen drew which layer of the artwork, and why (listed, named, by colour)
+            "pen_assignment": next((e["layers"] for e in ctx.events if e["kind"] == "pens_assigned"), []),
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "touch": _touch_summary(session.plant),
             "checks": checks,

@@ -65,6 +65,8 @@ def header(run: RunFolder) -> str:
         ("time split", _time_split(m.get("timing"))),
         ("plant while drawing", _num(m.get("drawing_realtime_factor"), "{:.1f}x real time")),
         ("target offset found by touch", escape(touch_text(m.get("touch")) or "–")),
+        ("pens", escape("; ".join(f"{c.get('layer')} ({c.get('colour')}) -> {c.get('pen')} ({c.get('how')})"
+                                  for c in m.get("pen_assignment") or []) or "–")),
         ("ticks", escape(str(m.get("ticks", "–")))),
         ("snapshots", escape(str(len((run.timeline or {}).get("snapshots", [])) or m.get("snapshots", "–")))),
         ("folder", escape(str(run.run_dir))),
@@ -72,6 +74,10 @@ def header(run: RunFolder) -> str:
     dl = "".join(f"<dt>{k}</dt><dd>{v}</dd>" for k, v in facts)
     notes = "".join(f"<li>{escape(n)}</li>" for n in run.notes)
     notes_html = f'<div class="notes"><b>Absent from this folder</b><ul>{notes}</ul></div>' if notes else ""
+    warned = "".join(f"<li>{escape(str(w))}</li>" for w in m.get("warnings") or [])
+    if warned:
+        notes_html += f'<div class="notes warnings"><b>Warnings</b><ul>{warned}</ul></div>'
+
     return (f'<header><h1>drawbot run: {title} {badge}</h1><dl class="facts">{dl}</dl>{notes_html}'
             f"{checks(m.get('checks'))}</header>")
 

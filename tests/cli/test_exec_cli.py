@@ -151,6 +151,9 @@ def test_circle_on_the_cylinder_end_to_end(tmp_path: Path) -> None:
     assert metrics["drawing"] is True and metrics["success"] is True
     (layer,) = metrics["layers"]
     assert layer["pen"] == "black"
+    assert metrics["pen_assignment"] == [{"layer": "circle", "colour": "#000000", "pen": "black", "how": "listed"}]
+    assert metrics["warnings"] == []  # a clean tree warns of nothing
+    assert "pens: circle (#000000) -> black (listed)" in out.stdout
     assert layer["coverage"] >= 0.98 and layer["mean_dev_mm"] <= 0.5, layer
     assert layer["force_in_band"] >= 0.95 and layer["spurious_mm"] < 2.0, layer
     for name in ("final_drawing_left.png", "final_drawing_right.png", "ink.json", "ink.ply"):

@@ -231,3 +231,31 @@ def test_the_skill_parameters_fill_every_controller_field_by_its_unitless_name()
     control = tuned.control()
     assert (control.speed_mps, control.edge_turn_rad, control.max_turn_rate_rad_s, control.loss_time_s) == \
         (0.01, 0.5, 0.2, 0.4)
+
+
+def test_mapstrokes_gives_each_layer_the_pen_nearest_its_colour_and_says_so() -> None:
+    """The pig face (pink outline, black eyes, red cheek) with no pens given: the outline and
+    the cheek go to the red pen, the eyes to the black; the choice is an event."""
+    with _session() as session:
+        ctx = context(session)
+        mapper = MapStrokes("map", MapStrokesParams(artwork="face", size=0.03, height=0.05))
+        history = tick_tree(py_trees.composites.Sequence("job", memory=True, children=[mapper]), ctx)
+        assert [h["map"] for h in history] == [Status.SUCCESS]
+        plans = blackboard(keys.DRAWING)
+        assert sorted(plans) == ["black", "red"]  # type: ignore[arg-type]
+        (event,) = [e for e in ctx.events if e["kind"] == "pens_assigned"]
+        assert [(c["layer"], c["pen"], c["how"]) for c in event["layers"]] == [
+            ("outline", "red", "nearest colour"), ("eyes", "black", "nearest colour"),
+            ("cheek", "red", "nearest colour")]
+
+
+def test_mapstrokes_refuses_a_drawing_that_runs_onto_the_face_the_target_stands_on() -> None:
+    """A 70 mm circle anchored 30 mm up the cylinder reaches round its bottom edge (a
+    drawing the tree loader would refuse is built here directly): FAILURE, nothing written."""
+    with _session() as session:
+        ctx = context(session)
+        mapper = MapStrokes("map", MapStrokesParams(artwork="circle", size=0.07, height=0.03, pens=("black",)))
+        history = tick_tree(py_trees.composites.Sequence("job", memory=True, children=[mapper]), ctx)
+        assert history[-1]["map"] == Status.FAILURE
+        assert "runs onto the face the target stands on" in mapper.feedback_message
+        assert blackboard(keys.DRAWING) is None

@@ -1,0 +1,167 @@
+"""``drawbot-exec --check`` on input that used to pass it and fail (or mislead) later: each
+is exit 2 and one ``file:line:col: key.path: reason`` line, before the robot moves."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from drawbot.cli.exec import main
+
+TREE = """\
+name: check_case
+scene:
+  target: {shape: cylinder, radius: 40mm, height: 100mm, position: [0.55, -0.12]}
+subtrees:
+  draw_with:
+    params: {pen: null}
+    root:
+      sequence:
+        memory: true
+        children:
+          - Pick: {pen: $pen}
+          - DrawWithImpedance: {pen: $pen, force: 3N, speed: 20mm/s}
+          - PlacePen: {pen: $pen}
+tree:
+  sequence:
+    memory: true
+    children:
+      - MapStrokes: {artwork: circle, size: 30mm, height: 50mm, pens: [black]}
+      - subtree: draw_with
+        with: {pen: black}
+"""
+
+LINE = re.compile(r"^drawbot-exec: (?P<file>[^:]+):(?P<line>\d+):(?P<col>\d+): (?P<path>[^:]+): (?P<reason>.+)$")
+
+
+def check(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str) -> tuple[int, str, str]:
+    tree = tmp_path / "tree.yaml"
+    tree.write_text(text)
+    status = main(["--check", str(tree)])
+    out = capsys.readouterr()
+    return status, out.out, out.err
+
+
+def one_error(tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str
+              ) -> tuple[re.Match[str], str]:
+    """The tree with ``old`` replaced by ``new`` fails --check with one line at ``new``'s line."""
+    assert old in TREE
+    text = TREE.replace(old, new, 1)
+    status, _, err = check(tmp_path, capsys, text)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert status == 2 and len(lines) == 1, err
+    match = LINE.match(lines[0])
+    assert match is not None, lines[0]
+    assert "Traceback" not in err
+    return match, text
+
+
+def line_of(text: str, needle: str) -> int:
+    return next(i for i, line in enumerate(text.splitlines(), 1) if needle in line)
+
+
+def test_the_template_passes_and_prints_its_pens(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, err = check(tmp_path, capsys, TREE)
+    assert status == 0, err
+    assert "layer 'circle' (#000000) -> black (listed)" in out
+    assert re.search(r"tree\.yaml: OK \(\d+ nodes\)$", out.strip()), out
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("pens: [black]", "pens: [purple]", "MapStrokes.pens[0]"),
+    ("- Pick: {pen: $pen}", "- Pick: {pen: purple}", "Pick.pen"),
+    ("with: {pen: black}", "with: {pen: purple}", "Pick.pen"),  # through a subtree's parameter
+])
+def test_a_pen_the_rack_does_not_hold(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                     old: str, new: str, key: str) -> None:
+    match, text = one_error(tmp_path, capsys, old, new)
+    assert match["path"].endswith(key)
+    assert int(match["line"]) == line_of(text, "purple")
+    assert "no pen 'purple' in the rack; the rack holds: red, green, blue, black" in match["reason"]
+
+
+def test_missing_svg_and_mesh_files_are_named_relative_to_the_tree(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    match, _ = one_error(tmp_path, capsys, "artwork: circle,", "artwork: svg, svg: art/none.svg,")
+    assert match["path"].endswith("MapStrokes.svg")
+    assert f"looked for {tmp_path / 'art' / 'none.svg'}" in match["reason"]
+    match, text = one_error(tmp_path, capsys, "shape: cylinder,", "shape: mesh, mesh: none.obj,")
+    assert match["path"] == "scene.target.mesh" and int(match["line"]) == line_of(text, "none.obj")
+    assert "mesh file 'none.obj' does not exist" in match["reason"]
+
+
+def test_paths_resolve_against_the_tree_file_not_the_working_directory(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "art").mkdir()
+    (tmp_path / "art" / "a.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" width="20mm" height="20mm" viewBox="0 0 20 20">'
+        '<path d="M 2 2 L 18 18" stroke="#000000" fill="none"/></svg>')
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    status, out, err = check(tmp_path, capsys, TREE.replace("artwork: circle,", "artwork: svg, svg: art/a.svg,"))
+    assert status == 0, err
+    assert "-> black (listed)" in out
+
+
+@pytest.mark.parametrize(("old", "new", "key", "reason"), [
+    ("size: 30mm", "size: 30", "MapStrokes.size",
+     "30 m is over the limit of 1 m for an artwork's size (a bare number is read in SI units, m; "
+     "write '30mm' if you meant mm)"),
+    ("radius: 40mm", "radius: 40", "scene.target.radius",
+     "40 m is over the limit of 500 mm for a target's radius"),
+    ("height: 100mm", "height: 1.5", "scene.target.height", "1.5 m is over the limit of 1 m"),
+    ("force: 3N", "force: 60N", "DrawWithImpedance.force", "60 N is over the limit of 50 N for a force"),
+    ("speed: 20mm/s", "speed: 0.5", "DrawWithImpedance.speed", "500 mm/s is over the limit of 200 mm/s"),
+    ("force: 3N", "force: -1N", "DrawWithImpedance.force", "-1 N is under the limit of 0 N"),
+])
+def test_implausible_quantities_state_the_limit_and_the_unit(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str, key: str, reason: str) -> None:
+    match, text = one_error(tmp_path, capsys, old, new)
+    assert match["path"].endswith(key)
+    assert int(match["line"]) == line_of(text, new)
+    assert reason in match["reason"]
+
+
+def test_an_artwork_larger_than_the_target_can_hold(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    match, _ = one_error(tmp_path, capsys, "size: 30mm", "size: 600mm")
+    assert match["path"].endswith("MapStrokes.size")
+    # Half the girth of a 40 mm cylinder is pi * 40 = 126 mm.
+    assert "the artwork is 600 x 600 mm" in match["reason"] and "at most 126 mm across" in match["reason"]
+    match, _ = one_error(tmp_path, capsys, "height: 50mm", "height: 150mm")
+    assert "anchor height 150 mm is outside the target (100 mm tall)" in match["reason"]
+
+
+@pytest.mark.parametrize(("text", "named"), [("DRÄW", "'Ä' (U+00C4)"), ("D😀W", "'😀' (U+1F600)")])
+def test_characters_the_font_lacks_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                            text: str, named: str) -> None:
+    match, _ = one_error(tmp_path, capsys, "artwork: circle,", f'artwork: text, text: "{text}",')
+    assert match["path"].endswith("MapStrokes.text")
+    assert match["reason"] == f"font futural has no glyph for {named}"
+
+
+def test_fewer_pens_than_layers_names_both_lists(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    match, _ = one_error(tmp_path, capsys, "artwork: circle, size: 30mm, height: 50mm, pens: [black]",
+                         "artwork: face, size: 30mm, height: 50mm, pens: [black, red]")
+    assert match["path"].endswith("MapStrokes.pens")
+    assert "3 layers (outline, eyes, cheek) but 2 pen(s) are listed (black, red)" in match["reason"]
+
+
+def test_a_drawing_pen_without_a_layer(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    match, _ = one_error(tmp_path, capsys, "pens: [black]", "pens: [red]")
+    assert match["path"].endswith("DrawWithImpedance.pen")
+    assert "works on pen 'black', but MapStrokes gives it no layer (layers by pen: red: circle)" in match["reason"]
+
+
+def test_warnings_are_printed_at_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "fill.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" width="40mm" height="40mm" viewBox="0 0 40 40">'
+        '<rect id="box" x="2" y="2" width="10" height="10" fill="red"/>'
+        '<circle cx="25" cy="25" r="8" stroke="#000000" fill="none"/></svg>')
+    status, _, err = check(tmp_path, capsys, TREE.replace("artwork: circle,", "artwork: svg, svg: fill.svg,")
+                           .replace("pens: [black]", "pens: [black, blue]"))
+    assert status == 0, err
+    assert "warning: " in err and "skipped 1 fill-only shape(s) with no stroke: box" in err
+    assert "pens blue are listed but the artwork has only 1 layer(s)" in err
