@@ -73,3 +73,65 @@ def test_missing_and_malformed_files(tmp_path):
     bad.write_text("<svg><path d='M 0 0 L")
     with pytest.raises(DrawbotError):
         load_svg(bad)
+
+
+def test_what_the_strokes_leave_out_is_warned(tmp_path, caplog):
+    p = write(tmp_path, """
+      <style>path:hover { stroke: red } @media print { .a { stroke: blue } }</style>
+      <text id="title" x="1" y="5">Hi <tspan>there</tspan></text>
+      <text x="1" y="9" visibility="hidden">hidden, not warned</text>
+      <g display="none"><text id="off">not warned either</text></g>
+      <path id="arrow" d="M 0 0 L 10 10" stroke="black" marker-end="url(#m)"/>
+      <path id="clipped" d="M 0 10 L 10 0" stroke="black" clip-path="url(#c)"/>""")
+    with caplog.at_level(logging.WARNING, logger="drawbot.strokes.svg"):
+        d = load_svg(p)
+    assert d.n_strokes == 2
+    text = caplog.text
+    assert "skipped 1 element(s) with no stroke geometry: text 'title'" in text
+    assert "markers not drawn: path 'arrow'" in text
+    assert "clip paths not applied: path 'clipped'" in text
+    assert "'path:hover'" in text and "@media" in text
+    assert "off" not in text and "hidden, not warned" not in text
+
+
+def test_circular_and_dangling_use_are_skipped_with_a_warning(tmp_path, caplog):
+    p = write(tmp_path, """
+      <g id="loop"><line x1="0" y1="0" x2="10" y2="0" stroke="black"/><use href="#loop"/></g>
+      <use id="dangling" href="#nothing"/>""")
+    with caplog.at_level(logging.WARNING, logger="drawbot.strokes.svg"):
+        d = load_svg(p)
+    assert d.n_strokes == 1
+    assert "circular reference '#loop'" in caplog.text
+    assert "use 'dangling': reference '#nothing' not found" in caplog.text
+
+
+def test_layers_come_from_inkscape_labels_through_use(tmp_path):
+    p = write(tmp_path, """
+      <defs><circle id="dot" r="3" stroke="#112233" fill="none"/></defs>
+      <g inkscape:groupmode="layer" inkscape:label="A"><use href="#dot" x="10" y="10"/></g>
+      <g inkscape:groupmode="layer" inkscape:label="B"><use href="#dot" x="30" y="10"/></g>
+      <g inkscape:groupmode="layer" inkscape:label="C" style="display:none">
+        <use href="#dot" x="50" y="10"/></g>""")
+    d = load_svg(p)
+    assert [(layer.name, layer.color, len(layer)) for layer in d.layers] == [
+        ("A", "#112233", 1), ("B", "#112233", 1)]
+    points = d.layers[1].strokes[0].points_m
+    centre = (points.min(axis=0) + points.max(axis=0)) / 2
+    assert np.allclose(centre, [0.030, -0.010], atol=1e-6)
+
+
+def test_a_zero_sized_nested_svg_hides_only_itself(tmp_path):
+    # svgelements stops reading the file at a nested <svg> of zero width; browsers draw
+    # nothing of it (resvg takes width 0 as 100%, so the conformance test leaves it out).
+    p = write(tmp_path, """<svg width="0" height="30"><circle cx="30" cy="15" r="8" stroke="black"
+      fill="none"/></svg><line x1="0" y1="0" x2="10" y2="0" stroke="black"/>""")
+    d = load_svg(p)
+    assert d.n_strokes == 1
+    assert d.layers[0].strokes[0].length_m == pytest.approx(0.010, rel=1e-6)
+
+
+def test_a_root_that_is_not_svg_is_a_clear_error(tmp_path):
+    bad = tmp_path / "page.svg"
+    bad.write_text("<html><body/></html>")
+    with pytest.raises(ConfigError, match="page.svg.*not <svg>"):
+        load_svg(bad)
