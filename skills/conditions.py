@@ -4,9 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import py_trees
+
 from drawbot.bt.registry import pen_name, register_skill
 from drawbot.errors import DrawbotError
-from skills.base import Skill, SkillRun
+from skills import keys
+from skills.base import Skill, SkillRun, set_entry
+from skills.progress import PLANNING, read_progress
 
 
 @dataclass(frozen=True)
@@ -29,5 +33,88 @@ class HoldingPen(Skill):
         if want and att.pen != want:
             raise DrawbotError(f"holding '{att.pen}', not '{want}'")
         self.feedback_message = f"holding '{att.pen}'"
+        return
+        yield  # pragma: no cover
+
+
+@dataclass(frozen=True)
+class DrawErrorParams:
+    pen: str = pen_name()
+
+
+@register_skill("ContactError", params=DrawErrorParams)
+class ContactError(Skill):
+    """SUCCESS when ``pen``'s drawing stopped on a contact error (force, deviation, contact
+    far past the surface), which re-estimating the pen in the hand may mend; FAILURE with the
+    reason when it stopped because the drawing cannot be planned, or did not stop on an error.
+    A drawing loop leaves on any other error: ``selector: [Draw, inverter(ContactError), recover]``.
+    """
+
+    def __init__(self, name: str, params: DrawErrorParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.READ)
+
+    def run(self) -> SkillRun:
+        progress = read_progress(self.bb, self.params.pen)
+        if progress["done"] or not progress["reason"]:
+            raise DrawbotError(f"no drawing error of '{self.params.pen}'")
+        if progress.get("kind") == PLANNING:
+            raise DrawbotError(f"not a contact error: {progress['reason']}")
+        self.feedback_message = f"contact error: {progress['reason']}"
+        return
+        yield  # pragma: no cover
+
+
+@register_skill("DrawingDone", params=DrawErrorParams)
+class DrawingDone(Skill):
+    """SUCCESS when ``pen``'s layer is drawn to its end; FAILURE with the reason it stopped
+    (``/draw_progress``) otherwise: after a drawing loop that was left on an error."""
+
+    def __init__(self, name: str, params: DrawErrorParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.READ)
+
+    def run(self) -> SkillRun:
+        progress = read_progress(self.bb, self.params.pen)
+        if not progress["done"]:
+            raise DrawbotError(progress["reason"] or f"'{self.params.pen}' is not drawn to its end")
+        self.feedback_message = f"'{self.params.pen}' drawn"
+        return
+        yield  # pragma: no cover
+
+
+@register_skill("GiveUpPen", params=DrawErrorParams)
+class GiveUpPen(Skill):
+    """Record that ``pen``'s layer is left undrawn (or unfinished) and why, so the tree can go
+    on with the next pen: SUCCESS after writing ``/given_up[pen]`` = the reason, and a
+    ``pen_given_up`` event. The reason is the pen's last drawing failure (``/draw_progress``),
+    else the last failure of a skill working on the pen. The run then fails, naming it.
+    FAILURE when the pen is drawn, or nothing failed with it.
+    """
+
+    def __init__(self, name: str, params: DrawErrorParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.READ)
+        self.bb.register_key(keys.GIVEN_UP, access=py_trees.common.Access.WRITE)
+
+    def run(self) -> SkillRun:
+        pen = self.params.pen
+        progress = read_progress(self.bb, pen)
+        reason = progress["reason"] if not progress["done"] else ""
+        if progress["done"]:
+            raise DrawbotError(f"'{pen}' is drawn: nothing to give up")
+        if not reason:
+            failed = [e for e in self.ctx.events if e["kind"] == "skill_failed" and e.get("pen") == pen
+                      and e.get("reason")]
+            if not failed:
+                raise DrawbotError(f"nothing failed with '{pen}': no reason to give it up")
+            reason = f"{failed[-1]['skill']}: {failed[-1]['reason']}"
+        set_entry(self.bb, keys.GIVEN_UP, pen, reason)
+        self.ctx.log_event("pen_given_up", pen=pen, stroke=progress["stroke"], index=progress["index"],
+                           reason=reason)
+        self.feedback_message = f"'{pen}' left undrawn from stroke {progress['stroke']}: {reason}"
         return
         yield  # pragma: no cover

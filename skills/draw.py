@@ -45,7 +45,7 @@ from skills import keys
 from skills.base import Skill, SkillRun, read_table
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
-from skills.progress import lift_along_axis, read_progress, store_progress
+from skills.progress import PLANNING, grip_key, lift_along_axis, read_progress, store_progress
 
 log = logging.getLogger(__name__)
 
@@ -146,6 +146,8 @@ class DrawWithImpedance(Skill):
         if progress["done"]:
             self.feedback_message = "already drawn"
             return
+        if progress.get("kind") == PLANNING and progress.get("grip") == grip_key(self.ctx):
+            raise PlanningFailed(progress["reason"])  # the same grip: the same verdict, not re-planned
         progress.update(reason="", kind="")
         store_progress(self.bb, prm.pen, progress)
         self._touch = None
@@ -158,12 +160,25 @@ class DrawWithImpedance(Skill):
             start = progress["index"] if si == progress["stroke"] else 0
             stroke = plan.strokes[si]
             if start < len(stroke.poses) - 1:
-                yield from self._draw_stroke(si, stroke, start, progress)
+                try:
+                    yield from self._draw_stroke(si, stroke, start, progress)
+                except PlanningFailed as exc:
+                    raise self._unplannable(progress, si, start, exc) from exc
             progress.update(stroke=si + 1, index=0)
             store_progress(self.bb, prm.pen, progress)
         progress.update(done=True, reason="")
         store_progress(self.bb, prm.pen, progress)
         self.feedback_message = f"'{prm.pen}': {len(plan.strokes)} strokes drawn"
+
+    def _unplannable(self, progress: dict[str, Any], si: int, start: int, exc: PlanningFailed) -> PlanningFailed:
+        """The drawing cannot be planned from point ``start`` of stroke ``si`` with this grip:
+        recorded as such (``kind`` planning), so recovery does not treat it as a contact error."""
+        pen = self.params.pen
+        reason = f"pen '{pen}' cannot draw stroke {si} from point {start}: {exc.reason}"
+        progress.update(reason=reason, kind=PLANNING, grip=grip_key(self.ctx), stroke=si, index=start)
+        store_progress(self.bb, pen, progress)
+        self.ctx.log_event("unplannable", pen=pen, stroke=si, index=start, reason=exc.reason)
+        return PlanningFailed(reason)
 
     def _probe(self, plan: LayerPlan, progress: dict[str, Any]) -> SkillRun:
         """Touch the target at the probe points (no drawing: the progress is kept as it was).
@@ -181,6 +196,11 @@ class DrawWithImpedance(Skill):
             self.feedback_message = f"touching the target at stroke {si} point {k} to find it"
             try:
                 yield from self._draw_stroke(si, plan.strokes[si], k, progress, probe=True)
+            except PlanningFailed as exc:  # this point cannot be touched: draw without the probes
+                progress.clear()
+                progress.update(kept)
+                self.ctx.log_event("probe_failed", pen=prm.pen, stroke=si, index=k, reason=str(exc))
+                break
             except ExecutionError as exc:
                 failure = dict(progress)
                 progress.clear()

@@ -12,6 +12,21 @@ from skills.context import SkillContext
 from skills.execution import follow
 from skills.planning import line_motion
 
+#: ``/draw_progress`` ``kind`` of a drawing that cannot be planned (no roll, IK or collision-free
+#: pose along a stroke, no transfer): not a contact error, so nothing to recover by lifting
+#: and skipping, and the same hand gets the same verdict.
+PLANNING = "planning"
+
+
+def grip_key(ctx: SkillContext) -> list[float]:
+    """The believed grip of the held pen (T_tcp_pen, rounded): a planning verdict holds while it
+    stays the same."""
+    att = ctx.belief.attachment
+    if att is None:
+        return []
+    T = att.T_tcp_pen
+    return [round(float(v), 6) for v in (*T.position, *T.quaternion)]
+
 
 def read_progress(bb: Any, pen: str) -> dict[str, Any]:
     """A copy of ``pen``'s entry of ``/draw_progress`` (a fresh one when it has none)."""

@@ -8,10 +8,10 @@ import py_trees
 
 from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.control.detection import MOVED_IN_HAND
-from drawbot.errors import ExecutionError
+from drawbot.errors import ExecutionError, PlanningFailed
 from skills import keys
 from skills.base import Skill, SkillRun
-from skills.progress import lift_along_axis, read_progress, store_progress
+from skills.progress import PLANNING, lift_along_axis, read_progress, store_progress
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,8 @@ class RecoverError(Skill):
     believed) — the tree then re-estimates the in-hand pose and re-plans, and drawing
     resumes at the index reached; and after ``max_recoveries`` in all; at once when the
     error says the pen has moved in the hand (contact far past the believed surface).
-    FAILURE without moving when there is no error.
+    FAILURE without moving when there is no error, or when the drawing could not be planned
+    (no roll, IK or collision-free pose: ``kind`` planning), which lifting cannot mend.
     """
 
     def __init__(self, name: str, params: RecoverParams) -> None:
@@ -43,11 +44,19 @@ class RecoverError(Skill):
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
 
+    def _what_failed(self) -> str:
+        """The last failure of another skill with this pen (what the tree is recovering from)."""
+        failed = [e for e in self.ctx.events if e["kind"] == "skill_failed" and e.get("pen") == self.params.pen
+                  and e.get("skill") != self.name and e.get("reason")]
+        return f" (it failed: {failed[-1]['skill']}: {failed[-1]['reason']})" if failed else ""
+
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
         progress = read_progress(self.bb, prm.pen)
         if progress["done"] or not progress["reason"]:
-            raise ExecutionError(f"no drawing error of '{prm.pen}' to recover from")
+            raise ExecutionError(f"no drawing error of '{prm.pen}' to recover from{self._what_failed()}")
+        if progress.get("kind") == PLANNING:
+            raise PlanningFailed(f"not a contact error, nothing to recover by lifting: {progress['reason']}")
         if progress["recoveries"] >= prm.max_recoveries:
             raise ExecutionError(f"unrecoverable: {progress['recoveries']} recoveries already; "
                                  f"last error: {progress['reason']}")

@@ -109,8 +109,10 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             (out / "plan.json").write_text(json.dumps(_plan_rows(session.plant, plans)))
         wall = time.perf_counter() - wall0
         placement = pen_placement(session.plant)
-        checks = _pen_checks(placement, ctx.events) + _layer_checks(layers)
-        failed = [c for c in checks if not c["ok"]]
+        given_up = {e["pen"]: e["reason"] for e in ctx.events if e["kind"] == "pen_given_up"}
+        checks = _pen_checks(placement, ctx.events) + _given_up_checks(given_up) + _layer_checks(layers)
+        # A given-up pen's coverage says nothing its own check does not say better.
+        failed = [c for c in checks if (not c["ok"] and c.get("pen") not in given_up) or c.get("given_up")]
         success = status == "SUCCESS" and not failed
         if status != "SUCCESS":
             failure = (stop_reason or _failure_reason(root) or _last_skill_failure(ctx.events)
@@ -135,6 +137,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "draws": _draws(root),
             "layers": layers,
             # which pen drew which layer of the artwork, and why (listed, named, by colour)
+            "given_up": given_up,  # pens whose layer the tree left undrawn, and why
             "pen_assignment": next((e["layers"] for e in ctx.events if e["kind"] == "pens_assigned"), []),
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "touch": _touch_summary(session.plant),
@@ -265,8 +268,14 @@ def _drawing_realtime_factor(events: list[dict[str, Any]]) -> float | None:
     return round(sum(e["loop_sim_s"] for e in loops) / wall, 2) if wall > 0 else None
 
 
+def _given_up_checks(given_up: dict[str, str]) -> list[dict[str, Any]]:
+    """A pen the tree gave up (GiveUpPen): its layer is not drawn, and the reason why."""
+    return [{"name": f"layer '{pen}' drawn", "ok": False, "pen": pen, "given_up": True,
+             "detail": f"given up: {reason}", "limits": "every layer drawn"} for pen, reason in given_up.items()]
+
+
 def _layer_checks(layers: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [{"name": f"layer '{row['pen']}' coverage", "ok": row["coverage"] >= COVERAGE_TARGET,
+    return [{"name": f"layer '{row['pen']}' coverage", "ok": row["coverage"] >= COVERAGE_TARGET, "pen": row["pen"],
              "detail": f"{100 * row['coverage']:.1f} % of {row['planned_mm']:.0f} mm inked",
              "limits": f">= {100 * COVERAGE_TARGET:.0f} %"} for row in layers]
 

@@ -66,6 +66,8 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
     if pens:
         console.print("pens: " + "; ".join(f"{c['layer']} ({c['colour']}) -> {c['pen']} ({c['how']})"
                                           for c in pens["layers"]), overflow="fold")
+    for pen, reason in (metrics.get("given_up") or {}).items():
+        console.print(f"[bold red]not drawn:[/] '{pen}': {reason}", overflow="fold", highlight=False)
     for message in metrics.get("warnings", []):
         console.print(f"[yellow]warning:[/] {message}", overflow="fold", markup=True, highlight=False)
     style = "bold green" if metrics["success"] else "bold red"

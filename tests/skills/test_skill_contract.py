@@ -34,6 +34,9 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
     "InvalidateGrasp": ({"pen": "red"}, "no grasp of pen 'red' is chosen"),
     "RefineReplan": ({"pen": "red"}, "no chosen grasp of pen 'red'"),
     "HoldingPen": ({"pen": "red"}, "holding no pen"),
+    "ContactError": ({"pen": "red"}, "no drawing error of 'red'"),
+    "DrawingDone": ({"pen": "red"}, "'red' is not drawn to its end"),
+    "GiveUpPen": ({"pen": "red"}, "nothing failed with 'red'"),
 }
 
 

@@ -9,7 +9,11 @@
 # the pen is put back if it is held, and the next candidate is tried; drawing
 # resumes where it stopped, never from the start of a stroke. Before a pen goes back
 # it is looked at once more: a pen that slid in the grip while drawing is put back
-# where it really is in the hand.
+# where it really is in the hand. A pen whose layer cannot be drawn (no grasp, no plan, a
+# pick that fails) is put back when held and given up: the tree goes on with the next pen,
+# and the run fails naming the pen and the reason. The drawing loop recovers only from a
+# contact error: a drawing that cannot be planned leaves it at once (it is not retried as if
+# lifting could mend it), and DrawingDone then fails with the reason.
 subtrees:
   draw_cycle:
     params:
@@ -23,120 +27,139 @@ subtrees:
       edge_lift: true      # lift the pen over sharp edges instead of turning it in contact
       localize: true       # shift the drawing by the target's offset found by touch
     root:
-      sequence:
-        name: "${pen} pen"
+      selector:
+        name: "${pen}: draw its layer, or give it up and go on"
         memory: true
         children:
-          - selector:
-              name: "${pen}: common grasps, else a ranked pick"
+          - sequence:
+              name: "${pen} pen"
               memory: true
               children:
-                - sequence:
-                    name: "${pen}: the loop over common grasps"
+                - selector:
+                    name: "${pen}: common grasps, else a ranked pick"
                     memory: true
                     children:
-                      - ReasonGrasps: {pen: $pen}
-                      - retry:
-                          name: "grasp candidates of ${pen} (up to ${grasps})"
-                          num_failures: $grasps
-                          child:
-                            sequence:
-                              name: "next grasp of ${pen}"
-                              memory: true
-                              children:
-                                - NextGrasp: {pen: $pen}
-                                - selector:
-                                    name: "draw with it, or invalidate it"
-                                    memory: true
-                                    children:
-                                      - sequence:
-                                          name: "draw ${pen} with this grasp"
-                                          memory: true
-                                          children:
-                                            - retry:
-                                                name: "pick ${pen} (2 tries)"
-                                                num_failures: 2
-                                                child:
-                                                  Pick: {pen: $pen}
-                                            - selector:
-                                                name: "in-hand estimate (two poses)"
-                                                memory: true
-                                                children:
-                                                  - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
-                                                  - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
-                                            - RefineReplan: {pen: $pen, tip_speed: $speed}
-                                            - retry:
-                                                name: "draw ${pen} (recover up to 12 times)"
-                                                num_failures: 12
-                                                child:
-                                                  selector:
-                                                    name: draw, or recover
-                                                    memory: true
-                                                    children:
-                                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize}
-                                                      - success_is_failure:
-                                                          name: "recover, then draw on"
-                                                          child:
-                                                            selector:
-                                                              name: "skip the point, or re-estimate"
-                                                              memory: true
-                                                              children:
-                                                                - RecoverError: {pen: $pen}
-                                                                - sequence:
-                                                                    name: "re-estimate in the hand and refine"
-                                                                    memory: true
-                                                                    children:
-                                                                      - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
-                                                                      - RefineReplan: {pen: $pen, tip_speed: $speed}
-                                            - subtree: check_and_put_back
-                                              with: {pen: $pen, in_hand: $in_hand}
-                                      - success_is_failure:
-                                          name: "invalidate the grasp, try the next"
-                                          child:
-                                            sequence:
-                                              name: "invalidate ${pen}'s grasp, put it back"
-                                              memory: true
-                                              children:
-                                                - InvalidateGrasp: {pen: $pen}
-                                                - subtree: put_back_if_held
-                                                  with: {pen: $pen}
-                - sequence:
-                    name: "${pen}: no common grasp left: ranked pick, roll chosen per stroke"
-                    memory: true
-                    children:
-                      - subtree: put_back_if_held
-                        with: {pen: $pen}
-                      - retry:
-                          name: "ranked pick of ${pen} (2 tries)"
-                          num_failures: 2
-                          child:
-                            Pick: {pen: $pen, use_choice: false}
-                      - selector:
-                          name: "in-hand estimate of ${pen} (two poses)"
+                      - sequence:
+                          name: "${pen}: the loop over common grasps"
                           memory: true
                           children:
-                            - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
-                            - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
-                      - retry:
-                          name: "draw ${pen}, roll per stroke (recover up to 12 times)"
-                          num_failures: 12
-                          child:
-                            selector:
-                              name: draw, or recover and skip
-                              memory: true
-                              children:
-                                - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize, use_refined: false}
-                                - success_is_failure:
-                                    name: "recover, then draw on"
-                                    child:
-                                      selector:
-                                        name: "skip the point, or re-estimate ${pen} in the hand"
-                                        memory: true
-                                        children:
-                                          - RecoverError: {pen: $pen}
-                                          - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
-                      - subtree: check_and_put_back
-                        with: {pen: $pen, in_hand: $in_hand}
+                            - ReasonGrasps: {pen: $pen}
+                            - retry:
+                                name: "grasp candidates of ${pen} (up to ${grasps})"
+                                num_failures: $grasps
+                                child:
+                                  sequence:
+                                    name: "next grasp of ${pen}"
+                                    memory: true
+                                    children:
+                                      - NextGrasp: {pen: $pen}
+                                      - selector:
+                                          name: "draw with it, or invalidate it"
+                                          memory: true
+                                          children:
+                                            - sequence:
+                                                name: "draw ${pen} with this grasp"
+                                                memory: true
+                                                children:
+                                                  - retry:
+                                                      name: "pick ${pen} (2 tries)"
+                                                      num_failures: 2
+                                                      child:
+                                                        Pick: {pen: $pen}
+                                                  - selector:
+                                                      name: "in-hand estimate (two poses)"
+                                                      memory: true
+                                                      children:
+                                                        - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                                        - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
+                                                  - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                                  - retry:
+                                                      name: "draw ${pen} (recover up to 12 times)"
+                                                      num_failures: 12
+                                                      child:
+                                                        selector:
+                                                          name: draw, or recover
+                                                          memory: true
+                                                          children:
+                                                            - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize}
+                                                            - inverter:
+                                                                name: "leave the loop on an error lifting cannot mend"
+                                                                child: {ContactError: {pen: $pen}}
+                                                            - success_is_failure:
+                                                                name: "recover, then draw on"
+                                                                child:
+                                                                  selector:
+                                                                    name: "skip the point, or re-estimate"
+                                                                    memory: true
+                                                                    children:
+                                                                      - RecoverError: {pen: $pen}
+                                                                      - sequence:
+                                                                          name: "re-estimate in the hand and refine"
+                                                                          memory: true
+                                                                          children:
+                                                                            - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
+                                                                            - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                                  - DrawingDone: {pen: $pen}
+                                                  - subtree: check_and_put_back
+                                                    with: {pen: $pen, in_hand: $in_hand}
+                                            - success_is_failure:
+                                                name: "invalidate the grasp, try the next"
+                                                child:
+                                                  sequence:
+                                                    name: "invalidate ${pen}'s grasp, put it back"
+                                                    memory: true
+                                                    children:
+                                                      - InvalidateGrasp: {pen: $pen}
+                                                      - subtree: put_back_if_held
+                                                        with: {pen: $pen}
+                      - sequence:
+                          name: "${pen}: no common grasp left: ranked pick, roll chosen per stroke"
+                          memory: true
+                          children:
+                            - subtree: put_back_if_held
+                              with: {pen: $pen}
+                            - retry:
+                                name: "ranked pick of ${pen} (2 tries)"
+                                num_failures: 2
+                                child:
+                                  Pick: {pen: $pen, use_choice: false}
+                            - selector:
+                                name: "in-hand estimate of ${pen} (two poses)"
+                                memory: true
+                                children:
+                                  - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
+                                  - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
+                            - retry:
+                                name: "draw ${pen}, roll per stroke (recover up to 12 times)"
+                                num_failures: 12
+                                child:
+                                  selector:
+                                    name: draw, or recover and skip
+                                    memory: true
+                                    children:
+                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize, use_refined: false}
+                                      - inverter:
+                                          name: "leave the loop on an error lifting cannot mend"
+                                          child: {ContactError: {pen: $pen}}
+                                      - success_is_failure:
+                                          name: "recover, then draw on"
+                                          child:
+                                            selector:
+                                              name: "skip the point, or re-estimate ${pen} in the hand"
+                                              memory: true
+                                              children:
+                                                - RecoverError: {pen: $pen}
+                                                - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
+                            - DrawingDone: {pen: $pen}
+                            - subtree: check_and_put_back
+                              with: {pen: $pen, in_hand: $in_hand}
+          - sequence:
+              name: "give up ${pen}: put it back, go on with the next pen"
+              memory: true
+              children:
+                - subtree: put_back_if_held
+                  with: {pen: $pen}
+                - GiveUpPen: {pen: $pen}
 
   # A pen slid in the grip while drawing is put back where it really is in the hand.
   check_and_put_back:
