@@ -55,6 +55,7 @@ def _run_seed(tree: str, seed: int, out: Path, max_sim_time: float | None) -> di
     m, status, wall, last = run_tree(tree, seed, out / f"seed-{seed:03d}", max_sim_time)
     row: dict[str, Any] = {"seed": seed, "success": False, "coverage_min": 0.0, "mean_dev_mm": None,
                            "wall_s": round(wall, 1), "invalidated_grasps": 0, "recoveries": 0,
+                           "given_up": [], "pens_put_back_unfinished": 0, "warnings": 0,
                            "exit": status, "reason": ""}
     if m is None:
         row["reason"] = last
@@ -66,6 +67,9 @@ def _run_seed(tree: str, seed: int, out: Path, max_sim_time: float | None) -> di
         mean_dev_mm=round(float(np.mean([layer["mean_dev_mm"] for layer in layers])), 3) if layers else None,
         invalidated_grasps=sum(1 for e in m.get("events", []) if e["kind"] == "grasp_invalidated"),
         recoveries=sum(layer["recoveries"] for layer in layers),
+        given_up=sorted(m.get("given_up") or {}),
+        pens_put_back_unfinished=len(m.get("given_up") or {}),
+        warnings=len(m.get("warnings") or []),
         reason=m.get("failure_reason", ""),
     )
     return row
@@ -92,6 +96,5 @@ def run(args: argparse.Namespace) -> int:
     print(f"success {ok}/{len(rows)}; coverage_min min/median/max {cov.min():.3f}/{np.median(cov):.3f}/{cov.max():.3f}; "
           f"wall median {np.median(wall):.1f} s")
     if args.json is not None:
-        keys = ("seed", "success", "coverage_min", "mean_dev_mm", "wall_s", "invalidated_grasps", "recoveries")
-        args.json.write_text(json.dumps([{k: r[k] for k in keys} for r in rows], indent=2))
+        args.json.write_text(json.dumps(rows, indent=2))
     return 0 if ok == len(rows) else 1

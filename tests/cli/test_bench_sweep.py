@@ -22,8 +22,9 @@ def test_sweep_writes_one_row_per_seed(tmp_path: Path) -> None:
     assert out.returncode == 1, out.stderr  # runs stopped by the sim-time limit are failures
     rows = json.loads(rows_file.read_text())
     assert [r["seed"] for r in rows] == [3, 4]
-    assert all(set(r) == {"seed", "success", "coverage_min", "mean_dev_mm", "wall_s", "invalidated_grasps",
-                          "recoveries"} for r in rows)
+    assert all(set(r) >= {"seed", "success", "coverage_min", "mean_dev_mm", "wall_s", "invalidated_grasps",
+                          "recoveries", "reason", "given_up", "pens_put_back_unfinished", "exit"} for r in rows)
+    assert all(r["reason"].startswith("sim-time limit of 2 s reached") for r in rows), rows
     assert not any(r["success"] for r in rows)
     assert (tmp_path / "runs" / "seed-003" / "metrics.json").is_file()
     assert "success 0/2" in out.stdout
