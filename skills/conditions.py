@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import py_trees
 
-from drawbot.bt.registry import pen_name, register_skill
+from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import DrawbotError
 from skills import keys
 from skills.base import Skill, SkillRun, set_entry
-from skills.progress import PLANNING, read_progress
+from skills.progress import BUDGET, PLANNING, read_progress, store_progress
 
 
 @dataclass(frozen=True)
@@ -117,4 +117,46 @@ class GiveUpPen(Skill):
                            reason=reason)
         self.feedback_message = f"'{pen}' left undrawn from stroke {progress['stroke']}: {reason}"
         return
+        yield  # pragma: no cover
+
+
+@dataclass(frozen=True)
+class BudgetParams:
+    pen: str = pen_name()
+    budget: float = quantity("time", 120.0, low=1.0, what="a pen's sim-time budget")
+
+
+@register_skill("WithinBudget", params=BudgetParams)
+class WithinBudget(Skill):
+    """SUCCESS while the sim time spent on ``pen`` (since the first WithinBudget asked about
+    it) is within ``budget``; FAILURE once it is spent, recording on ``/draw_progress`` (kind
+    "budget") that the pen stops there and why, so its drawing loop, its next grasp and its
+    ranked pick all stop and the tree puts it back and goes on: repeated recoveries end at
+    the budget, never at the run's sim-time limit.
+    """
+
+    def __init__(self, name: str, params: BudgetParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
+        self.bb.register_key(keys.BUDGET_START, access=py_trees.common.Access.WRITE)
+
+    def run(self) -> SkillRun:
+        pen, budget = self.params.pen, self.params.budget
+        now = self.ctx.robot.sim_time
+        starts = dict(self.bb.get(keys.BUDGET_START) if self.bb.exists(keys.BUDGET_START) else {})
+        start = starts.setdefault(pen, now)
+        self.bb.set(keys.BUDGET_START, starts)
+        spent = now - start
+        if spent <= budget:
+            self.feedback_message = f"'{pen}': {spent:.1f} of {budget:g} s sim spent"
+            return
+        progress = read_progress(self.bb, pen)
+        if progress.get("kind") != BUDGET:
+            last = f"; last error: {progress['reason']}" if progress["reason"] else ""
+            progress.update(kind=BUDGET, reason=f"the budget of {budget:g} s sim for '{pen}' is spent "
+                                                f"({spent:.1f} s, {progress['recoveries']} recoveries){last}")
+            store_progress(self.bb, pen, progress)
+            self.ctx.log_event("budget_spent", pen=pen, spent_s=round(spent, 1), reason=progress["reason"])
+        raise DrawbotError(progress["reason"])
         yield  # pragma: no cover

@@ -18,4 +18,5 @@ GRASP_CANDIDATES = "/grasp_candidates"  # dict[pen, {"common", "rejected", "verd
 GRASP_CHOICE = "/grasp_choice"  # dict[pen, {"grasp": index, "describe", "T_tcp_pen": (pos, quat)}]
 INVALID_GRASPS = "/invalid_grasps"  # dict[pen, {grasp index: reason}]
 REFINE = "/refine"  # dict[pen, {"grasp", "ok", "reason", "max_joint_change_rad", "motion", ...}]
+BUDGET_START = "/budget_start"  # dict[pen, sim time]: when WithinBudget first asked about the pen
 GIVEN_UP = "/given_up"  # dict[pen, reason]: pens whose layer the tree left undrawn (GiveUpPen)

@@ -16,6 +16,8 @@ from skills.planning import line_motion
 #: pose along a stroke, no transfer): not a contact error, so nothing to recover by lifting
 #: and skipping, and the same hand gets the same verdict.
 PLANNING = "planning"
+#: ``kind`` of a pen whose sim-time budget is spent (WithinBudget): it stops there.
+BUDGET = "budget"
 
 
 def grip_key(ctx: SkillContext) -> list[float]:

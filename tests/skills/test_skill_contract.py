@@ -37,6 +37,7 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
     "ContactError": ({"pen": "red"}, "no drawing error of 'red'"),
     "DrawingDone": ({"pen": "red"}, "'red' is not drawn to its end"),
     "GiveUpPen": ({"pen": "red"}, "nothing failed with 'red'"),
+    "WithinBudget": ({"pen": "red", "budget": -1.0}, "the budget of -1 s sim for 'red' is spent"),
 }
 
 

@@ -68,3 +68,28 @@ def test_an_unfollowable_stroke_puts_the_pen_back_and_gives_it_up_with_the_reaso
         # Ground truth: the pen is back upright in its slot, not in the hand.
         row = next(r for r in pen_placement(session.plant) if r["pen"] == "black")
         assert not row["held"] and row["slot_pos_err_mm"] < 5.0 and row["tilt_deg"] < 5.0, row
+
+
+def test_within_budget_until_the_pens_sim_time_is_spent() -> None:
+    """WithinBudget starts the pen's clock the first time it is asked; once the plant has
+    run past the budget it fails and records why on the pen's progress, which the drawing
+    loop, DrawingDone and GiveUpPen then report."""
+    from skills.conditions import BudgetParams, WithinBudget
+    from skills.motion import MoveToJoints, MoveToJointsParams
+
+    first = WithinBudget("budget before", BudgetParams(pen="red", budget=0.5))
+    later = WithinBudget("budget after", BudgetParams(pen="red", budget=0.5))
+    root = Seq("job", memory=True, children=[
+        first, MoveToJoints("away", MoveToJointsParams(q=(0.3, -0.6, 0.0, -2.2, 0.0, 1.6, 0.8))), later])
+    with make_session(seed=1) as session:
+        ctx = context(session)
+        t0 = session.robot.sim_time
+        history = tick_tree(root, ctx)
+        assert history[0]["budget before"] == Status.SUCCESS
+        assert blackboard(keys.BUDGET_START) == {"red": t0}
+        assert session.robot.sim_time > t0 + 0.5
+        assert history[-1]["budget after"] == Status.FAILURE and history[-1]["job"] == Status.FAILURE
+        progress = blackboard(keys.DRAW_PROGRESS)["red"]  # type: ignore[index]
+        assert progress["kind"] == "budget"
+        assert progress["reason"].startswith("the budget of 0.5 s sim for 'red' is spent ("), progress["reason"]
+        assert later.feedback_message == progress["reason"]

@@ -13,7 +13,9 @@
 # pick that fails) is put back when held and given up: the tree goes on with the next pen,
 # and the run fails naming the pen and the reason. The drawing loop recovers only from a
 # contact error: a drawing that cannot be planned leaves it at once (it is not retried as if
-# lifting could mend it), and DrawingDone then fails with the reason.
+# lifting could mend it), and DrawingDone then fails with the reason. Each pen has a budget
+# of sim time: once spent, no more recoveries, grasps or picks (WithinBudget), so a pen that
+# keeps failing is put back and given up long before the run's sim-time limit.
 subtrees:
   draw_cycle:
     params:
@@ -26,6 +28,7 @@ subtrees:
       detect_errors: true  # error detection and recovery (false: an ablation)
       edge_lift: true      # lift the pen over sharp edges instead of turning it in contact
       localize: true       # shift the drawing by the target's offset found by touch
+      budget: 120s         # sim time for this pen: past it, no more recoveries or grasps
     root:
       selector:
         name: "${pen}: draw its layer, or give it up and go on"
@@ -52,6 +55,7 @@ subtrees:
                                     name: "next grasp of ${pen}"
                                     memory: true
                                     children:
+                                      - WithinBudget: {pen: $pen, budget: $budget}
                                       - NextGrasp: {pen: $pen}
                                       - selector:
                                           name: "draw with it, or invalidate it"
@@ -83,8 +87,14 @@ subtrees:
                                                           children:
                                                             - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize}
                                                             - inverter:
-                                                                name: "leave the loop on an error lifting cannot mend"
-                                                                child: {ContactError: {pen: $pen}}
+                                                                name: "leave the loop on an error lifting cannot mend, or past the budget"
+                                                                child:
+                                                                  sequence:
+                                                                    name: "a contact error, within the budget"
+                                                                    memory: true
+                                                                    children:
+                                                                      - ContactError: {pen: $pen}
+                                                                      - WithinBudget: {pen: $pen, budget: $budget}
                                                             - success_is_failure:
                                                                 name: "recover, then draw on"
                                                                 child:
@@ -118,6 +128,7 @@ subtrees:
                           children:
                             - subtree: put_back_if_held
                               with: {pen: $pen}
+                            - WithinBudget: {pen: $pen, budget: $budget}
                             - retry:
                                 name: "ranked pick of ${pen} (2 tries)"
                                 num_failures: 2
@@ -139,8 +150,14 @@ subtrees:
                                     children:
                                       - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize, use_refined: false}
                                       - inverter:
-                                          name: "leave the loop on an error lifting cannot mend"
-                                          child: {ContactError: {pen: $pen}}
+                                          name: "leave the loop on an error lifting cannot mend, or past the budget"
+                                          child:
+                                            sequence:
+                                              name: "a contact error, within the budget"
+                                              memory: true
+                                              children:
+                                                - ContactError: {pen: $pen}
+                                                - WithinBudget: {pen: $pen, budget: $budget}
                                       - success_is_failure:
                                           name: "recover, then draw on"
                                           child:
