@@ -31,15 +31,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, default=None, metavar="FILE", help="write one row per seed")
     parser.add_argument("--max-sim-time", type=float, default=None, metavar="S",
                         help="passed to drawbot-exec: stop each run after S seconds of sim time")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                        help="passed to drawbot-exec: replace a value of the tree file (repeatable)")
 
 
-def run_tree(tree: str | Path, seed: int, folder: Path, max_sim_time: float | None = None
-             ) -> tuple[dict[str, Any] | None, int, float, str]:
-    """Run ``tree`` with ``drawbot-exec`` in its own process into ``folder``: (its metrics, or None
-    when it wrote none; exit status; wall seconds; the last stderr line, the reason when no
-    metrics were written)."""
+def run_tree(tree: str | Path, seed: int, folder: Path, max_sim_time: float | None = None,
+             overrides: tuple[str, ...] | list[str] = ()) -> tuple[dict[str, Any] | None, int, float, str]:
+    """Run ``tree`` with ``drawbot-exec`` in its own process into ``folder``, with ``overrides``
+    (``KEY=VALUE``, passed as ``--set``): (its metrics, or None when it wrote none; exit status;
+    wall seconds; the last stderr line, the reason when no metrics were written)."""
     cmd = [sys.executable, "-m", "drawbot.cli.exec", str(tree), "--seed", str(seed), "--out", str(folder),
            "--quiet", "--no-svg", "--overwrite"]
+    for override in overrides:
+        cmd += ["--set", override]
     if max_sim_time is not None:
         cmd += ["--max-sim-time", str(max_sim_time)]
     t0 = time.perf_counter()
@@ -51,8 +55,9 @@ def run_tree(tree: str | Path, seed: int, folder: Path, max_sim_time: float | No
     return metrics, proc.returncode, wall, last
 
 
-def _run_seed(tree: str, seed: int, out: Path, max_sim_time: float | None) -> dict[str, Any]:
-    m, status, wall, last = run_tree(tree, seed, out / f"seed-{seed:03d}", max_sim_time)
+def _run_seed(tree: str, seed: int, out: Path, max_sim_time: float | None,
+              overrides: tuple[str, ...] | list[str] = ()) -> dict[str, Any]:
+    m, status, wall, last = run_tree(tree, seed, out / f"seed-{seed:03d}", max_sim_time, overrides)
     row: dict[str, Any] = {"seed": seed, "success": False, "coverage_min": 0.0, "mean_dev_mm": None,
                            "wall_s": round(wall, 1), "invalidated_grasps": 0, "recoveries": 0,
                            "given_up": [], "pens_put_back_unfinished": 0, "warnings": 0,
@@ -75,15 +80,32 @@ def _run_seed(tree: str, seed: int, out: Path, max_sim_time: float | None) -> di
     return row
 
 
+def _check_overrides(tree: str | Path, overrides: list[str]) -> None:
+    """The tree with its overrides loads (ConfigError otherwise): a bad --set fails the study at once,
+    not once per case."""
+    if not overrides:
+        return
+    from drawbot.bt.loader import load_tree_file
+    from drawbot.native_output import quiet_native_output
+
+    with quiet_native_output():
+        import skills  # noqa: F401  (registers the skills the tree names)
+    from drawbot.bt.overrides import Override
+
+    load_tree_file(tree, tuple(Override.parse(o) for o in overrides))
+
+
 def run(args: argparse.Namespace) -> int:
     if not Path(args.tree).is_file():
         raise ConfigError(f"tree file '{args.tree}' not found")
     if args.seeds < 1 or args.jobs < 1:
         raise ConfigError("--seeds and --jobs must be at least 1")
+    _check_overrides(args.tree, args.overrides)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     args.out.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(lambda s: _run_seed(args.tree, s, args.out, args.max_sim_time), seeds))
+        rows = list(pool.map(lambda s: _run_seed(args.tree, s, args.out, args.max_sim_time, args.overrides),
+                             seeds))
     print(f"sweep of {args.tree} over {len(seeds)} seeds ({args.jobs} processes)")
     print(f"{'seed':>5} {'ok':>3} {'cov min':>8} {'dev mm':>7} {'wall s':>7} {'invalid':>8} {'recov':>5}  reason")
     for r in rows:

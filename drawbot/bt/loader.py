@@ -42,6 +42,7 @@ import py_trees
 import yaml
 
 from drawbot.bt.nodes import NodeParser, SubtreeDef
+from drawbot.bt.overrides import Override, set_path
 from drawbot.bt.params import SceneContext, build_fields, validating_in
 from drawbot.bt.registry import did_you_mean
 from drawbot.bt.spec import NodeSpec, build_behaviour
@@ -122,6 +123,7 @@ class TreeFile:
     run: RunConfig
     sections: dict[str, Any]
     root: NodeSpec
+    overrides: tuple[Override, ...] = ()
 
 
 @dataclass
@@ -135,11 +137,14 @@ class _Content:
     tree: tuple[yaml.Node, Where] | None = None
 
 
-def load_tree_file(path: str | Path) -> TreeFile:
-    """Load and validate the tree file at ``path``; raises ConfigError on any problem."""
+def load_tree_file(path: str | Path, overrides: tuple[Override, ...] = ()) -> TreeFile:
+    """Load and validate the tree file at ``path``, with ``overrides`` (``--set``) applied to
+    it first; raises ConfigError on any problem."""
     path = Path(path)
     display = str(path)
     content = _load(path, display, chain=())
+    for override in overrides:
+        _apply(content, override, display)
     if content.tree is None:
         raise ConfigError("missing 'tree' (the root node of the tree)", file=display, line=1, col=1)
     built = {
@@ -170,12 +175,40 @@ def load_tree_file(path: str | Path) -> TreeFile:
         run=built.get("run", RunConfig()),
         sections=extra,
         root=root,
+        overrides=tuple(overrides),
     )
     _check_construction(root)
     with validating_in(SceneContext(pens=tuple(p.name for p in scene.pens), scene=scene)):
         for check in _TREE_CHECKS:
             check(tree_file)
     return tree_file
+
+
+def _apply(content: _Content, override: Override, display: str) -> None:
+    """Put ``override``'s value into the loaded ``content`` at its key path."""
+    head, *rest = override.segments
+    value = override.value_node()
+    if head in ("name", "description") and not rest:
+        text = string_value(value, Where(override.display, head))
+        if head == "name":
+            content.name = text
+        else:
+            content.description = text
+        return
+    if head == "tree":
+        node, where = content.tree if content.tree is not None else (None, Where(display, "tree"))
+        content.tree = (set_path(node, rest, value, where, override), where)
+        return
+    if head in _SECTIONS:
+        node, where = content.sections.get(head, (None, Where(display, head)))
+        content.sections[head] = (set_path(node, rest, value, where, override), where)
+        return
+    if head in ("subtrees", "include"):
+        raise ConfigError(f"'{head}' cannot be set from the command line (set a subtree use's arguments "
+                          "at tree....with.NAME)", file=override.display)
+    hint = did_you_mean(str(head), known_sections())
+    raise ConfigError(f"unknown top-level key '{head}'{hint}; known: {', '.join(known_sections())}",
+                      file=override.display, key_path=str(head))
 
 
 def build_tree(tree_file: TreeFile) -> py_trees.behaviour.Behaviour:

@@ -37,7 +37,7 @@ class Mark:
     col: int
 
     def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.col}"
+        return f"{self.file}:{self.line}:{self.col}" if self.line else self.file
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,8 @@ class Where:
             return None
         name = node.start_mark.name
         file = self.file if not name or name.startswith("<") else name
+        if node.start_mark.line < 0:  # a value from the command line (--set): no line or column
+            return Mark(file, 0, 0)
         return Mark(file, node.start_mark.line + 1, node.start_mark.column + 1)
 
     def error(self, node: yaml.Node | None, message: str) -> ConfigError:
@@ -72,6 +74,8 @@ class Where:
         mark = self.mark(node)
         if mark is None:
             return ConfigError(message, file=self.file, key_path=self.path)
+        if mark.line == 0:
+            return ConfigError(message, file=mark.file, key_path=self.path)
         return ConfigError(
             message, file=mark.file, line=mark.line, col=mark.col, key_path=self.path
         )

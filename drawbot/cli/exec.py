@@ -36,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--gui", action="store_true", help="show the plant in PyBullet's GUI (needs a display)")
     ap.add_argument("--max-sim-time", type=float, default=None, metavar="S",
                     help="stop after S seconds of sim time (default: the tree's run.max_sim_time)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                    help="replace a value of the tree file, e.g. scene.target.radius=45mm or "
+                         "faults.camera.offset=[2mm,1mm,0mm] (repeatable; validated like the file)")
     ap.add_argument("--check", action="store_true", help="validate the tree file and exit")
     ap.add_argument("--render", action="store_true", help="write the tree as text and SVG, no simulation")
     ap.add_argument("--out", type=Path, default=None, metavar="DIR",
@@ -72,8 +75,10 @@ def _main(args: argparse.Namespace, warned: Any) -> int:
     try:
         _import_skills()
         from drawbot.bt.loader import load_tree_file
+        from drawbot.bt.overrides import Override
 
-        tree_file = load_tree_file(args.tree)
+        overrides = tuple(Override.parse(arg) for arg in args.overrides)
+        tree_file = load_tree_file(args.tree, overrides)
     except ConfigError as exc:
         return _fail(str(exc))
     if args.check:

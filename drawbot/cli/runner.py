@@ -124,6 +124,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         metrics: dict[str, Any] = {
             "tree": tree_file.name,
             "tree_file": str(tree_file.path),
+            "overrides": [o.as_dict() for o in tree_file.overrides],  # --set KEY=VALUE, in order
             "seed": seed,
             "status": status,
             "success": success,

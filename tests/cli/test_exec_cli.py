@@ -145,9 +145,11 @@ def test_same_seed_same_run(tmp_path: Path) -> None:
 def test_circle_on_the_cylinder_end_to_end(tmp_path: Path) -> None:
     """One pen draws a circle on the cylinder; coverage from the plant's ground truth."""
     run = tmp_path / "run"
-    out = exec_("trees/circle_cylinder.yaml", "--out", str(run), "--quiet", "--no-svg")
+    out = exec_("trees/circle_cylinder.yaml", "--out", str(run), "--quiet", "--no-svg",
+                "--set", "run.max_sim_time=190s")  # the tree's 200 s, overridden: recorded in metrics
     assert out.returncode == 0, out.stdout + out.stderr
     metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["overrides"] == [{"key": "run.max_sim_time", "value": "190s"}]
     assert metrics["drawing"] is True and metrics["success"] is True
     (layer,) = metrics["layers"]
     assert layer["pen"] == "black"
