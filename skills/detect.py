@@ -11,9 +11,11 @@ import py_trees
 
 from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import MappingError, PerceptionError
+from drawbot.interfaces import Camera
+from drawbot.perception.cloud import PointCloud
 from drawbot.perception.pens import RegistrationConfig
 from drawbot.perception.rack import RackDetectConfig, RackLayout, detect_rack_pens, rack_layout
-from drawbot.perception.segment import fit_plane, valid_points
+from drawbot.perception.segment import Plane, Segment, fit_plane, valid_points
 from drawbot.perception.target import (
     TARGET_REGISTRATION,
     TargetArea,
@@ -113,33 +115,12 @@ class DetectScene(Skill):
     def _target(self, cloud: Any, plane: Any, layout: RackLayout) -> dict[str, Any]:
         ctx, prm = self.ctx, self.params
         belief = ctx.belief
-        T_nominal = belief.target.T_world_object
         cam = ctx.camera
-        k = cam.intrinsics
-        centre = T_nominal.position
-        if not in_image(centre, cam.T_world_camera, k.fx, k.fy, k.cx, k.cy, k.width, k.height):
-            raise PerceptionError(
-                f"target area around ({centre[0]:.3f}, {centre[1]:.3f}) m is "
-                "outside the camera's view"
-            )
-        area = TargetArea((float(centre[0]), float(centre[1])), radius_m=prm.target_radius)
-        robot = belief.link_meshes(tuple(range(11)))
-        seg = target_segment(cloud, plane, area, layout, robot)
+        seg = target_area_segment(cam, belief, cloud, plane, layout, prm.target_radius)
         if prm.target_model == "cloud":
-            from drawbot.surfaces.cloud import PointCloudSurface, ball_pivot
-
-            # Strokes are mapped on the scan itself (a smooth moving-least-squares surface);
-            # the ball-pivoted mesh, whose facets follow the depth noise, is only the belief's
-            # collision model.
-            scan = PointCloudSurface(seg.points, viewpoint_m=cam.T_world_camera.position, name="target_scan")
-            try:
-                mesh = ball_pivot(scan)
-            except MappingError as exc:
-                raise PerceptionError(f"target area: cannot reconstruct a surface: {exc}") from exc
-            belief.set_target_surface(mesh.vertices_m, mesh.faces)
-            return {"kind": "cloud", "cloud": seg.points, "surface": scan, "mesh": mesh, "points": len(seg)}
+            return scan_surface(seg, cam, belief)
         reg = register_target(
-            seg, belief.target.mesh, cam.T_world_camera.position, T_nominal, plane,
+            seg, belief.target.mesh, cam.T_world_camera.position, belief.target.T_world_object, plane,
             replace(TARGET_REGISTRATION, seed=ctx.seed),
         )
         if reg.score < prm.min_score:
@@ -155,3 +136,48 @@ class DetectScene(Skill):
             "yaw_observable": reg.roll_observable,
             "points": len(seg),
         }
+
+
+def target_area_segment(camera: Camera, belief: Any, cloud: PointCloud, plane: Plane, layout: RackLayout,
+                        radius_m: float) -> Segment:
+    """The target's points in ``cloud`` (a Segment): the largest cluster within ``radius_m`` of
+    where the scene puts the target, table, rack and robot (at the belief's q) removed.
+    PerceptionError when that place is out of the camera's view or holds nothing."""
+    centre = belief.target.T_world_object.position
+    k = camera.intrinsics
+    if not in_image(centre, camera.T_world_camera, k.fx, k.fy, k.cx, k.cy, k.width, k.height):
+        raise PerceptionError(
+            f"target area around ({centre[0]:.3f}, {centre[1]:.3f}) m is "
+            "outside the camera's view"
+        )
+    area = TargetArea((float(centre[0]), float(centre[1])), radius_m=radius_m)
+    robot = belief.link_meshes(tuple(range(11)))
+    return target_segment(cloud, plane, area, layout, robot)
+
+
+def scan_surface(seg: Segment, camera: Camera, belief: Any) -> dict[str, Any]:
+    """A scanned target from its points: ``/target`` = {"kind": "cloud", "cloud", "surface",
+    "mesh", "points"}; the belief's target becomes the scan's mesh. Strokes are mapped on the
+    scan itself (a smooth moving-least-squares surface); the ball-pivoted mesh, whose facets
+    follow the depth noise, is only the belief's collision model. PerceptionError when no
+    surface can be reconstructed."""
+    from drawbot.surfaces.cloud import PointCloudSurface, ball_pivot
+
+    scan = PointCloudSurface(seg.points, viewpoint_m=camera.T_world_camera.position, name="target_scan")
+    try:
+        mesh = ball_pivot(scan)
+    except MappingError as exc:
+        raise PerceptionError(f"target area: cannot reconstruct a surface: {exc}") from exc
+    belief.set_target_surface(mesh.vertices_m, mesh.faces)
+    return {"kind": "cloud", "cloud": seg.points, "surface": scan, "mesh": mesh, "points": len(seg)}
+
+
+def scan_target(camera: Camera, belief: Any, seed: int, radius_m: float = DetectSceneParams.target_radius
+                ) -> dict[str, Any]:
+    """Scan the target once as ``DetectScene: {target_model: cloud}`` does: one capture, the
+    table plane, the target's points, its surface (:func:`scan_surface`; the belief's target
+    becomes the scan). Raises PerceptionError as DetectScene fails."""
+    cloud = valid_points(camera.capture())
+    plane = fit_plane(cloud.points, seed=seed)
+    layout = rack_layout(belief.rack, belief.scene.pens)
+    return scan_surface(target_area_segment(camera, belief, cloud, plane, layout, radius_m), camera, belief)

@@ -21,11 +21,14 @@ from drawbot.bt.registry import (
     register_skill,
 )
 from drawbot.config.scene import MAX_TARGET_M
-from drawbot.drawing import layer_plans
+from drawbot.drawing import LayerPlan, layer_plans
 from drawbot.drawing.pens import PenChoice, assign_pens
 from drawbot.errors import ConfigError, DrawbotError, MappingError
-from drawbot.mapping import map_drawing
+from drawbot.geometry import Pose
+from drawbot.mapping import MappedDrawing, map_drawing
+from drawbot.pen_model import TriangleMesh
 from drawbot.strokes.model import Drawing
+from drawbot.surfaces.base import Surface
 from skills import keys
 from skills.base import Skill, SkillRun
 
@@ -215,10 +218,92 @@ def _refuse_table_face(mapped: Any, bottom_z: float) -> None:
                            "large for its side, or anchored too low): make it smaller or higher")
 
 
+@dataclass(frozen=True, eq=False)
+class MappedArtwork:
+    """What MapStrokes maps: the 2D drawing (page frame [m], y up, after fitting), each layer's
+    pen and the warnings of choosing them, the mapping method and the surface it mapped on
+    (object frame of ``T_world_target``), the mapped drawing and the per-pen plans (world)."""
+
+    drawing: Drawing
+    choices: tuple[PenChoice, ...]
+    warnings: tuple[str, ...]
+    method: str
+    surface: Any
+    mapped: MappedDrawing
+    plans: dict[str, LayerPlan]
+    T_world_target: Pose
+
+    @property
+    def length_m(self) -> float:
+        return float(sum(p.length_m for p in self.plans.values()))
+
+
+def map_artwork(prm: MapStrokesParams, scene: Any, target_mesh: TriangleMesh, T_world_target: Pose,
+                surface: Surface | None = None) -> MappedArtwork:
+    """Map the artwork of ``prm`` onto the target, facing the robot (or ``prm.azimuth``), page
+    up along world +z, anchored ``prm.height`` above the target's lowest point.
+
+    target_mesh: the target in its object frame [m] (for a scanned target, the scan's mesh in
+    the world frame, with ``T_world_target`` the identity); it places the anchor. surface: the
+    surface to map on (a scanned target's smooth surface), by default ``target_mesh`` itself.
+    Raises MappingError: anchor off the target, pens not one per layer, strokes off the surface
+    or on the face the target stands on."""
+    from drawbot.mapping import DEFAULT_METHOD
+    from drawbot.surfaces import MeshSurface
+
+    T = T_world_target
+    mesh_surface = MeshSurface(target_mesh.vertices, target_mesh.faces, name="target")
+    yaw = prm.azimuth
+    if yaw is None:  # the side of the target that faces the robot base
+        yaw = float(np.arctan2(-T.position[1], -T.position[0]))
+    d_world = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    d_obj = T.rotation.inv().apply(d_world)
+    # The target's vertical axis: the footprint centre (the origin of a modelled target,
+    # the middle of a scanned surface's bounds).
+    lo, hi = target_mesh.bounds
+    base = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2] + prm.height])
+    if not (lo[2] <= base[2] <= hi[2]):
+        raise MappingError(f"anchor height {prm.height * 1e3:.0f} mm is outside the target "
+                           f"(it is {(hi[2] - lo[2]) * 1e3:.0f} mm tall)")
+    origin = base + 0.5 * d_obj
+    hit = mesh_surface.cast_rays(origin[None], -d_obj[None])[0]
+    if not np.isfinite(hit):
+        raise MappingError(f"no target surface at height {prm.height * 1e3:.0f} mm facing yaw "
+                           f"{np.degrees(yaw):.0f} deg")
+    anchor = origin - hit * d_obj
+    on = surface if surface is not None else mesh_surface
+    on_surface = on.project(anchor[None])
+    anchor, normal = on_surface.points_m[0], on_surface.normals[0]
+    up = T.rotation.inv().apply([0.0, 0.0, 1.0])
+    page_x = np.cross(up, normal)
+    if np.linalg.norm(page_x) < 1e-6:  # a horizontal face: page x along the world yaw tangent
+        page_x = np.cross(normal, d_obj)
+    drawing = build_artwork(prm)
+    method = prm.method or DEFAULT_METHOD
+    try:
+        choices, warnings = choose_pens(drawing, scene, prm.pens)
+    except ValueError as exc:
+        raise MappingError(str(exc)) from exc
+    for warning in warnings:
+        log.warning("MapStrokes: %s", warning)
+    mapped = map_drawing(drawing, on, anchor, page_x, method=method)
+    _refuse_table_face(mapped, lo[2])
+    plans = layer_plans(mapped, tuple(c.pen for c in choices), T)
+    return MappedArtwork(drawing, tuple(choices), tuple(warnings), method, on, mapped, plans, T)
+
+
+def scanned_surface(detected: Any) -> Surface | None:
+    """The smooth surface of a scanned target (``/target`` of kind "cloud"), else None."""
+    if isinstance(detected, dict) and detected.get("kind") == "cloud":
+        surface: Surface | None = detected.get("surface")
+        return surface
+    return None
+
+
 @register_skill("MapStrokes", params=MapStrokesParams)
 class MapStrokes(Skill):
-    """Map the artwork onto the target as the belief has it, facing the robot (or ``azimuth``),
-    page up along world +z, anchored ``height`` above the table.
+    """Map the artwork onto the target as the belief has it (:func:`map_artwork`): on its
+    model at the believed pose, or on the scan's smooth surface when ``/target`` is a scan.
 
     Writes ``/drawing`` = {pen: LayerPlan} (world frame, with pen-pose sequences).
     FAILURE with the mapping error (artwork off the surface, bad SVG, anchor missing the
@@ -233,62 +318,21 @@ class MapStrokes(Skill):
         self.bb.register_key(keys.TARGET, access=py_trees.common.Access.READ)
 
     def run(self) -> SkillRun:
-        from drawbot.surfaces import MeshSurface
-
         prm = self.params
         belief = self.ctx.belief
         target = belief.target
         T = belief.target_pose() if hasattr(belief, "target_pose") else target.T_world_object
-        surface = MeshSurface(target.mesh.vertices, target.mesh.faces, name="target")
-        yaw = prm.azimuth
-        if yaw is None:  # the side of the target that faces the robot base
-            yaw = float(np.arctan2(-T.position[1], -T.position[0]))
-        d_world = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-        d_obj = T.rotation.inv().apply(d_world)
-        # The target's vertical axis: the footprint centre (the origin of a modelled target,
-        # the middle of a scanned surface's bounds).
-        lo, hi = target.mesh.bounds
-        base = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2] + prm.height])
-        if not (lo[2] <= base[2] <= hi[2]):
-            raise MappingError(f"anchor height {prm.height * 1e3:.0f} mm is outside the target "
-                               f"(it is {(hi[2] - lo[2]) * 1e3:.0f} mm tall)")
-        origin = base + 0.5 * d_obj
-        hit = surface.cast_rays(origin[None], -d_obj[None])[0]
-        if not np.isfinite(hit):
-            raise MappingError(f"no target surface at height {prm.height * 1e3:.0f} mm facing yaw "
-                               f"{np.degrees(yaw):.0f} deg")
-        anchor = origin - hit * d_obj
         detected = self.bb.get(keys.TARGET) if self.bb.exists(keys.TARGET) else None
-        if isinstance(detected, dict) and detected.get("kind") == "cloud" and detected.get("surface") is not None:
-            # A scanned target: map on the scan's smooth surface, not on its faceted mesh.
-            surface = detected["surface"]
-        on_surface = surface.project(anchor[None])
-        anchor, normal = on_surface.points_m[0], on_surface.normals[0]
-        up = T.rotation.inv().apply([0.0, 0.0, 1.0])
-        page_x = np.cross(up, normal)
-        if np.linalg.norm(page_x) < 1e-6:  # a horizontal face: page x along the world yaw tangent
-            page_x = np.cross(normal, d_obj)
-        drawing = build_artwork(prm)
-        from drawbot.mapping import DEFAULT_METHOD
-
-        method = prm.method or DEFAULT_METHOD
-        try:
-            choices, warnings = choose_pens(drawing, self.ctx.scene, prm.pens)
-        except ValueError as exc:
-            raise MappingError(str(exc)) from exc
-        for warning in warnings:
-            log.warning("MapStrokes: %s", warning)
-        mapped = map_drawing(drawing, surface, anchor, page_x, method=method)
-        _refuse_table_face(mapped, target.mesh.bounds[0][2])
-        plans = layer_plans(mapped, tuple(c.pen for c in choices), T)
+        art = map_artwork(prm, self.ctx.scene, target.mesh, T, surface=scanned_surface(detected))
+        plans = art.plans
         self.bb.set(keys.DRAWING, plans)
-        total = sum(p.length_m for p in plans.values())
-        for choice in choices:
+        total = art.length_m
+        for choice in art.choices:
             log.info("%s: %s", self.name, choice.describe())
-        self.ctx.log_event("pens_assigned", layers=[dataclasses.asdict(c) for c in choices])
-        self.ctx.log_event("mapped", method=method, pens=list(plans), length_mm=round(total * 1e3, 1),
-                           time_s=round(mapped.time_s, 4))
-        self.feedback_message = (f"{prm.artwork} mapped with {method}: "
+        self.ctx.log_event("pens_assigned", layers=[dataclasses.asdict(c) for c in art.choices])
+        self.ctx.log_event("mapped", method=art.method, pens=list(plans), length_mm=round(total * 1e3, 1),
+                           time_s=round(art.mapped.time_s, 4))
+        self.feedback_message = (f"{prm.artwork} mapped with {art.method}: "
                                  f"{sum(len(p.strokes) for p in plans.values())} strokes, {total * 1e3:.0f} mm")
         return
         yield
