@@ -130,18 +130,18 @@ def _by_mapping(layers: Sequence[tuple[str, str]], rack: Mapping[str, RGB],
     for key in pens:
         rgb = parse_colour(key) if key not in {n for n, _ in layers} else None
         if rgb is not None:
-            by_colour[_hex(rgb)] = pens[key]
+            by_colour[hex_colour(rgb)] = pens[key]
     used: set[str] = set()
     out = []
     for name, colour in layers:
         rgb = parse_colour(colour)
-        hexed = _hex(rgb) if rgb is not None else None
+        hexed = hex_colour(rgb) if rgb is not None else None
         if name in pens:
             out.append(PenChoice(name, colour, pens[name], "named"))
             used.add(name)
         elif hexed is not None and hexed in by_colour:
             out.append(PenChoice(name, colour, by_colour[hexed], "by colour"))
-            used.update(k for k in pens if parse_colour(k) is not None and _hex(parse_colour(k)) == hexed)
+            used.update(k for k in pens if parse_colour(k) is not None and hex_colour(parse_colour(k)) == hexed)
         else:
             out.append(PenChoice(name, colour, nearest_pen(colour, rack), "nearest colour"))
     unknown = [k for k in pens if k not in used]
@@ -152,6 +152,7 @@ def _by_mapping(layers: Sequence[tuple[str, str]], rack: Mapping[str, RGB],
     return out
 
 
-def _hex(rgb: RGB | None) -> str:
+def hex_colour(rgb: Sequence[float] | None) -> str:
+    """sRGB in [0, 1] (the first three values) as ``"#rrggbb"``."""
     assert rgb is not None
-    return "#" + "".join(f"{round(255 * v):02x}" for v in rgb)
+    return "#" + "".join(f"{round(255 * min(max(float(v), 0.0), 1.0)):02x}" for v in list(rgb)[:3])
