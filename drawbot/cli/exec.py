@@ -1,7 +1,8 @@
 """``drawbot-exec``: run a YAML behaviour tree on the simulated robot.
 
 Exit status: 0 when the task succeeds, 1 when it fails (or runs out of sim
-time), 2 on bad input (one line on stderr, no traceback).
+time), 2 on bad input (one line on stderr, no traceback). ``--preview``: 0 when
+the artwork maps, 1 when it cannot be mapped (or the target scanned), 2 on bad input.
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="stop after S seconds of sim time (default: the tree's run.max_sim_time)")
     ap.add_argument("--check", action="store_true", help="validate the tree file and exit")
     ap.add_argument("--render", action="store_true", help="write the tree as text and SVG, no simulation")
+    ap.add_argument("--preview", action="store_true",
+                    help="map the artwork and write strokes.json, preview.svg and images of it on the "
+                         "target, no robot motion (default folder runs/<date-time>-<tree>-preview/)")
     ap.add_argument("--out", type=Path, default=None, metavar="DIR",
                     help="run folder (default runs/<date-time>-<tree>/); must be new or empty")
     ap.add_argument("--overwrite", action="store_true",
@@ -97,6 +101,8 @@ def _main(args: argparse.Namespace, warned: Any) -> int:
         for path in render_tree(build_tree(tree_file), out, stem):
             print(path)
         return 0
+    if args.preview:
+        return _preview(tree_file, args, args.out or Path("runs") / f"{_stamp()}-{stem}-preview", warned)
     if args.max_sim_time is not None and args.max_sim_time <= 0:
         return _fail(f"--max-sim-time must be positive, got {args.max_sim_time}")
     out = args.out or Path("runs") / f"{_stamp()}-{stem}"
@@ -120,8 +126,39 @@ def _pen_lines(tree_file: Any) -> list[str]:
     return lines
 
 
-#: Files only a run folder holds: ``--overwrite`` clears a folder with one of them, never another.
-RUN_FOLDER_MARKS = ("run.log", "metrics.json", "timeline.json", "snapshots.txt")
+def _preview(tree_file: Any, args: argparse.Namespace, out: Path, warned: Any) -> int:
+    """``--preview``: map the artwork and write its files into ``out`` (a new or empty folder,
+    or one holding a run with ``--overwrite``); a folder this made is removed when the
+    mapping fails."""
+    from drawbot.errors import MappingError, PerceptionError
+
+    existed = out.exists()
+    try:
+        _prepare_run_folder(out, args.overwrite)
+    except ConfigError as exc:
+        return _fail(str(exc))
+    except OSError as exc:
+        return _fail(f"cannot create run folder {out}: {exc.strerror}")
+    try:
+        from drawbot.cli.preview import preview
+        from drawbot.native_output import quiet_native_output
+
+        with quiet_native_output():
+            lines = preview(tree_file, out, seed=args.seed)
+    except (MappingError, PerceptionError, ConfigError) as exc:
+        if not existed and not any(out.iterdir()):
+            out.rmdir()
+        return _fail(f"preview: {exc}", 2 if isinstance(exc, ConfigError) else 1)
+    for message in warned.messages:
+        print(f"drawbot-exec: warning: {message}", file=sys.stderr)
+    for line in lines:
+        print(line)
+    return 0
+
+
+#: Files only a run folder (or a preview's) holds: ``--overwrite`` clears a folder with one of
+#: them, never another.
+RUN_FOLDER_MARKS = ("run.log", "metrics.json", "timeline.json", "snapshots.txt", "strokes.json")
 
 
 def _prepare_run_folder(out: Path, overwrite: bool) -> None:

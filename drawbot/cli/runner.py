@@ -149,11 +149,16 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
 
 
 def _target_views(plant: Any) -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
-    """Two close views of the target's side facing the robot (where drawings go), 40 deg apart."""
-    c = plant.T_world_target.position
+    return target_views(plant.T_world_target.position)
+
+
+def target_views(position: Any, prefix: str = "drawing") -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
+    """Two close views (eye, look-at) [m] of the side facing the robot of a target standing at
+    ``position`` (world), where drawings go, 40 deg apart: ``{prefix}_left``, ``{prefix}_right``."""
+    c = np.asarray(position, dtype=float)
     yaw = float(np.arctan2(-c[1], -c[0]))
     views: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
-    for name, dyaw in (("drawing_left", 0.35), ("drawing_right", -0.35)):
+    for name, dyaw in ((f"{prefix}_left", 0.35), (f"{prefix}_right", -0.35)):
         d = np.array([np.cos(yaw + dyaw), np.sin(yaw + dyaw), 0.0])
         eye = c + 0.30 * d + np.array([0.0, 0.0, 0.16])
         views[name] = (tuple(eye.tolist()), (float(c[0]), float(c[1]), 0.05))
