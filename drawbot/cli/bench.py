@@ -21,10 +21,12 @@ SUBCOMMANDS: dict[str, str] = {
     "sweep": "drawbot.bench.sweep",
     "ablations": "drawbot.bench.ablations",
     "digests": "drawbot.bench.digests",
+    "objects": "drawbot.bench.objects",
     "report": "drawbot.cli.report_check",
 }
 HELP = {"report": "(re)write a run folder's report.html",
-        "digests": "every tree's ink and samples digests: did a change alter behaviour?"}
+        "digests": "every tree's ink and samples digests: did a change alter behaviour?",
+        "objects": "one drawing on each object of a generated corpus no tree was tuned for"}
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
