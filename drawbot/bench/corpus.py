@@ -228,7 +228,9 @@ def build_corpus(out: Path, seed: int = 0, only: set[str] | None = None) -> list
 def object_height(case: ObjectCase) -> float:
     """The object's height [m] standing on the table as the tree reads it (rpy, units, scale)."""
     mesh = trimesh.load(case.mesh, force="mesh", process=False)
-    v = np.asarray(mesh.vertices, dtype=float) * (1e-3 if case.units == "mm" else 1.0) * case.scale
+    assert isinstance(mesh, trimesh.Trimesh)
+    factor = (1e-3 if case.units == "mm" else 1.0) * case.scale
+    v = np.array(mesh.vertices, dtype=np.float64) * factor
     roll, pitch, yaw = np.radians(case.rpy_deg)
     R = trimesh.transformations.euler_matrix(roll, pitch, yaw, "sxyz")[:3, :3]
     return float(np.ptp(v @ R.T, axis=0)[2])
