@@ -71,8 +71,20 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from drawbot.cli.warned import WarningCollector
 
-    with WarningCollector() as warned:
-        return _main(args, warned)
+    previous = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+    try:
+        with WarningCollector() as warned:
+            return _main(args, warned)
+    except KeyboardInterrupt as exc:  # while loading or checking, before a run folder exists
+        which = exc.args[0] if exc.args else "SIGINT"
+        return _fail(f"interrupted by {which} before the run started", INTERRUPTED_STATUS.get(which, 130))
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _sigterm_as_interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM before the run starts stops drawbot-exec the way Ctrl-C does: one line, exit 143."""
+    raise KeyboardInterrupt("SIGTERM")
 
 
 def _main(args: argparse.Namespace, warned: Any) -> int:
@@ -200,23 +212,21 @@ def _setup_logging(out: Path) -> logging.Handler:
     return handler
 
 
-def _sigterm_as_interrupt(signum: int, frame: Any) -> None:
-    """SIGTERM stops a run the way Ctrl-C does: at the next tick, with its folder written."""
-    raise KeyboardInterrupt("SIGTERM")
-
-
 #: Exit statuses of a run stopped by a signal (the shell's 128 + the signal's number).
 INTERRUPTED_STATUS = {"SIGINT": 130, "SIGTERM": 143}
 
 
 def run(tree_file: Any, args: argparse.Namespace, out: Path, warned: Any) -> int:
     handler = _setup_logging(out)
-    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+    from drawbot.cli.runner import StopRequest
+
+    stop = StopRequest()  # SIGINT and SIGTERM stop the run at the next tick, with its folder written
+    stop.install()
     try:
         from drawbot.cli.runner import execute
 
         result = execute(tree_file, out, seed=args.seed, gui=args.gui, max_sim_time=args.max_sim_time,
-                         svg=not args.no_svg, live=not args.quiet)
+                         svg=not args.no_svg, live=not args.quiet, stop=stop)
     except DrawbotError as exc:
         log.error("run failed: %s", exc)
         return _fail(str(exc))

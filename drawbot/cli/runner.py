@@ -37,14 +37,45 @@ def _tip_name(tree: py_trees.trees.BehaviourTree) -> str:
     return tip.name if tip is not None else "-"
 
 
+class StopRequest:
+    """SIGINT and SIGTERM while the tree ticks stop the run at the next tick: the handler only
+    notes the signal, so it never lands inside a library's lazy import or a C call (a
+    KeyboardInterrupt raised there became "ImportError: initialization failed"). A signal during
+    the set-up lets it finish and stops the loop before its first tick; before :func:`execute`
+    starts, or at a second signal, the handler raises KeyboardInterrupt at once."""
+
+    def __init__(self) -> None:
+        self.signal = ""  # the signal noted, if any
+        self.armed = False  # True from the first tick: signals are noted, not raised
+
+    def handler(self, signum: int, frame: Any) -> None:
+        import signal
+
+        name = signal.Signals(signum).name
+        if self.armed and not self.signal:
+            self.signal = name
+            return
+        raise KeyboardInterrupt(name)
+
+    def install(self) -> None:
+        import signal
+
+        signal.signal(signal.SIGINT, self.handler)
+        signal.signal(signal.SIGTERM, self.handler)
+
+
 def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
-            max_sim_time: float | None = None, svg: bool = True, live: bool = True) -> RunResult:
-    """Run ``tree_file`` on a fresh plant and belief; write the run folder ``out``."""
+            max_sim_time: float | None = None, svg: bool = True, live: bool = True,
+            stop: StopRequest | None = None) -> RunResult:
+    """Run ``tree_file`` on a fresh plant and belief; write the run folder ``out``. With ``stop``,
+    a signal it notes ends the tick loop at the next tick (the run is then "interrupted")."""
     from sim.evaluate import grip_log, pen_placement
     from sim.session import Session
     from skills import keys
     from skills.context import SkillContext
 
+    if stop is not None:  # from here a signal is noted: the set-up finishes, the loop stops at once
+        stop.armed = True
     limit = max_sim_time if max_sim_time is not None else tree_file.run.max_sim_time
     wall0 = time.perf_counter()
     log.info("tree %s, seed %d, sim-time limit %.0f s", tree_file.path, seed, limit)
@@ -66,6 +97,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         interrupted_by = ""  # the signal that stopped the run, if one did
         try:
             while True:
+                if stop is not None and stop.signal:
+                    raise KeyboardInterrupt(stop.signal)
                 tick += 1
                 tree.tick()
                 recorder.record(tick)
