@@ -10,6 +10,7 @@ All lengths in m.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -85,6 +86,17 @@ class TriangleMesh:
         """Axis-aligned bounds (min (3,), max (3,)) [m]."""
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
+    @cached_property
+    def open_edges(self) -> int:
+        """How many edges only one face uses: 0 for a closed surface, more for an open one
+        (a shell, a scan), which has two sides to be seen from."""
+        return int((edge_use_counts(self.faces, len(self.vertices)) == 1).sum())
+
+    @property
+    def is_closed(self) -> bool:
+        """Whether every edge is shared by faces on both sides (no boundary)."""
+        return self.open_edges == 0
+
     def sample(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """``n`` points uniform over the surface (area-weighted) and their face normals.
 
@@ -125,6 +137,15 @@ class TriangleMesh:
         cov = density * second - mass * np.outer(com, com)
         inertia = np.trace(cov) * np.eye(3) - cov
         return com, inertia
+
+
+def edge_use_counts(faces: npt.ArrayLike, n_vertices: int) -> np.ndarray:
+    """How many of ``faces`` (M, 3) use each of their distinct undirected edges (an array of
+    counts, one per edge): 2 on a closed surface, 1 on a boundary, more where it is non-manifold."""
+    f = np.asarray(faces, dtype=np.int64)
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges[:, 0] * n_vertices + edges[:, 1], return_counts=True)
+    return counts
 
 
 @dataclass(frozen=True, eq=False)

@@ -81,6 +81,10 @@ def _main(args: argparse.Namespace, warned: Any) -> int:
 
         root = build_tree(tree_file)
         n = sum(1 for _ in root.iterate())
+        if tree_file.scene.target.shape == "mesh":
+            from drawbot.surfaces.targets import target_facts
+
+            print(f"target: {target_facts(tree_file.scene.target).describe()}")
         for line in _pen_lines(tree_file):
             print(line)
         for message in warned.messages:

@@ -89,6 +89,11 @@ class RackSpec:
 #: A target's sides [m] lie in this range: the arm's workspace and the pens' reach.
 MIN_TARGET_M = 0.005
 MAX_TARGET_M = 1.0
+#: A mesh file's object is at least this large [m] across (after ``units`` and ``scale``): smaller
+#: is a file read in the wrong unit far more often than a real object.
+MIN_MESH_M = 0.01
+#: The units a mesh file may be written in (``TargetSpec.units``), in metres.
+MESH_UNITS_M: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,14 @@ class TargetSpec:
     height), the Stanford bunny from pybullet_data or
     a mesh file (``mesh``), scaled by ``scale``. ``position`` is the (x, y) of
     its footprint centre; it rests on the table.
+
+    A mesh file (OBJ, STL, PLY, OFF, GLB/glTF; a file of several meshes is joined) is read
+    in ``units``, then multiplied by ``scale``, turned by ``rpy`` (roll, pitch, yaw about the
+    file's fixed x, y, z axes: ``[90deg, 0, 0]`` stands a y-up file upright) and rested on
+    the table on its lowest point; ``yaw`` then turns it about the vertical. Loading
+    repairs it (:func:`drawbot.surfaces.targets.load_mesh_file`): seams welded, degenerate
+    and duplicate faces dropped, normals made consistent and outward. Open surfaces (a
+    scan, a shell) are accepted.
     """
 
     shape: Literal["cylinder", "box", "sphere", "bunny", "mesh", "helmet"] = "cylinder"
@@ -110,7 +123,9 @@ class TargetSpec:
     size: tuple[float, float, float] = quantity("length", (0.10, 0.10, 0.10), low=MIN_TARGET_M,
                                                 high=MAX_TARGET_M, what="a target's side")
     mesh: str = file_path(kind="mesh")
+    units: Literal["m", "cm", "mm", "in"] = "m"  # the mesh file's length unit
     scale: float = 1.0
+    rpy: tuple[float, float, float] = quantity("angle", (0.0, 0.0, 0.0))  # the mesh file's turn
     position: tuple[float, float] = quantity("length", (0.55, -0.12))
     yaw: float = quantity("angle", 0.0)
     colour: tuple[float, float, float, float] = (0.92, 0.90, 0.85, 1.0)
@@ -119,27 +134,45 @@ class TargetSpec:
 
     def validate(self, context: object = None) -> None:
         """A target the robot can hold a pen to: a positive scale, a mesh file for ``shape:
-        mesh``, and every side between :data:`MIN_TARGET_M` and :data:`MAX_TARGET_M` (a mesh
-        file is measured, after ``scale``). Raises ParamError."""
+        mesh`` that loads and can be repaired, and every side between :data:`MIN_TARGET_M` and
+        :data:`MAX_TARGET_M`; a mesh file's object is also at least :data:`MIN_MESH_M` across
+        (measured after ``units``, ``scale`` and ``rpy``). Raises ParamError."""
         if not self.scale > 0:
             raise ParamError("scale", f"scale must be positive, got {self.scale}")
         if self.shape != "mesh":
+            for key, given in (("units", self.units != "m"), ("rpy", any(self.rpy))):
+                if given:
+                    raise ParamError(key, f"'{key}' applies to a mesh file (shape: mesh), not to a {self.shape}")
             return
         if not self.mesh:
             raise ParamError("mesh", "a target of shape 'mesh' needs a mesh file ('mesh: FILE')")
-        from drawbot.surfaces.targets import target_mesh
+        from drawbot.surfaces.targets import target_facts
 
         try:
-            extents = np.ptp(target_mesh(self).vertices, axis=0)
+            extents = np.asarray(target_facts(self).extents_m)
         except ConfigError as exc:
-            raise ParamError("mesh", exc.reason) from exc
-        big = float(extents.max())
-        if big > MAX_TARGET_M or float(extents.min()) < MIN_TARGET_M:
-            sides = " x ".join(f"{e * 1e3:.0f}" for e in extents)
-            raise ParamError("mesh" if self.scale == 1.0 else "scale",
-                             f"the mesh is {sides} mm after scale {self.scale:g}; a target's side must be "
-                             f"{MIN_TARGET_M * 1e3:.0f} mm to {MAX_TARGET_M * 1e3:.0f} mm (mesh files are "
-                             "read in metres: scale 0.001 reads millimetres)")
+            raise ParamError("mesh", exc.reason.removeprefix("target.mesh: ")) from exc
+        big, small = float(extents.max()), float(extents.min())
+        if MIN_MESH_M <= big <= MAX_TARGET_M and small >= MIN_TARGET_M:
+            return
+        if big > MAX_TARGET_M:
+            limit = f"over the limit of {MAX_TARGET_M:g} m"
+        elif big < MIN_MESH_M:
+            limit = f"under the limit of {MIN_MESH_M * 1e3:.0f} mm"
+        else:
+            limit = f"thinner than {MIN_TARGET_M * 1e3:.0f} mm"
+        key = "units" if self.units != "m" else "scale" if self.scale != 1.0 else "mesh"
+        unit = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "in": "inches"}[self.units]
+        raise ParamError(key, f"the mesh, read in {unit} at scale {self.scale:g}, is {_sides(extents)}: {limit} "
+                         f"(a mesh target is {MIN_MESH_M * 1e3:.0f} mm to {MAX_TARGET_M:g} m across, no side under "
+                         f"{MIN_TARGET_M * 1e3:.0f} mm); give the file's unit with 'units:' (m, cm, mm or in)")
+
+
+def _sides(extents_m: np.ndarray) -> str:
+    """Extents as "100 x 100 x 100 m" (from 1 m) or "40 x 80 x 0.1 mm"."""
+    if float(extents_m.max()) >= 1.0:
+        return " x ".join(f"{e:.3g}" for e in extents_m) + " m"
+    return " x ".join(f"{e * 1e3:.3g}" for e in extents_m) + " mm"
 
 
 @dataclass(frozen=True)

@@ -125,6 +125,42 @@ def test_implausible_quantities_state_the_limit_and_the_unit(
     assert reason in match["reason"]
 
 
+def test_a_mesh_file_in_the_wrong_unit_is_refused_naming_its_size_and_units(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A 100 mm cube written in millimetres: read as metres it is 100 m (before, this ran and
+    stopped with "internal error: ValueError: max_iter exceeded!"); with ``units: mm`` it
+    passes and --check prints what the mesh is; ``units: mm`` on a file in metres makes it
+    0.1 mm."""
+    import trimesh
+
+    trimesh.creation.box(extents=(100.0, 100.0, 100.0)).export(tmp_path / "cube_mm.stl")
+    trimesh.creation.box(extents=(0.1, 0.1, 0.1)).export(tmp_path / "cube_m.stl")
+    match, text = one_error(tmp_path, capsys, "shape: cylinder,", "shape: mesh, mesh: cube_mm.stl,")
+    assert match["path"] == "scene.target.mesh" and int(match["line"]) == line_of(text, "cube_mm.stl")
+    assert match["reason"].startswith("the mesh, read in metres at scale 1, is 100 x 100 x 100 m: over the "
+                                      "limit of 1 m")
+    assert "give the file's unit with 'units:' (m, cm, mm or in)" in match["reason"]
+    status, out, err = check(tmp_path, capsys, TREE.replace("shape: cylinder,", "shape: mesh, mesh: cube_mm.stl, "
+                                                            "units: mm,"))
+    assert status == 0, err
+    assert "target: mesh 'cube_mm.stl': 12 faces, 100 x 100 x 100 mm, watertight" in out
+    match, _ = one_error(tmp_path, capsys, "shape: cylinder,", "shape: mesh, mesh: cube_m.stl, units: mm,")
+    assert match["path"] == "scene.target.units"
+    assert "read in millimetres at scale 1, is 0.1 x 0.1 x 0.1 mm: under the limit of 10 mm" in match["reason"]
+
+
+def test_mesh_keys_on_a_primitive_and_a_mesh_beyond_repair_are_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    match, _ = one_error(tmp_path, capsys, "shape: cylinder,", "shape: cylinder, units: mm,")
+    assert match["path"] == "scene.target.units"
+    assert "'units' applies to a mesh file (shape: mesh), not to a cylinder" in match["reason"]
+    (tmp_path / "fin.obj").write_text("v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0 0 0.05\nv 0 0 -0.05\n"
+                                      "f 1 2 3\nf 1 2 4\nf 1 2 5\n")
+    match, _ = one_error(tmp_path, capsys, "shape: cylinder,", "shape: mesh, mesh: fin.obj,")
+    assert match["path"] == "scene.target.mesh"
+    assert match["reason"].startswith(f"{str(tmp_path / 'fin.obj')!r} is non-manifold: 1 edges")
+
+
 def test_an_artwork_larger_than_the_target_can_hold(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     match, _ = one_error(tmp_path, capsys, "size: 30mm", "size: 600mm")
     assert match["path"].endswith("MapStrokes.size")
