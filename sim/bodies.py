@@ -209,8 +209,9 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     """A static target resting on the table at ``spec.position`` turned by ``spec.yaw``.
 
     Cylinder (axis vertical), box and sphere collide as exact primitives;
-    the bunny and mesh files as a static concave triangle mesh. The visual is
-    always ``Target.mesh``, so what the camera sees is the ground-truth surface.
+    the bunny and mesh files as a static concave triangle mesh (an open one too: a
+    triangle collides from either side). The visual is always ``Target.mesh``, seen from
+    both sides when it is open, so what the camera sees is the ground-truth surface.
     """
     if spec.scale <= 0:
         raise ConfigError(f"target.scale must be positive, got {spec.scale}")
@@ -256,10 +257,16 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
 
 
 def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:
-    """A visual shape of ``mesh``: smooth vertex normals, faces sharper than 45° kept sharp."""
+    """A visual shape of ``mesh``: smooth vertex normals, faces sharper than 45° kept sharp.
+
+    PyBullet draws a face from its front only (EGL and TinyRenderer alike: the depth camera saw
+    no point of a bowl open at the top whose normals face out), so an open mesh gets a second,
+    reversed copy of its faces with the normals turned: it is seen from both sides."""
     tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
     sm = trimesh.graph.smooth_shade(tm, angle=np.radians(45.0))
-    path = _mesh_file(np.asarray(sm.vertices), np.asarray(sm.faces),
-                      np.asarray(sm.vertex_normals))
+    v, f, n = np.asarray(sm.vertices), np.asarray(sm.faces), np.asarray(sm.vertex_normals)
+    if not mesh.is_closed:
+        v, f, n = np.vstack([v, v]), np.vstack([f, f[:, ::-1] + len(v)]), np.vstack([n, -n])
+    path = _mesh_file(v, f, n)
     return p.createVisualShape(p.GEOM_MESH, fileName=path, meshScale=[1.0, 1.0, 1.0],
                                rgbaColor=list(colour), physicsClientId=client)

@@ -215,6 +215,21 @@ def _refuse_table_face(mapped: Any, bottom_z: float) -> None:
                            "large for its side, or anchored too low): make it smaller or higher")
 
 
+def surface_facing(surface: Any, anchor: np.ndarray, toward: np.ndarray) -> Any:
+    """The mesh ``surface`` with its normals at ``anchor`` (object frame) on the side ``toward``
+    the robot. Only an open mesh (a shell, a scan) has two sides to choose from: seen from its
+    inside, it is drawn on that side, the pen held against it; a closed mesh's normals point
+    out (the loader made them so)."""
+    from drawbot.surfaces import MeshSurface
+
+    if not surface.boundary_edges.any():
+        return surface
+    normal = surface.project(anchor[None]).normals[0]
+    if float(normal @ toward) >= 0.0:
+        return surface
+    return MeshSurface(surface.vertices_m, surface.faces[:, ::-1], name=surface.name)
+
+
 @register_skill("MapStrokes", params=MapStrokesParams)
 class MapStrokes(Skill):
     """Map the artwork onto the target as the belief has it, facing the robot (or ``azimuth``),
@@ -252,7 +267,8 @@ class MapStrokes(Skill):
         if not (lo[2] <= base[2] <= hi[2]):
             raise MappingError(f"anchor height {prm.height * 1e3:.0f} mm is outside the target "
                                f"(it is {(hi[2] - lo[2]) * 1e3:.0f} mm tall)")
-        origin = base + 0.5 * d_obj
+        # The ray starts outside the target's box (0.5 m out, farther for a target that large).
+        origin = base + max(0.5, float(np.linalg.norm(hi - lo))) * d_obj
         hit = surface.cast_rays(origin[None], -d_obj[None])[0]
         if not np.isfinite(hit):
             raise MappingError(f"no target surface at height {prm.height * 1e3:.0f} mm facing yaw "
@@ -262,6 +278,8 @@ class MapStrokes(Skill):
         if isinstance(detected, dict) and detected.get("kind") == "cloud" and detected.get("surface") is not None:
             # A scanned target: map on the scan's smooth surface, not on its faceted mesh.
             surface = detected["surface"]
+        else:
+            surface = surface_facing(surface, anchor, d_obj)
         on_surface = surface.project(anchor[None])
         anchor, normal = on_surface.points_m[0], on_surface.normals[0]
         up = T.rotation.inv().apply([0.0, 0.0, 1.0])

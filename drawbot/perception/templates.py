@@ -32,14 +32,15 @@ def uneven_density(theta_rad: npt.ArrayLike) -> np.ndarray:
 def face_view_angles(mesh: TriangleMesh, eye_obj: npt.ArrayLike) -> np.ndarray:
     """θ (M,) [rad]: each face normal against the direction from the mesh's centre to the eye.
 
-    ``eye_obj`` (3,) [m] is the camera position in the mesh frame.
+    ``eye_obj`` (3,) [m] is the camera position in the mesh frame. An open mesh (a shell, a
+    scan) is seen from both sides: a face's θ is that of its side turned to the eye (≤ π/2).
     """
     eye = np.asarray(eye_obj, dtype=float).reshape(3)
     lo, hi = mesh.bounds
     view = eye - 0.5 * (lo + hi)
     view /= max(float(np.linalg.norm(view)), 1e-12)
     cos = np.clip(mesh.face_normals @ view, -1.0, 1.0)
-    return np.arccos(cos)
+    return np.arccos(cos if mesh.is_closed else np.abs(cos))
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +89,9 @@ def view_template(
     r2 = rng.random(n)[:, None]
     pts = (1 - r1) * tri[:, 0] + r1 * (1 - r2) * tri[:, 1] + r1 * r2 * tri[:, 2]
     normals = mesh.face_normals[idx]
+    if not mesh.is_closed:  # an open mesh's normals on the side turned to the eye
+        lo, hi = mesh.bounds
+        normals = normals * np.where(normals @ (eye_obj - 0.5 * (lo + hi)) < 0.0, -1.0, 1.0)[:, None]
     if visible is not None:
         keep = np.asarray(visible(T_world_obj.apply(pts)), dtype=bool)
         pts, normals = pts[keep], normals[keep]
