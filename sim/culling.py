@@ -13,7 +13,9 @@ force at a positive distance, so the physics is the same.
 - spheres covering the link (the belief's broad-phase cover,
   :func:`sim.sphere_model.link_cover`) against a grid of distances to the target
   (:data:`GRID_STEP_M` cells, built once from points no farther than
-  :data:`POINT_SPACING_M` from any point of the surface);
+  :data:`POINT_SPACING_M` from any point of the surface; both coarser for a target so large
+  that the grid would exceed :data:`MAX_GRID_CELLS` cells or the points
+  :data:`MAX_SURFACE_POINTS`);
 - where the spheres cannot tell (nearer than :data:`EXACT_RANGE_M`), an exact
   gap from PyBullet's closest points, less how far any point of the link has
   moved since (its spheres' centres, and its turn times their radii).
@@ -32,6 +34,7 @@ six steps).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -40,6 +43,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from drawbot.geometry import Pose
+from drawbot.pen_model import TriangleMesh
 from sim.bodies import Target
 from sim.panda import Panda
 from sim.sphere_model import LINK_SPHERES, link_cover
@@ -68,7 +72,12 @@ GRID_REACH_M = 0.3
 POINT_SPACING_M = 0.005
 #: Cell size [m] of the distance grid around the target.
 GRID_STEP_M = 0.01
-GRID_INV = 1.0 / GRID_STEP_M
+#: The grid and the surface points stay about this small: a larger target gets coarser cells and
+#: points. A 1 m cube at 10 mm cells and 5 mm points (4.2 M cells, 786 k points) took 457 s to
+#: build, at 16 mm and 23 mm 4.7 s; the trees' mesh targets (the bunny, the helmet: 0.44 M
+#: cells, under 0.08 m^2, so a few thousand points by the estimate) keep 10 mm and 5 mm.
+MAX_GRID_CELLS = 1_000_000
+MAX_SURFACE_POINTS = 50_000
 #: Bound on the acceleration of any point of an arm link [m/s^2] (Franka's Cartesian limit for
 #: the Panda's flange is 13 m/s^2), and the gap [m] kept in hand when a link is left off after
 #: an exact check.
@@ -89,9 +98,10 @@ class TargetCulling:
         self.plant = plant
         self.links = [link for link in LINK_SPHERES if p.getCollisionShapeData(arm, link, physicsClientId=c)]
         covers = [link_cover(c, arm, link, LINK_SPHERES[link]) for link in self.links]
+        self._build_grid(GRID_REACH_M)
         # per link (row of ``links``): its spheres' centres (link frame), radii, and slack: a sphere
         # centre d from the nearest grid value is at least d - slack from the surface
-        slack = POINT_SPACING_M + 0.5 * math.sqrt(3.0) * GRID_STEP_M
+        slack = self.point_spacing_m + 0.5 * math.sqrt(3.0) * self.grid_step_m
         self._local_of = [[tuple(v) for v in cv.centres.tolist()] for cv in covers]
         self._radii_of = [cv.radii.tolist() for cv in covers]
         self._slack_of = [(cv.radii + slack).tolist() for cv in covers]
@@ -101,7 +111,6 @@ class TargetCulling:
         for link, cv in zip(self.links, covers, strict=True):
             com = np.asarray(p.getDynamicsInfo(arm, link, physicsClientId=c)[3])
             self._reach_com[link] = float(np.max(np.linalg.norm(cv.centres - com, axis=1) + cv.radii))
-        self._build_grid(GRID_REACH_M)
         self._T_target: Pose | None = None
         self._ow: tuple[float, ...] = ()  # the world-to-object transform: 3x3 row-major, then the offset
         self.enabled = dict.fromkeys(self.links, True)
@@ -115,22 +124,13 @@ class TargetCulling:
         self.exact_checks = 0
 
     def _build_grid(self, reach: float) -> None:
-        """Distances [m] from cell centres to the target's surface points, over its box grown by
-        ``reach`` (object frame); beyond the box every link is far."""
-        mesh = self.plant.target.mesh
-        v, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge=POINT_SPACING_M)
-        lo, hi = mesh.vertices.min(axis=0) - reach, mesh.vertices.max(axis=0) + reach
-        shape = np.ceil((hi - lo) / GRID_STEP_M).astype(int) + 1
-        axes = [lo[i] + GRID_STEP_M * np.arange(shape[i]) for i in range(3)]
-        cells = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        d, _ = cKDTree(np.asarray(v, dtype=float)).query(cells, k=1, distance_upper_bound=2.0 * reach)
-        grid = np.minimum(d, 2.0 * reach).reshape(tuple(shape))
-        # The border cells, and every point beyond them, are at least ``reach`` from the mesh's
-        # box: a point off the grid reads a border cell, which says just that.
-        grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = reach
-        self._grid_flat = grid.ravel().tolist()  # C order: x, then y, then z
-        self._grid_lo = tuple(lo.tolist())
-        self._grid_max = tuple((shape - 1).tolist())
+        """The target's :func:`distance_grid`, unpacked into plain floats for the lookups."""
+        grid = distance_grid(self.plant.target.mesh, reach)
+        self.grid_step_m, self.point_spacing_m = grid.step_m, grid.spacing_m
+        self._grid_flat = grid.values.ravel().tolist()  # C order: x, then y, then z
+        self._grid_lo = tuple(grid.lo_m.tolist())
+        self._grid_max = tuple((np.asarray(grid.values.shape) - 1).tolist())
+        self._grid_inv = 1.0 / grid.step_m
 
     def _distances(self, points_obj: np.ndarray) -> np.ndarray:
         """:meth:`_grid_lookup` of each of (N, 3) points in the object frame."""
@@ -139,10 +139,10 @@ class TargetCulling:
     def _grid_lookup(self, ox: float, oy: float, oz: float) -> float:
         """Distance [m] to the target's surface points at the cell centre nearest an object-frame
         point (off the grid: a border cell's, GRID_REACH_M)."""
-        (lx, ly, lz), (mx, my, mz) = self._grid_lo, self._grid_max
-        ix = min(mx, max(0, round((ox - lx) * GRID_INV)))
-        iy = min(my, max(0, round((oy - ly) * GRID_INV)))
-        iz = min(mz, max(0, round((oz - lz) * GRID_INV)))
+        (lx, ly, lz), (mx, my, mz), inv = self._grid_lo, self._grid_max, self._grid_inv
+        ix = min(mx, max(0, round((ox - lx) * inv)))
+        iy = min(my, max(0, round((oy - ly) * inv)))
+        iz = min(mz, max(0, round((oz - lz) * inv)))
         return self._grid_flat[(ix * (my + 1) + iy) * (mz + 1) + iz]
 
     def update(self) -> None:
@@ -234,6 +234,53 @@ class TargetCulling:
     def culled(self) -> list[int]:
         """The links whose pair with the target is off now."""
         return [link for link, on in self.enabled.items() if not on]
+
+
+@dataclass(frozen=True, eq=False)
+class DistanceGrid:
+    """Distances ``values`` [m] from the centres of cells ``step_m`` apart, the first at
+    ``lo_m`` (object frame), to points no farther than ``spacing_m`` from any point of the
+    target's surface: a cell's value less ``spacing_m`` and half its diagonal is a lower bound
+    on the distance from anywhere in it to the surface."""
+
+    values: np.ndarray
+    lo_m: np.ndarray
+    step_m: float
+    spacing_m: float
+
+
+def distance_grid(mesh: TriangleMesh, reach: float) -> DistanceGrid:
+    """The grid over the mesh's box grown by ``reach`` [m]; values saturate at twice ``reach``
+    and the border cells read ``reach`` (every point beyond the box is at least that far from
+    the mesh, and a point off the grid reads a border cell). Cells of :data:`GRID_STEP_M` and
+    points :data:`POINT_SPACING_M` apart, unless the target is so large that they would exceed
+    about :data:`MAX_GRID_CELLS` and :data:`MAX_SURFACE_POINTS`: then coarser ones."""
+    lo, hi = mesh.vertices.min(axis=0) - reach, mesh.vertices.max(axis=0) + reach
+    step = max(GRID_STEP_M, float(np.prod(hi - lo) / MAX_GRID_CELLS) ** (1.0 / 3.0))
+    # Subdivision leaves edges between half the spacing and the spacing: about 4.6 area /
+    # spacing^2 vertices for well-shaped triangles (slivers give more: the 128-section
+    # cylinder 39 k where this says 6 k).
+    spacing = max(POINT_SPACING_M, math.sqrt(4.6 * mesh.area / MAX_SURFACE_POINTS))
+    v = surface_points(mesh.vertices, mesh.faces, spacing)
+    shape = np.ceil((hi - lo) / step).astype(int) + 1
+    axes = [lo[i] + step * np.arange(shape[i]) for i in range(3)]
+    cells = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    d, _ = cKDTree(v).query(cells, k=1, distance_upper_bound=2.0 * reach)
+    grid = np.minimum(d, 2.0 * reach).reshape(tuple(shape))
+    grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = reach
+    return DistanceGrid(grid, lo, step, spacing)
+
+
+def surface_points(vertices: np.ndarray, faces: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Points (K, 3) such that every point of the triangles lies within ``spacing_m`` [m] of one:
+    the vertices of the mesh subdivided until no edge is longer than that. As many rounds of
+    subdivision as the longest edge needs (trimesh's default of ten stopped a 100 m cube at
+    5 mm with "max_iter exceeded")."""
+    tri = vertices[faces]
+    longest = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(initial=0.0))
+    rounds = max(1, math.ceil(math.log2(max(longest / spacing_m, 1.0)))) + 4
+    v, _ = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=spacing_m, max_iter=rounds)
+    return np.asarray(v, dtype=float)
 
 
 def turn_angle(q0: tuple[float, ...], q1: tuple[float, ...]) -> float:

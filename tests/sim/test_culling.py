@@ -87,6 +87,7 @@ def test_the_distance_grid_never_overstates_a_distance(plant: Plant) -> None:
 
     cull = plant.culling
     assert cull is not None
+    assert (cull.grid_step_m, cull.point_spacing_m) == (GRID_STEP_M, POINT_SPACING_M)  # the bunny is small
     mesh = plant.target.mesh
     v, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge=POINT_SPACING_M)
     rng = np.random.default_rng(0)
@@ -122,3 +123,31 @@ def test_a_link_moving_onto_the_target_is_switched_on_before_it_touches(plant: P
     touching = [link for link in cull.links if _true_gap(plant, link) < 0.001]
     assert touching and all(cull.enabled[link] for link in touching)
     assert len(checked) > 10  # the links near the bunny were looked at again and again
+
+
+@pytest.mark.parametrize("side_m", [0.1, 100.0])
+def test_the_distance_grid_of_a_target_of_any_size_is_a_lower_bound(side_m: float) -> None:
+    """A cube of any size gets a grid (a 100 mm cube read as metres, 100 m, stopped subdivision
+    with "max_iter exceeded"); a larger one coarser cells and points, within the caps. A cell's
+    value less the spacing and half its diagonal never exceeds the exact distance to the cube."""
+    import trimesh
+
+    from drawbot.pen_model import TriangleMesh
+    from sim.culling import GRID_STEP_M, MAX_GRID_CELLS, POINT_SPACING_M, distance_grid
+
+    box = trimesh.creation.box(extents=(side_m,) * 3)
+    grid = distance_grid(TriangleMesh(box.vertices, box.faces), reach=0.3)
+    if side_m < 1.0:
+        assert (grid.step_m, grid.spacing_m) == (GRID_STEP_M, POINT_SPACING_M)
+    else:
+        assert grid.step_m > GRID_STEP_M and grid.spacing_m > POINT_SPACING_M
+    assert grid.values.size < 1.1 * MAX_GRID_CELLS
+    rng = np.random.default_rng(1)
+    idx = np.stack([rng.integers(0, n, 4000) for n in grid.values.shape], axis=1)
+    centres = grid.lo_m + grid.step_m * idx
+    h = 0.5 * side_m
+    outside = np.linalg.norm(np.maximum(np.abs(centres) - h, 0.0), axis=1)
+    inside = np.maximum(h - np.abs(centres).max(axis=1), 0.0)
+    exact = np.where(outside > 0, outside, inside)
+    bound = grid.values[tuple(idx.T)] - grid.spacing_m
+    assert np.all(bound <= exact + 1e-9)
