@@ -47,6 +47,12 @@ BUNNY_FILE = Path(pybullet_data.getDataPath()) / "bunny.obj"
 #: on a 1 mm shell around every triangle; where the bunny's faces fold, the tip's contact
 #: jumped 1-2 mm ahead of the apex onto the next face's shell (see ``spawn_target``).
 TRIMESH_MARGIN_M = 1e-4
+#: A convex mesh file with at most this many vertices collides as its hull, which is exact and
+#: touches more smoothly than a triangle mesh: a 30 mm circle on a 128-section PLY cylinder
+#: (R 40 mm) was inked 100 % with 100 % of the force in band as a hull, 99.0 % and 80.5 % as a
+#: triangle mesh (the primitive cylinder: 100 %, 99.8 %). A hull's contact visits every vertex:
+#: the helmet drew at 9.1x real time with 385, 6.4x with 6,145.
+HULL_MAX_VERTICES = 6200
 _MESH_DIR: Path | None = None
 
 
@@ -208,16 +214,18 @@ def set_pen_pose(client: int, body_id: int, spec: PenSpec, T_world_pen: Pose) ->
 def spawn_target(client: int, spec: TargetSpec) -> Target:
     """A static target resting on the table at ``spec.position`` turned by ``spec.yaw``.
 
-    Cylinder (axis vertical), box and sphere collide as exact primitives;
-    the bunny and mesh files as a static concave triangle mesh (an open one too: a
-    triangle collides from either side). The visual is always ``Target.mesh``, seen from
-    both sides when it is open, so what the camera sees is the ground-truth surface.
+    Cylinder (axis vertical), box and sphere collide as exact primitives, the helmet and
+    a convex mesh file (up to :data:`HULL_MAX_VERTICES`) as their hull; the bunny and other
+    mesh files as a static concave triangle mesh (an open one too: a triangle collides from
+    either side). The visual is always ``Target.mesh``, seen from both sides when it is
+    open, so what the camera sees is the ground-truth surface.
     """
     if spec.scale <= 0:
         raise ConfigError(f"target.scale must be positive, got {spec.scale}")
     mesh = target_mesh(spec, BUNNY_FILE)
     T_world_object = yaw_pose(spec.position[0], spec.position[1], 0.0, spec.yaw)
     lo, hi = mesh.bounds
+    hull = spec.shape == "helmet" or (spec.shape == "mesh" and _convex_within(mesh, HULL_MAX_VERTICES))
     if spec.shape == "cylinder" and spec.lying:
         col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.height,
                                      collisionFramePosition=[0, 0, spec.radius],
@@ -235,7 +243,7 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
         col = p.createCollisionShape(p.GEOM_SPHERE, radius=spec.radius,
                                      collisionFramePosition=[0, 0, spec.radius],
                                      physicsClientId=client)
-    elif spec.shape == "helmet":  # convex: its hull is exact, and contacts are smoother than a trimesh's
+    elif hull:  # convex: its hull is exact, and contacts are smoother than a trimesh's
         col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(), physicsClientId=client)
     else:
         # Internal-edge filtering: without it a tip sliding over the triangle mesh is knocked
@@ -248,12 +256,19 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
     mesh_collision = spec.shape not in ("cylinder", "box", "sphere")
-    if mesh_collision and spec.shape != "helmet":  # the triangle mesh of the last branch
+    if mesh_collision and not hull:  # the triangle mesh of the last branch
         p.changeDynamics(body, -1, collisionMargin=TRIMESH_MARGIN_M, physicsClientId=client)
     margin = float(p.getDynamicsInfo(body, -1, physicsClientId=client)[-1])
     log.debug("target %s: %d faces, height %.4f m", spec.shape, len(mesh.faces), hi[2] - lo[2])
     return Target(body_id=body, mesh=mesh, T_world_object=T_world_object,
                   mesh_collision=mesh_collision, margin_m=margin)
+
+
+def _convex_within(mesh: TriangleMesh, max_vertices: int) -> bool:
+    """Whether ``mesh`` is closed and convex with at most ``max_vertices`` vertices."""
+    if len(mesh.vertices) > max_vertices or not mesh.is_closed:
+        return False
+    return bool(trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).is_convex)
 
 
 def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:

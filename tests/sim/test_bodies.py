@@ -203,17 +203,30 @@ def test_bad_targets_give_config_errors(scratch: int, tmp_path: Path) -> None:
 
 def test_a_tip_on_a_triangle_mesh_target_touches_within_its_small_margin(scratch: int, tmp_path: Path) -> None:
     """Triangle-mesh targets collide with a 0.1 mm margin (PyBullet's default shell is 1 mm):
-    a cone resting apex-down on a mesh plate touches it that close to the mesh itself."""
+    a cone resting apex-down on a mesh plate (a ring: not convex) touches it that close to the
+    mesh itself."""
     path = tmp_path / "plate.obj"
-    trimesh.creation.box(extents=(0.1, 0.1, 0.01)).export(path)
+    trimesh.creation.annulus(r_min=0.02, r_max=0.05, height=0.01, sections=64).export(path)
     t = spawn_target(scratch, TargetSpec(shape="mesh", mesh=str(path), position=(0.8, 0.3)))
     assert t.mesh_collision and t.margin_m == pytest.approx(TRIMESH_MARGIN_M)
     cone = trimesh.creation.cone(radius=0.004, height=0.016)
     cone.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [1.0, 0.0, 0.0]))  # apex down
     col = p.createCollisionShape(p.GEOM_MESH, vertices=cone.vertices.tolist(), physicsClientId=scratch)
-    tip = p.createMultiBody(0.02, col, -1, [0.8, 0.3, 0.03], physicsClientId=scratch)
+    tip = p.createMultiBody(0.02, col, -1, [0.835, 0.3, 0.03], physicsClientId=scratch)
     step(scratch, 2.0)
     contacts = p.getContactPoints(bodyA=t.body_id, bodyB=tip, physicsClientId=scratch)
     assert contacts
     heights = [cp[5][2] - 0.01 for cp in contacts]  # above the plate's top face
     assert max(abs(h) for h in heights) < 1.5 * TRIMESH_MARGIN_M, heights
+
+
+def test_a_convex_mesh_file_collides_as_its_hull(scratch: int, tmp_path: Path) -> None:
+    """A convex mesh file (a 128-section cylinder) collides as its hull, with PyBullet's hull
+    margin and not the triangle mesh's; a ray down through it meets the mesh's top, on that
+    margin's shell (which the ink recorder takes off)."""
+    path = tmp_path / "cylinder.ply"
+    trimesh.creation.cylinder(radius=0.04, height=0.1, sections=128).export(path)
+    t = spawn_target(scratch, TargetSpec(shape="mesh", mesh=str(path), position=(0.8, 0.3)))
+    assert t.mesh_collision and t.margin_m != pytest.approx(TRIMESH_MARGIN_M)
+    hit = p.rayTest([0.81, 0.3, 1.0], [0.81, 0.3, -0.1], physicsClientId=scratch)[0]
+    assert hit[0] == t.body_id and hit[3][2] == pytest.approx(0.1 + t.margin_m, abs=1e-5)
