@@ -138,6 +138,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "pen_assignment": next((e["layers"] for e in ctx.events if e["kind"] == "pens_assigned"), []),
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "touch": _touch_summary(session.plant),
+            "target": _target_row(tree_file.scene.target),
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "timing": _timing(ctx.timing, wall),
@@ -211,6 +212,21 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
                      "coverage_landed": round(landed.coverage, 4), "mean_dev_landed_mm": round(landed.mean_dev_mm, 3),
                      "strokes": len(plan.strokes)})
     return rows
+
+
+def _target_row(spec: Any) -> dict[str, Any]:
+    """The target's shape and its mesh's facts (:class:`drawbot.surfaces.targets.MeshFacts`):
+    faces, extents, whether it is watertight, what loading it repaired; for a mesh file also
+    the units, scale and turn it was read with."""
+    from drawbot.surfaces.targets import target_facts
+    from sim.bodies import BUNNY_FILE
+
+    facts = target_facts(spec, BUNNY_FILE)
+    log.info("target: %s", facts.describe())
+    row = facts.as_dict()
+    if spec.shape == "mesh":
+        row.update(units=spec.units, scale=spec.scale, rpy_deg=[round(float(np.degrees(a)), 3) for a in spec.rpy])
+    return row
 
 
 def _touch_summary(plant: Any) -> dict[str, Any] | None:

@@ -142,6 +142,28 @@ def test_same_seed_same_run(tmp_path: Path) -> None:
     assert results[0] == results[1]
 
 
+def test_metrics_record_the_target_mesh_and_its_repairs(trees_copy: Path) -> None:
+    """A mesh file target (the cylinder with inverted normals, in mm): metrics.json says what
+    it is and what loading repaired; the run itself is cut short."""
+    import trimesh
+
+    cylinder = trimesh.creation.cylinder(radius=40.0, height=100.0, sections=64)
+    cylinder.invert()
+    cylinder.export(trees_copy / "trees" / "cylinder_mm.ply")
+    tree = trees_copy / "trees" / "pick_place.yaml"
+    tree.write_text(tree.read_text().replace(
+        "target: {shape: cylinder, radius: 40mm, height: 100mm,", "target: {shape: mesh, mesh: cylinder_mm.ply, units: mm,"))
+    out = exec_(str(tree), "--out", str(trees_copy / "run"), "--max-sim-time", "0.5", "--quiet", "--no-svg",
+                cwd=trees_copy)
+    assert out.returncode == 1, out.stderr
+    target = json.loads((trees_copy / "run" / "metrics.json").read_text())["target"]
+    assert target["shape"] == "mesh" and target["file"] == str(trees_copy / "trees" / "cylinder_mm.ply")
+    assert target["faces"] == 256 and target["watertight"] is True and target["open_edges"] == 0
+    assert target["extents_mm"] == pytest.approx([80.0, 80.0, 100.0], abs=0.01)
+    assert target["units"] == "mm" and target["scale"] == 1.0 and target["rpy_deg"] == [0.0, 0.0, 0.0]
+    assert target["repairs"] == ["turned outward the 256 faces of closed parts whose normals pointed in"]
+
+
 def test_circle_on_the_cylinder_end_to_end(tmp_path: Path) -> None:
     """One pen draws a circle on the cylinder; coverage from the plant's ground truth."""
     run = tmp_path / "run"
