@@ -265,13 +265,15 @@ def map_artwork(prm: MapStrokesParams, scene: Any, target_mesh: TriangleMesh, T_
     if not (lo[2] <= base[2] <= hi[2]):
         raise MappingError(f"anchor height {prm.height * 1e3:.0f} mm is outside the target "
                            f"(it is {(hi[2] - lo[2]) * 1e3:.0f} mm tall)")
-    origin = base + 0.5 * d_obj
+    # The ray starts outside the target's box (0.5 m out, farther for a target that large).
+    origin = base + max(0.5, float(np.linalg.norm(hi - lo))) * d_obj
     hit = mesh_surface.cast_rays(origin[None], -d_obj[None])[0]
     if not np.isfinite(hit):
         raise MappingError(f"no target surface at height {prm.height * 1e3:.0f} mm facing yaw "
                            f"{np.degrees(yaw):.0f} deg")
     anchor = origin - hit * d_obj
-    on = surface if surface is not None else mesh_surface
+    # A scanned target maps on the scan's smooth surface; a mesh on its side facing the robot.
+    on = surface if surface is not None else surface_facing(mesh_surface, anchor, d_obj)
     on_surface = on.project(anchor[None])
     anchor, normal = on_surface.points_m[0], on_surface.normals[0]
     up = T.rotation.inv().apply([0.0, 0.0, 1.0])
@@ -298,6 +300,21 @@ def scanned_surface(detected: Any) -> Surface | None:
         surface: Surface | None = detected.get("surface")
         return surface
     return None
+
+
+def surface_facing(surface: Any, anchor: np.ndarray, toward: np.ndarray) -> Any:
+    """The mesh ``surface`` with its normals at ``anchor`` (object frame) on the side ``toward``
+    the robot. Only an open mesh (a shell, a scan) has two sides to choose from: seen from its
+    inside, it is drawn on that side, the pen held against it; a closed mesh's normals point
+    out (the loader made them so)."""
+    from drawbot.surfaces import MeshSurface
+
+    if not surface.boundary_edges.any():
+        return surface
+    normal = surface.project(anchor[None]).normals[0]
+    if float(normal @ toward) >= 0.0:
+        return surface
+    return MeshSurface(surface.vertices_m, surface.faces[:, ::-1], name=surface.name)
 
 
 @register_skill("MapStrokes", params=MapStrokesParams)
