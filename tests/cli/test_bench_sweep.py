@@ -26,7 +26,7 @@ def test_sweep_writes_one_row_per_seed(tmp_path: Path) -> None:
                           "recoveries", "reason", "given_up", "pens_put_back_unfinished", "exit"} for r in rows)
     assert all(r["reason"].startswith("sim-time limit of 2 s reached") for r in rows), rows
     assert not any(r["success"] for r in rows)
-    assert (tmp_path / "runs" / "seed-003" / "metrics.json").is_file()
+    assert all((tmp_path / "runs" / r["run"] / "metrics.json").is_file() for r in rows)
     assert "success 0/2" in out.stdout
 
 
