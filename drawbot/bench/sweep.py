@@ -120,7 +120,11 @@ def run(args: argparse.Namespace) -> int:
     axes = _check_arguments(args)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     cases = build_cases(args.trees, axes, seeds, args.overrides, args.max_sim_time)
-    _validate(cases)
+    try:
+        _validate(cases)
+    except KeyboardInterrupt:
+        print("drawbot-bench sweep: interrupted while checking the trees; no case ran", file=sys.stderr)
+        return INTERRUPTED_STATUS
     engine = _engine(args)
     from drawbot.bench.study.engines import RunSpec
     from drawbot.bench.study.progress import CaseProgress

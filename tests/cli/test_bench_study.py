@@ -89,6 +89,11 @@ def test_grid_rows_are_kept_and_resume_runs_nothing_twice(tmp_path: Path) -> Non
     assert json.loads((study / "sweep.json").read_text()) == rows
     assert [(study / r["run"] / "metrics.json").stat().st_mtime_ns for r in rows] == stamps  # not run again
 
+    (study / "sweep.html").unlink()
+    rebuilt = bench("--report", str(study))
+    assert rebuilt.returncode == 0, rebuilt.stderr
+    assert (study / "sweep.html").read_text() == html
+
 
 def test_a_case_past_its_time_limit_is_a_row_and_the_study_goes_on(tmp_path: Path) -> None:
     out = bench("trees/pick_place.yaml", "--seeds", "2", "--case-timeout", "0.5", "--out", str(tmp_path), "--quiet")
