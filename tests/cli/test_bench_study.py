@@ -144,3 +144,20 @@ def test_the_ray_engine_runs_a_four_case_study_on_a_local_cluster(tmp_path: Path
     for r in rows:  # shipped back: the run's small files
         assert {p.name for p in (tmp_path / r["run"]).iterdir()} >= {"metrics.json", "report.html", "run.log"}
         assert (tmp_path / "cases" / f"{r['case']}.json").is_file()
+
+
+def test_a_worker_that_does_not_see_the_study_folder_ships_the_run_back(tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    from drawbot.bench.study.engines import RunSpec, ray_case, unpack_run
+
+    monkeypatch.chdir(ROOT)
+    case = Case("trees/pick_place.yaml", (), 0)
+    spec = RunSpec.here(tmp_path / "study", 0.5, ship_runs=False)
+    row, blob = ray_case(case, spec)  # the token matches: run in place, nothing shipped
+    assert blob is None and row is not None and row["timed_out"]
+    elsewhere = RunSpec(spec.out, spec.cwd, spec.project, 0.5, False, token="another machine's")
+    row, blob = ray_case(Case("trees/pick_place.yaml", (), 1), elsewhere)
+    assert blob is not None and row is not None and row["timed_out"]  # run in a folder of its own, shipped
+    assert not (tmp_path / "study" / row["run"]).exists()
+    unpack_run(blob, tmp_path / "study" / row["run"])
+    assert (tmp_path / "study" / row["run"]).is_dir()
