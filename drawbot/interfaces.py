@@ -98,7 +98,19 @@ class Camera(Protocol):
 
     @property
     def T_world_camera(self) -> Pose:
-        """The calibrated pose of the optical frame (x right, y down, z along the view)."""
+        """The calibrated pose of the optical frame (x right, y down, z along the view),
+        with :attr:`correction` applied."""
+        ...
+
+    @property
+    def correction(self) -> Pose:
+        """E, a self-calibration's correction of the installed calibration: the pose in use
+        is T_world_camera(installed) · E (the identity until :meth:`set_correction`)."""
+        ...
+
+    def set_correction(self, T_installed_corrected: Pose) -> None:
+        """Use T_world_camera(installed) · ``T_installed_corrected`` from now on, for the pose
+        and for back-projecting every later capture."""
         ...
 
     @property

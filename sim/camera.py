@@ -145,20 +145,31 @@ class DepthCamera:
         self.rng = rng
         self.intrinsics = Intrinsics.from_spec(spec)
         self.T_world_camera = camera_pose(spec)
-        T_world_true = self.T_world_camera @ (calibration_error or Pose())
+        self._T_world_true = self.T_world_camera @ (calibration_error or Pose())
         self.renderer_name = self._choose_renderer(spec.renderer)
         gl_from_cv = np.diag([1.0, -1.0, -1.0, 1.0])
-        view = gl_from_cv @ T_world_true.inverse().matrix()
+        view = gl_from_cv @ self._T_world_true.inverse().matrix()
         self._view = view.T.reshape(-1).tolist()  # pybullet takes column-major matrices
         proj = gl_projection(self.intrinsics, spec.near, spec.far)
         self._proj = proj.T.reshape(-1).tolist()
         u, v = np.meshgrid(np.arange(spec.width), np.arange(spec.height))
         k = self.intrinsics
-        rays_cam = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones(u.shape)], -1)
+        self._rays_cam = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones(u.shape)], -1).reshape(-1, 3)
         # Per pixel: the world-frame ray scaled to unit camera z, and 1 / its length.
-        self._rays_world = (rays_cam.reshape(-1, 3) @ self.T_world_camera.R.T)
-        self._inv_ray_len = 1.0 / np.linalg.norm(rays_cam.reshape(-1, 3), axis=1)
+        self._rays_world = self._rays_cam @ self.T_world_camera.R.T
+        self._inv_ray_len = 1.0 / np.linalg.norm(self._rays_cam, axis=1)
         self.last_capture_s = 0.0
+
+    def set_back_projection(self, T_world_camera: Pose) -> None:
+        """Back-project every later capture with ``T_world_camera`` (a corrected calibration);
+        the camera still renders from where it truly is."""
+        self.T_world_camera = T_world_camera
+        self._rays_world = self._rays_cam @ T_world_camera.R.T
+
+    @property
+    def true_pose(self) -> Pose:
+        """Where the optical frame truly is (ground truth: the evaluator's, never a skill's)."""
+        return self._T_world_true
 
     def _choose_renderer(self, wanted: str) -> str:
         if wanted not in ("auto", "egl", "tiny"):
@@ -220,17 +231,32 @@ class DepthCamera:
 
 
 class CameraView:
-    """What a skill may use of a :class:`DepthCamera`: :meth:`capture`, the calibrated pose
-    and the intrinsics (it satisfies :class:`drawbot.interfaces.Camera`). The renderer,
-    the client and the raw images with their body-id segmentation stay behind it."""
+    """What a skill may use of a :class:`DepthCamera`: :meth:`capture`, the calibrated pose,
+    its correction and the intrinsics (it satisfies :class:`drawbot.interfaces.Camera`).
+    The renderer, the client, the true pose and the raw images with their body-id
+    segmentation stay behind it."""
 
     def __init__(self, camera: DepthCamera) -> None:
         self._camera = camera
+        self._installed = camera.T_world_camera
+        self._correction = Pose()
 
     @property
     def T_world_camera(self) -> Pose:
-        """The calibrated T_world_camera (optical frame); clouds are back-projected with it."""
+        """The calibrated T_world_camera (optical frame), corrected by :attr:`correction`;
+        clouds are back-projected with it."""
         return self._camera.T_world_camera
+
+    @property
+    def correction(self) -> Pose:
+        """E: the pose in use is the installed calibration times E (identity until set)."""
+        return self._correction
+
+    def set_correction(self, T_installed_corrected: Pose) -> None:
+        """Back-project from now on with the installed calibration times ``T_installed_corrected``
+        (E, from a self-calibration); the identity restores the installed calibration."""
+        self._correction = T_installed_corrected
+        self._camera.set_back_projection(self._installed @ T_installed_corrected)
 
     @property
     def intrinsics(self) -> Intrinsics:

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from drawbot.geometry import Pose
 from sim.plant import Plant
 
 
@@ -27,6 +28,14 @@ def pen_placement(plant: Plant) -> list[dict[str, Any]]:
             "held": plant.true_held_pen() == spec.name,
         })
     return rows
+
+
+def camera_pose_error(plant: Plant, T_world_camera: Pose) -> dict[str, float]:
+    """How far ``T_world_camera`` (a believed camera pose) is from the camera's true pose:
+    the optical centre [mm] and the rotation [deg]."""
+    T_true = plant.true_camera_pose()
+    return {"error_mm": T_true.distance_to(T_world_camera) * 1e3,
+            "error_deg": float(np.degrees(T_true.angle_to(T_world_camera)))}
 
 
 def grip_log(plant: Plant) -> list[dict[str, Any]]:

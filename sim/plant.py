@@ -566,6 +566,11 @@ class Plant:
     def true_pen_pose(self, pen: str) -> Pose:
         return bodies.pen_pose(self.client, self.pens[pen], self.pen_specs[pen])
 
+    def true_camera_pose(self) -> Pose:
+        """T_world_camera of the depth camera's optical frame as it truly is (calibration faults
+        included)."""
+        return self.camera.true_pose
+
     def true_held_pen(self) -> str | None:
         return None if self._hold is None else self._hold.pen
 

@@ -10,9 +10,11 @@ import numpy as np
 import pybullet as p
 import pytest
 from matplotlib import pyplot as plt
+from scipy.spatial.transform import Rotation
 
 from drawbot.config.scene import CameraSpec, TargetSpec
 from drawbot.errors import ConfigError
+from drawbot.geometry import Pose
 from drawbot.interfaces import Camera
 from drawbot.perception.cloud import PointCloud
 from sim.bodies import spawn_table, spawn_target
@@ -124,6 +126,30 @@ def test_the_camera_view_gives_clouds_pose_and_intrinsics_only(worlds: dict[str,
     seen = view.capture()
     again = DepthCamera(worlds["tiny"], CAMERA, np.random.default_rng(3)).capture()
     np.testing.assert_array_equal(seen.points, again.points)  # the camera's own capture
+
+
+def test_a_correction_back_projects_later_captures_with_the_corrected_pose(worlds: dict[str, int]) -> None:
+    E = Pose((0.003, -0.002, 0.001), Rotation.from_euler("xyz", (0.4, -0.3, 0.2), degrees=True).as_quat())
+    wrong, fixed = (CameraView(DepthCamera(worlds["tiny"], CAMERA, np.random.default_rng(5), E))
+                    for _ in range(2))
+    installed = fixed.T_world_camera
+    fixed.set_correction(E)
+    assert fixed.correction is E and wrong.correction.angle_to(Pose()) == 0.0
+    assert (installed @ E).distance_to(fixed.T_world_camera) < 1e-15
+    a, b = wrong.capture(), fixed.capture()
+    assert b.T_world_camera is fixed.T_world_camera
+    W = fixed.T_world_camera @ wrong.T_world_camera.inverse()
+    np.testing.assert_allclose(b.points, W.apply(a.points), atol=1e-9)  # the same pixels and noise
+    # The table is back at z = 0 at both ends of the view (the error tilted it by 0.5 deg).
+
+    def table_ends(cloud: PointCloud) -> float:
+        table = cloud.points[np.abs(cloud.points[:, 2]) < 0.01]
+        return max(abs(float(np.median(table[(table[:, 0] > x0) & (table[:, 0] < x0 + 0.1), 2])))
+                   for x0 in (0.2, 0.7))
+
+    assert table_ends(a) > 0.001 and table_ends(b) < 1e-4
+    fixed.set_correction(Pose())
+    assert fixed.T_world_camera.distance_to(installed) < 1e-15
 
 
 def test_default_intrinsics_follow_the_field_of_view() -> None:
