@@ -61,6 +61,16 @@ class RobotGeometry:
         t = self._o3d.core.Tensor(pts.astype(np.float32))
         return self._scene.compute_distance(t).numpy().astype(float)
 
+    def closest(self, points: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For each point (N, 3) [m]: the closest surface point (N, 3) [m], that triangle's unit
+        normal (N, 3) and the index (N,) of its mesh in the order given. Needs a mesh."""
+        if self.empty:
+            raise ValueError("closest points need at least one mesh")
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        found = self._scene.compute_closest_points(self._o3d.core.Tensor(pts.astype(np.float32)))
+        return (found["points"].numpy().astype(float), found["primitive_normals"].numpy().astype(float),
+                found["geometry_ids"].numpy().astype(int))
+
     def unoccluded(
         self, points: npt.ArrayLike, eye_world: npt.ArrayLike, margin_m: float
     ) -> np.ndarray:
