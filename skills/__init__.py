@@ -5,6 +5,7 @@ Importing this package registers every skill.
 
 # Imported for their registration side effects.
 from skills import (  # noqa: F401
+    calibrate,
     conditions,
     detect,
     draw,

@@ -19,3 +19,4 @@ GRASP_CHOICE = "/grasp_choice"  # dict[pen, {"grasp": index, "describe", "T_tcp_
 INVALID_GRASPS = "/invalid_grasps"  # dict[pen, {grasp index: reason}]
 REFINE = "/refine"  # dict[pen, {"grasp", "ok", "reason", "max_joint_change_rad", "motion", ...}]
 GIVEN_UP = "/given_up"  # dict[pen, reason]: pens whose layer the tree left undrawn (GiveUpPen)
+CALIBRATION = "/calibration"  # CalibrateCamera: {"T_camera_correction", "T_world_camera", "views", "rms_*_mm", ...}

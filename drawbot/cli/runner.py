@@ -141,6 +141,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "pen_assignment": next((e["layers"] for e in ctx.events if e["kind"] == "pens_assigned"), []),
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "touch": _touch_summary(session.plant),
+            "calibration": _calibration_summary(session),
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
             "timing": _timing(ctx.timing, wall),
@@ -229,6 +230,36 @@ def _touch_summary(plant: Any) -> dict[str, Any] | None:
             "sigma_mm": [round(v * 1e3, 3) for v in touch["sigma_m"]],
             "near_weight": touch["near_weight"], "readings": touch["readings"], "rejected": touch["rejected"],
             "moved_after_perception_mm": [round(float(v) * 1e3, 3) for v in moved]}
+
+
+def _calibration_summary(session: Any) -> dict[str, Any] | None:
+    """What CalibrateCamera estimated (``/calibration``), and from ground truth how far the
+    camera pose in use at the end is from the true one, beside the installed calibration's
+    error; None when the camera was not calibrated."""
+    from sim.evaluate import camera_pose_error
+    from skills import keys
+
+    cal = _blackboard(keys.CALIBRATION)
+    if not isinstance(cal, dict):
+        return None
+    camera = session.camera
+    after = camera_pose_error(session.plant, camera.T_world_camera)
+    before = camera_pose_error(session.plant, camera.T_world_camera @ camera.correction.inverse())
+    return {**_rounded(cal),
+            "error_mm": round(after["error_mm"], 4), "error_deg": round(after["error_deg"], 5),
+            "installed_error_mm": round(before["error_mm"], 4),
+            "installed_error_deg": round(before["error_deg"], 5)}
+
+
+def _rounded(value: Any, digits: int = 5) -> Any:
+    """``value`` with every float in it (nested lists and dicts too) rounded to ``digits``."""
+    if isinstance(value, float):
+        return round(value, digits)
+    if isinstance(value, (list, tuple)):
+        return [_rounded(v, digits) for v in value]
+    if isinstance(value, dict):
+        return {k: _rounded(v, digits) for k, v in value.items()}
+    return value
 
 
 def _plan_on_object(plant: Any, plan: Any) -> list[np.ndarray]:

@@ -23,6 +23,7 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
     "Gripper": ({"action": "squeeze"}, "unknown gripper action"),
     "Pick": ({"pen": "purple"}, "unknown pen 'purple'"),
     "ShowToCamera": ({"pen": "red"}, "not in the hand"),
+    "CalibrateCamera": ({"views": 2}, "views (2) must be at least min_views (3)"),
     "PlacePen": ({"pen": "red"}, "holds nothing"),
     "DetectScene": ({"pens": ("purple",)}, "unknown pen 'purple'"),
     "InHandEstimate": ({"pen": "red"}, "holds nothing"),
