@@ -41,6 +41,10 @@ class CalibrateCameraParams:
     views: int = 6  # how many of the reachable hand poses to show
     min_views: int = 3  # fewer captured views than this is a FAILURE
     settle: float = quantity("time", 0.3)
+    # Fraction of the Panda's joint limits, as MoveToJoints. The moves are in free space high
+    # above the table: at 0.6 the six views took 10.9 s of sim time (18.5 s at 0.3), with the
+    # same camera error after (0.03 mm, 0.007 deg against 0.05 mm, 0.006 deg).
+    speed: float = 0.6
     max_offset: float = quantity("length", 0.02)  # a larger correction is not trusted
     max_rotation: float = quantity("angle", 0.0349)  # 2 deg
     max_rms: float = quantity("length", 0.001)  # per view, after the correction
@@ -98,10 +102,11 @@ class CalibrateCamera(Skill):
         plan = self._poses(q_start)
         views: list[CalibrationView] = []
         used: list[int] = []
+        limits = ctx.limits.scaled(prm.speed / 0.3, prm.speed / 0.3, 1.0)
         q = q_start
         for i, q_view in plan:
             try:
-                motion = joint_motion(ctx, q, q_view)
+                motion = joint_motion(ctx, q, q_view, limits=limits)
             except PlanningFailed as exc:
                 ctx.log_event("calibration_view_skipped", pose=i, reason=exc.reason)
                 continue
@@ -115,7 +120,7 @@ class CalibrateCamera(Skill):
         if len(views) < prm.min_views:
             raise PlanningFailed(f"only {len(views)} calibration views captured (need {prm.min_views})")
         self.feedback_message = "moving back"
-        motion = joint_motion(ctx, q, q_start)
+        motion = joint_motion(ctx, q, q_start, limits=limits)
         yield from follow(ctx, motion.trajectory, "move back from calibration")
         ctx.belief.set_q(ctx.robot.joint_positions())
         self._estimate(views, used, wall0)

@@ -107,15 +107,14 @@ class _Prepared:
     n_model: int
 
 
-def robot_points(view: CalibrationView, margin_m: float, max_points: int,
+def robot_points(view: CalibrationView, surfaces: RobotGeometry, margin_m: float, max_points: int,
                  rng: np.random.Generator) -> np.ndarray:
     """The view's points within ``margin_m`` of its model and nearer to it than to the
-    excluded surfaces, at most ``max_points`` of them (a seeded random subset)."""
+    excluded surfaces (``surfaces``: the model's meshes, then the excluded ones), at most
+    ``max_points`` of them (a seeded random subset)."""
     pts = np.asarray(view.points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
-    if not view.model:
-        raise ValueError("a calibration view needs the model's meshes")
     lo = np.min([m.vertices.min(axis=0) for m in view.model], axis=0) - margin_m
     hi = np.max([m.vertices.max(axis=0) for m in view.model], axis=0) + margin_m
     pts = pts[np.all((pts >= lo) & (pts <= hi), axis=1)]
@@ -124,8 +123,7 @@ def robot_points(view: CalibrationView, margin_m: float, max_points: int,
         pts = pts[np.sort(rng.choice(len(pts), 3 * max_points, replace=False))]
     if len(pts) == 0:
         return pts
-    geometry = RobotGeometry(list(view.model) + list(view.exclude))
-    nearest, _, mesh = geometry.closest(pts)
+    nearest, _, mesh = surfaces.closest(pts)
     near = (np.linalg.norm(pts - nearest, axis=1) < margin_m) & (mesh < len(view.model))
     pts = pts[near]
     if len(pts) > max_points:
@@ -153,13 +151,16 @@ def _prepare(views: Sequence[CalibrationView], config: CalibrationConfig) -> lis
     rng = np.random.default_rng(config.seed)
     prepared = []
     for k, view in enumerate(views):
-        pts = robot_points(view, config.segment_margin_m, config.max_points_per_view, rng)
+        if not view.model:
+            raise ValueError(f"calibration view {k} has no model meshes")
+        surfaces = RobotGeometry(list(view.model) + list(view.exclude))
+        pts = robot_points(view, surfaces, config.segment_margin_m, config.max_points_per_view, rng)
         if len(pts) < config.min_points_per_view:
             raise PerceptionError(
                 f"camera calibration: view {k} shows {len(pts)} points within "
                 f"{config.segment_margin_m * 1e3:.0f} mm of the robot's model "
                 f"(need {config.min_points_per_view}): is the hand in the camera's view?")
-        prepared.append(_Prepared(pts, RobotGeometry(list(view.model) + list(view.exclude)), len(view.model)))
+        prepared.append(_Prepared(pts, surfaces, len(view.model)))
     return prepared
 
 
