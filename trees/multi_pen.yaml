@@ -1,9 +1,9 @@
 name: multi_pen
 description: >
-  The main job: "DRAW" on the cylinder (mesh model), one pen per letter. Detect
-  the pens and the target, map the text, then for each pen: pick, estimate the
-  pen in the hand, draw its letter under impedance control with recovery, and
-  put it back.
+  The main job: "DRAW" on the cylinder (mesh model), one pen per letter. Calibrate
+  the camera on the robot's own hand, detect the pens and the target, map the text,
+  then for each pen: pick, estimate the pen in the hand, draw its letter under
+  impedance control with recovery, and put it back.
 include:
   - common/draw_cycle.yaml
 scene:
@@ -18,6 +18,7 @@ tree:
     memory: true
     children:
       - MoveToJoints: {name: home}
+      - CalibrateCamera: {}
       - DetectScene: {}
       - MapStrokes: {artwork: text, text: DRAW, size: 60mm, height: 50mm, pens: [red, green, blue, black]}
       - subtree: draw_cycle     # D
