@@ -20,3 +20,4 @@ INVALID_GRASPS = "/invalid_grasps"  # dict[pen, {grasp index: reason}]
 REFINE = "/refine"  # dict[pen, {"grasp", "ok", "reason", "max_joint_change_rad", "motion", ...}]
 BUDGET_START = "/budget_start"  # dict[pen, sim time]: when WithinBudget first asked about the pen
 GIVEN_UP = "/given_up"  # dict[pen, reason]: pens whose layer the tree left undrawn (GiveUpPen)
+CALIBRATION = "/calibration"  # CalibrateCamera: {"T_camera_correction", "T_world_camera", "views", "rms_*_mm", ...}
