@@ -66,6 +66,8 @@ class Target:
     mesh_collision: bool = False
     #: the collision margin of a mesh target [m] (PyBullet's default is 1 mm)
     margin_m: float = 0.001
+    #: collides as a concave triangle mesh (not a convex hull): see :mod:`sim.contact_surface`
+    triangle_mesh: bool = False
 
 
 def spawn_table(client: int) -> int:
@@ -247,12 +249,13 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
     mesh_collision = spec.shape not in ("cylinder", "box", "sphere")
-    if mesh_collision and spec.shape != "helmet":  # the triangle mesh of the last branch
+    triangle_mesh = mesh_collision and spec.shape != "helmet"  # the triangle mesh of the last branch
+    if triangle_mesh:
         p.changeDynamics(body, -1, collisionMargin=TRIMESH_MARGIN_M, physicsClientId=client)
     margin = float(p.getDynamicsInfo(body, -1, physicsClientId=client)[-1])
     log.debug("target %s: %d faces, height %.4f m", spec.shape, len(mesh.faces), hi[2] - lo[2])
     return Target(body_id=body, mesh=mesh, T_world_object=T_world_object,
-                  mesh_collision=mesh_collision, margin_m=margin)
+                  mesh_collision=mesh_collision, margin_m=margin, triangle_mesh=triangle_mesh)
 
 
 def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:

@@ -28,6 +28,7 @@ from drawbot.config.scene import FaultsConfig, SceneConfig
 from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
+from sim.contact_surface import set_contact_breaking
 from sim.culling import TargetCulling, point_speed, time_to_travel, travel, turn_angle
 from sim.ink import InkRecorder
 from sim.panda import (
@@ -126,6 +127,7 @@ class Plant:
         for i, spec in enumerate(scene.pens):
             self.pens[spec.name] = bodies.spawn_pen(c, spec, self.rack.slot_poses[i])
         self.target = bodies.spawn_target(c, scene.target)
+        set_contact_breaking(c, self.target.triangle_mesh)  # before the first step
         self.T_world_target = self.target.T_world_object  # the true pose (faults may move it)
         self._setup_target_contact()
         if faults.target.when == "start":
@@ -579,4 +581,5 @@ class Plant:
         return None if self._hold is None else self._hold.displacement
 
     def close(self) -> None:
+        set_contact_breaking(self.client, False)  # a process-wide value: PyBullet's default again
         self.world.close()

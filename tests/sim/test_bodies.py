@@ -173,6 +173,7 @@ def test_targets_rest_on_the_table(scratch: int, target: TargetSpec) -> None:
     hit = p.rayTest([x, y, 1.0], [x, y, -0.1], physicsClientId=scratch)[0]
     assert hit[0] == t.body_id
     assert hit[3][2] == pytest.approx(top_of_mesh(world[t.mesh.faces], x, y), abs=1e-3)
+    assert t.triangle_mesh == (target.shape == "bunny")  # collides as a triangle mesh
     if target.shape == "bunny":
         assert hi[2] == pytest.approx(BUNNY_HEIGHT)
     if target.shape == "cylinder":
@@ -207,7 +208,7 @@ def test_a_tip_on_a_triangle_mesh_target_touches_within_its_small_margin(scratch
     path = tmp_path / "plate.obj"
     trimesh.creation.box(extents=(0.1, 0.1, 0.01)).export(path)
     t = spawn_target(scratch, TargetSpec(shape="mesh", mesh=str(path), position=(0.8, 0.3)))
-    assert t.mesh_collision and t.margin_m == pytest.approx(TRIMESH_MARGIN_M)
+    assert t.mesh_collision and t.triangle_mesh and t.margin_m == pytest.approx(TRIMESH_MARGIN_M)
     cone = trimesh.creation.cone(radius=0.004, height=0.016)
     cone.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [1.0, 0.0, 0.0]))  # apex down
     col = p.createCollisionShape(p.GEOM_MESH, vertices=cone.vertices.tolist(), physicsClientId=scratch)

@@ -19,7 +19,7 @@ from sim.plant import Plant
 def plant() -> Iterator[Plant]:
     pl = Plant(SceneConfig(target=TargetSpec(shape="bunny", position=(0.55, -0.12))), FaultsConfig())
     yield pl
-    pl.world.close()
+    pl.close()
 
 
 def _hand_over_target(pl: Plant, height_m: float) -> None:

@@ -7,10 +7,12 @@ the planned strokes, and the true tip force.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import py_trees
 import pytest
+import trimesh
 from skilltest import Status, blackboard, context, tick_tree
 
 from drawbot.config.scene import FaultsConfig, GraspFault, SceneConfig, TargetFault
@@ -192,6 +194,39 @@ def test_the_pen_is_lifted_over_a_sharp_edge_and_set_down_beyond_it() -> None:
         assert not [e for e in ctx.events if e["kind"] in ("draw_error", "recovery")]
         coverage, mean_dev, share = _layer_quality(session, ctx, "black")
         assert coverage >= 0.97 and mean_dev <= 0.5 and share >= 0.95, (coverage, mean_dev, share)
+
+
+def test_a_stroke_across_the_facets_of_a_mesh_target_keeps_the_tip_force_in_band(tmp_path: Path) -> None:
+    """A 20 mm circle on a cylinder given as a 64-section mesh file (3.9 mm facets) at the
+    default 20 mm/s: the plant's true tip force stays in band across every facet edge it
+    crosses (2.2-3.4 N). Before the plant's contact breaking threshold was narrowed for
+    triangle meshes (sim/contact_surface.py) the force fell to 0 N at facet edges (a fifth of
+    the time) and came back at up to 8.4 N: 62 % in band, 92 % coverage."""
+    from drawbot.config.scene import TargetSpec
+
+    path = tmp_path / "cylinder64.ply"
+    trimesh.creation.cylinder(radius=0.04, height=0.1, sections=64).export(path)
+    scene = SceneConfig(target=TargetSpec(shape="mesh", mesh=str(path)))
+    with Session(scene, FaultsConfig(grasp=NO_GRASP_FAULT), seed=2) as session:
+        assert session.plant.target.triangle_mesh
+        ctx = context(session)
+        draw = DrawWithImpedance("draw", DrawParams(pen="black"))
+        tree = py_trees.composites.Sequence("job", memory=True, children=[
+            MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=0.05, pens=("black",))),
+            Pick("pick", PickParams(pen="black")), draw])
+        history = tick_tree(tree, ctx)
+        assert history[-1]["job"] == Status.SUCCESS
+        (contact,) = [e for e in ctx.events if e["kind"] == "contact"]
+        trace = [(t, f) for t, pen, f in session.plant.ink.force_log
+                 if pen == "black" and contact["t_start"] + 0.2 <= t <= contact["t_end"] - 0.2]
+        forces = np.array([f for _, f in trace])
+        assert forces.min() >= 1.5 and forces.max() <= 4.5, (forces.min(), forces.max())  # no drop-out, no spike
+        # The ink crossed facet edges: its points lie on the sides of at least 5 facets.
+        ink = session.plant.ink.traces["black"].array()
+        facet = np.floor(np.arctan2(ink[:, 1], ink[:, 0]) / (2 * np.pi / 64))
+        assert len(np.unique(facet)) >= 5
+        coverage, mean_dev, share = _layer_quality(session, ctx, "black")
+        assert coverage >= 0.98 and mean_dev <= 0.3 and share >= 0.98, (coverage, mean_dev, share)
 
 
 def test_the_pen_stays_down_at_a_stroke_end_until_the_tip_has_reached_it() -> None:
