@@ -17,8 +17,10 @@ tree:
       - MoveToJoints: {name: home}
       - DetectScene: {}
       - MapStrokes: {artwork: circle, size: 25mm, height: 85mm, pens: [red]}
-      # 5 mm/s: the bunny's 13 mm facets fold by up to 30 deg; faster, the tip
-      # bounced off the folds (coverage 91.8 % at 10 mm/s, 100 % at 5 mm/s, seed 0).
+      # The default 20 mm/s over the bunny's 13 mm facets (seed 0): coverage 98.6 %,
+      # force in band 98.6 %.
+      # It drew at 5 mm/s while the plant's mesh contact dropped out at facet
+      # edges (sim/contact_surface.py): 93.3 % and 84.9 % at 20 mm/s then.
       - subtree: draw_cycle
-        with: {pen: red, speed: 5mm/s}
+        with: {pen: red}
       - MoveToJoints: {name: home}

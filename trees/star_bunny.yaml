@@ -17,8 +17,10 @@ tree:
       - MoveToJoints: {name: home}
       - DetectScene: {}
       - MapStrokes: {artwork: star, size: 25mm, height: 85mm, pens: [green]}
-      # 5 mm/s: the bunny's 13 mm facets fold by up to 30 deg; faster, the tip
-      # bounced off the folds (coverage 91.8 % at the default 20 mm/s, 98.9 % at 5 mm/s, seed 0).
+      # The default 20 mm/s over the bunny's 13 mm facets (seed 0): coverage 99.2 %,
+      # force in band 99.7 %.
+      # It drew at 5 mm/s while the plant's mesh contact dropped out at facet
+      # edges (sim/contact_surface.py): 91.8 % and 83.6 % at 20 mm/s then.
       - subtree: draw_cycle
-        with: {pen: green, speed: 5mm/s}
+        with: {pen: green}
       - MoveToJoints: {name: home}
