@@ -41,8 +41,9 @@ TABLE_SIZE = (1.5, 1.0)
 TABLE_CENTRE_X = 0.5
 _TABLE_URDF_TOP = 0.625  # top of table/table.urdf above its base frame
 
-#: The Stanford bunny of pybullet_data (a target ``shape: bunny``).
-BUNNY_FILE = Path(pybullet_data.getDataPath()) / "bunny.obj"
+#: pybullet_data's folder (the Panda, the table, meshes), and its Stanford bunny (``shape: bunny``).
+PYBULLET_DATA = Path(pybullet_data.getDataPath())
+BUNNY_FILE = PYBULLET_DATA / "bunny.obj"
 #: Collision margin of triangle-mesh targets [m]. PyBullet's default of 1 mm puts the contact
 #: on a 1 mm shell around every triangle; where the bunny's faces fold, the tip's contact
 #: jumped 1-2 mm ahead of the apex onto the next face's shell (see ``spawn_target``).

@@ -138,9 +138,9 @@ def _blob(rng: np.random.Generator) -> trimesh.Trimesh:
 
 
 def _pybullet_file(relative: str) -> Path:
-    import pybullet_data
+    from sim.bodies import PYBULLET_DATA
 
-    return Path(pybullet_data.getDataPath()) / relative
+    return PYBULLET_DATA / relative
 
 
 # name, kind, generator (None: a pybullet_data file, named by kind), notes. Notes: "y-up" the

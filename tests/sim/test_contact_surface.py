@@ -69,8 +69,20 @@ def _slide(client: int, mesh_file: Path) -> np.ndarray:
 @pytest.fixture(scope="module")
 def mesh_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("meshes") / "cylinder64.ply"
-    trimesh.creation.cylinder(radius=RADIUS, height=0.1, sections=64).export(path)
+    dented_cylinder(RADIUS, 64).export(path)
     return path
+
+
+def dented_cylinder(radius: float, sections: int) -> trimesh.Trimesh:
+    """A cylinder mesh with a 5 mm dent at the bottom of its +x side, away from where the tests
+    touch it: not convex, so the plant collides with it as a triangle mesh, not as its hull."""
+    mesh = trimesh.creation.cylinder(radius=radius, height=0.1, sections=sections)
+    v = np.array(mesh.vertices)
+    i = int(np.argmax(v[:, 0] - 10.0 * (v[:, 2] > 0)))  # the bottom ring's +x vertex
+    v[i, 0] -= 0.005
+    mesh.vertices = v
+    assert not mesh.is_convex
+    return mesh
 
 
 def test_a_pen_slid_across_facet_edges_keeps_its_contact_force(world: int, mesh_file: Path) -> None:

@@ -205,7 +205,11 @@ def test_a_stroke_across_the_facets_of_a_mesh_target_keeps_the_tip_force_in_band
     from drawbot.config.scene import TargetSpec
 
     path = tmp_path / "cylinder64.ply"
-    trimesh.creation.cylinder(radius=0.04, height=0.1, sections=64).export(path)
+    mesh = trimesh.creation.cylinder(radius=0.04, height=0.1, sections=64)
+    v = np.array(mesh.vertices)
+    v[int(np.argmax(v[:, 0] - 10.0 * (v[:, 2] > 0))), 0] -= 0.005  # a dent at the back: not convex, so
+    mesh.vertices = v  # the plant collides with it as a triangle mesh, not as its hull
+    mesh.export(path)
     scene = SceneConfig(target=TargetSpec(shape="mesh", mesh=str(path)))
     with Session(scene, FaultsConfig(grasp=NO_GRASP_FAULT), seed=2) as session:
         assert session.plant.target.triangle_mesh
