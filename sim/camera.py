@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import pkgutil
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pybullet as p
@@ -159,6 +160,9 @@ class DepthCamera:
         self._rays_world = (rays_cam.reshape(-1, 3) @ self.T_world_camera.R.T)
         self._inv_ray_len = 1.0 / np.linalg.norm(rays_cam.reshape(-1, 3), axis=1)
         self.last_capture_s = 0.0
+        #: Called with each capture's depth image (H, W) [m] (the noisy z of the cloud's
+        #: points, inf where nothing was seen) and the cloud, when set (a recording keeps them).
+        self.capture_observer: Callable[[np.ndarray, PointCloud], None] | None = None
 
     def _choose_renderer(self, wanted: str) -> str:
         if wanted not in ("auto", "egl", "tiny"):
@@ -216,7 +220,12 @@ class DepthCamera:
         points = self._rays_world[valid] * z[:, None] + self.T_world_camera.position
         colours = rgb.reshape(-1, 3)[valid] * (1.0 / 255.0)
         self.last_capture_s = time.perf_counter() - t0
-        return PointCloud(points, colours, self.T_world_camera)
+        cloud = PointCloud(points, colours, self.T_world_camera)
+        if self.capture_observer is not None:
+            depth = np.full(z_img.size, np.inf)
+            depth[valid] = z
+            self.capture_observer(depth.reshape(z_img.shape), cloud)
+        return cloud
 
 
 class CameraView:

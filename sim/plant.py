@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,6 +153,10 @@ class Plant:
         self.grip_log: list[dict[str, float | str]] = []
         self.slip_log: list[dict[str, float | str | list[str]]] = []
         self.ink = InkRecorder(self, scene.plant.ink_threshold)
+        #: Called after every ``observe_every_steps``-th step when set (a recording samples poses
+        #: this way); None costs one comparison per step.
+        self.step_observer: Callable[[], None] | None = None
+        self.observe_every_steps = 1
         # pen -> (constraint, its bounding box: a parked pen does not move)
         self._parked: dict[str, tuple[int, tuple[list[float], list[float]]]] = {}
         self._rest_checks = {name: 0 for name in self.pens}
@@ -244,6 +249,8 @@ class Plant:
                 self.culling.update_due()
             if self.steps % PARK_CHECK_STEPS == 0:
                 self._update_parking()
+            if self.step_observer is not None and self.steps % self.observe_every_steps == 0:
+                self.step_observer()
 
     def step_through(self, qa: np.ndarray, qb: np.ndarray, n: int) -> np.ndarray:
         """``n`` steps with the arm's set-point interpolated from ``qa`` to ``qb``; the mean

@@ -123,6 +123,15 @@ def _sleeve_boxes(spec: RackSpec, seat: float, seat_top: float) -> list[Box]:
     return boxes
 
 
+def rack_boxes(rack: Rack, n_slots: int) -> list[Box]:
+    """The plate and every sleeve of ``rack`` (of ``n_slots``) as (half extents, centre) boxes, rack frame."""
+    spec = rack.spec
+    boxes = [_plate_box(spec, n_slots)]
+    for x in (np.arange(n_slots) - 0.5 * (n_slots - 1)) * spec.slot_spacing:
+        boxes += [(h, (c[0] + float(x), c[1], c[2])) for h, c in _sleeve_boxes(spec, rack.seat_half_width, rack.seat_top)]
+    return boxes
+
+
 def _box_compound(client: int, boxes: list[Box]) -> tuple[int, int]:
     """Collision and visual shape ids of a compound of boxes."""
     n = len(boxes)

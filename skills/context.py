@@ -8,12 +8,14 @@ plan only in the belief world.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from drawbot.config.scene import SceneConfig
 from drawbot.interfaces import Camera, Robot
 from drawbot.trajectory.limits import JointLimits, panda_limits
+from drawbot.trajectory.timing import JointTrajectory
 
 log = logging.getLogger("drawbot.events")
 
@@ -38,6 +40,9 @@ class SkillContext:
     samples: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     #: wall seconds per pen ("" for skills of no pen): {"planning": s, "executing": s}
     timing: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: told of every timed motion a skill starts to follow (what it is, the trajectory), when
+    #: set: a recording draws the planned transfers this way
+    on_motion: Callable[[str, JointTrajectory], None] | None = None
 
     def log_event(self, kind: str, **data: Any) -> None:
         """Record an event (grasp chosen or rejected, inspection, ...) for metrics and the report."""

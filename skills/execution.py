@@ -23,6 +23,8 @@ def follow(ctx: SkillContext, traj: JointTrajectory, what: str = "motion") -> Sk
     lags the set-point by more than 0.01 rad after settling (blocked motion).
     """
     robot = ctx.robot
+    if ctx.on_motion is not None:
+        ctx.on_motion(what, traj)
     dt = robot.dt
     n = int(math.ceil(traj.duration / dt))
     for k in range(1, n + 1):

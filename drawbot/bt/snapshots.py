@@ -102,6 +102,7 @@ class SnapshotRecorder:
         self.svg = svg
         self.tree_name = tree_name or root.name
         self.snapshots: list[dict[str, Any]] = []
+        self.texts: list[str] = []  # each snapshot's unicode render, as in snapshots.txt
         self.unattached_blackboard: list[dict[str, Any]] = []
         self._previous: list[tuple[Any, py_trees.common.Status, str]] | None = None
         self._started = time.perf_counter()
@@ -144,6 +145,7 @@ class SnapshotRecorder:
             f"=== snapshot {index}  tick {tick}  sim {sim_time:.3f} s  wall {wall_time:.3f} s ==="
         )
         text = py_trees.display.unicode_tree(self.root, show_status=True)
+        self.texts.append(text)
         with self._text_path.open("a", encoding="utf-8") as fh:
             fh.write(f"{header}\n{text}\n")
         return True

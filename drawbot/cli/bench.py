@@ -22,8 +22,10 @@ SUBCOMMANDS: dict[str, str] = {
     "ablations": "drawbot.bench.ablations",
     "digests": "drawbot.bench.digests",
     "report": "drawbot.cli.report_check",
+    "rerun": "drawbot.cli.rerun_log",
 }
 HELP = {"report": "(re)write a run folder's report.html",
+        "rerun": "a Rerun recording (.rrd) of a run folder",
         "digests": "every tree's ink and samples digests: did a change alter behaviour?"}
 
 

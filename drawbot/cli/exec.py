@@ -51,6 +51,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="clear --out first when it holds an earlier run")
     ap.add_argument("--no-svg", action="store_true", help="skip the per-snapshot SVG files")
     ap.add_argument("--quiet", action="store_true", help="no live progress")
+    ap.add_argument("--rerun", nargs="?", const=True, default=None, metavar="FILE",
+                    help="record the run for Rerun's viewer: the 3D scene, belief and truth, ink, plots "
+                         "and the tree on the sim-time timeline (default FILE: run.rrd in the run folder; "
+                         "also the tree's run.rerun); open it with 'rerun FILE'")
     return ap
 
 
@@ -213,10 +217,14 @@ def run(tree_file: Any, args: argparse.Namespace, out: Path, warned: Any) -> int
     handler = _setup_logging(out)
     signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
+        from drawbot.cli.rerun_log import recording_path
         from drawbot.cli.runner import execute
 
+        # --rerun FILE is relative to the working directory, the tree's run.rerun to the run folder
+        rerun = recording_path(tree_file.run.rerun if args.rerun is None else
+                               (True if args.rerun is True else Path(args.rerun).resolve()), out)
         result = execute(tree_file, out, seed=args.seed, gui=args.gui, max_sim_time=args.max_sim_time,
-                         svg=not args.no_svg, live=not args.quiet)
+                         svg=not args.no_svg, live=not args.quiet, rerun=rerun)
     except DrawbotError as exc:
         log.error("run failed: %s", exc)
         return _fail(str(exc))

@@ -38,8 +38,10 @@ def _tip_name(tree: py_trees.trees.BehaviourTree) -> str:
 
 
 def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
-            max_sim_time: float | None = None, svg: bool = True, live: bool = True) -> RunResult:
-    """Run ``tree_file`` on a fresh plant and belief; write the run folder ``out``."""
+            max_sim_time: float | None = None, svg: bool = True, live: bool = True,
+            rerun: Path | None = None) -> RunResult:
+    """Run ``tree_file`` on a fresh plant and belief; write the run folder ``out``, and with
+    ``rerun`` a Rerun recording of the run to that file (:mod:`drawbot.cli.rerun_log`)."""
     from sim.evaluate import grip_log, pen_placement
     from sim.session import Session
     from skills import keys
@@ -57,6 +59,11 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         tree = py_trees.trees.BehaviourTree(root)
         tree.setup(context=ctx)
         recorder = SnapshotRecorder(out, root, lambda: session.robot.sim_time, svg=svg)
+        watcher = None
+        if rerun is not None:
+            from drawbot.cli.rerun_log import LiveRecorder
+
+            watcher = LiveRecorder(session, ctx)
         bb = py_trees.blackboard.Client(name="drawbot-exec")
         bb.register_key(keys.CURRENT_PEN, access=py_trees.common.Access.READ)
         progress = _Progress(live)
@@ -69,6 +76,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                 tick += 1
                 tree.tick()
                 recorder.record(tick)
+                if watcher is not None:
+                    watcher.on_tick(tick)
                 for event in ctx.events[seen_events:]:
                     if event["kind"] == "placed" and _blackboard(keys.DRAWING):
                         images += _render_views(session.plant.client, out, f"after_{event['pen']}",
@@ -151,6 +160,13 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "images": images,
         }
         log.info("finished: %s in %.1f s sim, %.1f s wall", status, session.robot.sim_time, wall)
+        if watcher is not None and rerun is not None:
+            from drawbot.cli.rerun_log import live_content, write_live
+
+            content = live_content(tree_file.name, session.robot.sim_time, recorder, ctx, session.plant,
+                                   {pen: _plan_on_object(session.plant, plan) for pen, plan in plans.items()},
+                                   watcher.close())
+            metrics["recording"] = write_live(content, out, rerun)
     return RunResult(metrics)
 
 
