@@ -114,3 +114,13 @@ def panda_chain(panda: Panda) -> SerialChain:
     return SerialChain(T_world_base=frames[0], origins=np.array(origins), axes=axes,
                        T_last_tool=np.linalg.inv(frames[-1]) @ T_tcp,
                        lower=panda.lower.copy(), upper=panda.upper.copy())
+
+
+def reference_chain() -> SerialChain:
+    """The Panda's SerialChain read from a Panda of its own, in a private DIRECT client: forward
+    kinematics for an observer, which must not move a run's arm (:func:`panda_chain`
+    teleports the arm it reads and back, which changes what the plant does next)."""
+    from sim.world import World
+
+    with World("reference chain") as world:
+        return panda_chain(Panda(world.client))

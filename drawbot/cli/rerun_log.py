@@ -7,7 +7,8 @@ perceived pens and target, in-hand estimates, the drawing's plans). At the end i
 ``scene.npz`` in the run folder and writes the recording from what it saw and what the run
 recorded (snapshots, samples, events, ink, the plan on the object).
 
-``drawbot-bench rerun RUN_DIR [--out FILE]`` makes the same recording from a run folder: all
+``drawbot-bench rerun RUN_DIR [--out FILE] [--screenshot PNG]`` makes the same recording from a
+run folder (and a screenshot of it in the web viewer, :mod:`drawbot.cli.rerun_view`): all
 of it for a folder recorded with ``--rerun`` (it holds ``scene.npz``), the tree, plots, events,
 ink and plan for any other (no robot, camera or belief).
 """
@@ -56,7 +57,7 @@ class LiveRecorder:
     :class:`sim.session.Session`, ``ctx`` its :class:`skills.context.SkillContext`."""
 
     def __init__(self, session: Any, ctx: Any) -> None:
-        from sim.panda import panda_chain
+        from sim.panda import reference_chain
         from sim.scene_track import PoseSampler, scene_geometry
 
         self.plant = session.plant
@@ -67,7 +68,7 @@ class LiveRecorder:
         self.captures: list[Any] = []
         self.belief = BeliefRecord()
         self.tick = 0
-        self._chain = panda_chain(self.plant.panda)
+        self._chain = reference_chain()
         self._seen: dict[str, Any] = {}
         self.plant.observe_every_steps = max(1, round(POSE_PERIOD_S * self.plant.rate_hz))
         self.plant.step_observer = self._on_step
@@ -214,6 +215,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder (drawbot-exec's --out)")
     parser.add_argument("--out", type=Path, default=None, metavar="FILE",
                         help=f"the recording to write (default: RUN_DIR/{DEFAULT_FILE})")
+    parser.add_argument("--screenshot", type=Path, default=None, metavar="PNG",
+                        help="also a screenshot of the recording in Rerun's web viewer (headless Chromium)")
+    parser.add_argument("--wait", type=float, default=180.0, metavar="S",
+                        help="longest wait for the web viewer to settle before the screenshot (default 180 s)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -229,4 +234,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{path}: {path.stat().st_size / 1e6:.1f} MB, {len(content.snapshots)} snapshots, "
           f"{len(content.samples)} samples, {len(content.events)} events, {points} ink points; {held}")
     print(f"open it with: rerun {path}   (or in a browser: rerun --web-viewer {path})")
+    if args.screenshot is not None:
+        from drawbot.cli.rerun_view import screenshot
+
+        print(f"screenshot: {screenshot(path, args.screenshot, wait_s=args.wait)}")
     return 0

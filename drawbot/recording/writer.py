@@ -36,9 +36,9 @@ TRANSFER_RGB = (70, 130, 230)
 INK_RADIUS_M = 0.0004
 #: A pose row repeats the previous one when no coordinate moved more than this.
 STILL = 1e-6
-#: The 3D view's first eye: front right of the table, looking at the robot, rack and target [m].
-EYE_M = (1.25, -0.95, 0.75)
-LOOK_AT_M = (0.35, 0.0, 0.12)
+#: The 3D view's first eye: beside the robot, looking at the rack and at the side of the target that faces the robot, where it draws [m].
+EYE_M = (0.15, -0.95, 0.6)
+LOOK_AT_M = (0.45, -0.05, 0.12)
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
