@@ -60,6 +60,7 @@ class LiveRecorder:
         from sim.panda import reference_chain
         from sim.scene_track import PoseSampler, scene_geometry
 
+        started = time.perf_counter()
         self.plant = session.plant
         self.belief_world = session.belief
         self.geometry = scene_geometry(self.plant)
@@ -70,6 +71,8 @@ class LiveRecorder:
         self.tick = 0
         self._chain = reference_chain()
         self._seen: dict[str, Any] = {}
+        #: wall seconds spent in the hooks (what recording adds to the run before it is written)
+        self.hooks_s = 0.0
         self.plant.observe_every_steps = max(1, round(POSE_PERIOD_S * self.plant.rate_hz))
         self.plant.step_observer = self._on_step
         self.plant.camera.capture_observer = self._on_capture
@@ -80,26 +83,38 @@ class LiveRecorder:
             T = self.belief_world.slot_pose(pen)
             self._add_pen("pen", pen, pose7(T.position, T.quaternion))
         self._check_target()
+        self.hooks_s = time.perf_counter() - started
 
     # ---- hooks ---------------------------------------------------------------
     def _on_step(self) -> None:
+        t0 = time.perf_counter()
         row = self.sampler.sample()
         if row is not None:
             self.poses.append(self.plant.sim_time, self.tick, *row)
+        self.hooks_s += time.perf_counter() - t0
 
     def _on_capture(self, depth_m: np.ndarray, cloud: Any) -> None:
+        t0 = time.perf_counter()
         self.captures.append(thin_capture(self.plant.sim_time, self.tick, depth_m, cloud.points, cloud.colours,
                                           seed=len(self.captures)))
+        self.hooks_s += time.perf_counter() - t0
 
     def _on_motion(self, what: str, trajectory: Any) -> None:
+        t0 = time.perf_counter()
         ts = np.linspace(0.0, trajectory.duration, PATH_SAMPLES)
         q = np.array([trajectory.sample(float(t))[0] for t in ts])
         path = self._chain.fk(q)[:, :3, 3]
         self.belief.add(self.plant.sim_time, self.tick, "transfer", label=what,
                         path=np.round(path, 6).tolist())
+        self.hooks_s += time.perf_counter() - t0
 
     def on_tick(self, tick: int) -> None:
         """After tick ``tick``: what the belief holds now, where it changed."""
+        t0 = time.perf_counter()
+        self._read_belief(tick)
+        self.hooks_s += time.perf_counter() - t0
+
+    def _read_belief(self, tick: int) -> None:
         from skills import keys
 
         self.tick = tick
@@ -193,7 +208,7 @@ def live_content(name: str, sim_time: float, recorder: Any, ctx: Any, plant: Any
                       plan_on_object=plans_on_object, scene=scene)
 
 
-def write_live(content: RunContent, scene_dir: Path, path: Path) -> dict[str, Any]:
+def write_live(content: RunContent, scene_dir: Path, path: Path, hooks_s: float = 0.0) -> dict[str, Any]:
     """Write ``scene.npz`` into the run folder and the recording to ``path``; what
     ``metrics.json`` says of them."""
     from drawbot.recording.content import SCENE_FILE
@@ -207,6 +222,7 @@ def write_live(content: RunContent, scene_dir: Path, path: Path) -> dict[str, An
     log.info("recording %s written in %.1f s (%d pose rows, %d captures)", path, wall, len(content.scene.poses),
              len(content.scene.captures))
     return {"file": str(path), "bytes": path.stat().st_size, "scene": SCENE_FILE, "write_s": round(wall, 2),
+            "hooks_s": round(hooks_s, 2),
             "pose_rows": len(content.scene.poses), "captures": len(content.scene.captures)}
 
 

@@ -166,7 +166,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             content = live_content(tree_file.name, session.robot.sim_time, recorder, ctx, session.plant,
                                    {pen: _plan_on_object(session.plant, plan) for pen, plan in plans.items()},
                                    watcher.close())
-            metrics["recording"] = write_live(content, out, rerun)
+            metrics["recording"] = write_live(content, out, rerun, watcher.hooks_s)
     return RunResult(metrics)
 
 
