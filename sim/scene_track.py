@@ -54,7 +54,10 @@ def scene_geometry(plant: Plant) -> SceneGeometry:
 
 
 class PoseSampler:
-    """Samples the plant's poses; :meth:`sample` returns None when nothing moved since the last."""
+    """Samples the plant's poses; :meth:`sample` returns None when nothing moved since the last.
+
+    Plain floats and PyBullet's own transform products throughout: a sample costs about
+    0.1 ms (with Pose objects for the pens it took 0.57 ms, 2 s of a multi_pen run)."""
 
     def __init__(self, plant: Plant) -> None:
         self.plant = plant
@@ -64,36 +67,43 @@ class PoseSampler:
         base = p.getBodyInfo(body, physicsClientId=c)[0].decode()
         drawn = [v.link for v in urdf_visuals(panda_urdf())]
         self.link_names = [n for n in dict.fromkeys(drawn) if n == base or n in names]
-        self._base = base
+        self._has_base = base in self.link_names
         self._links = [names[n] for n in self.link_names if n != base]
         local = p.getDynamicsInfo(body, -1, physicsClientId=c)[3:5]  # base inertial frame in the link frame
         self._T_inertial_link = p.invertTransform(local[0], local[1])
         self.pen_names = list(plant.pens)
-        self._last: np.ndarray | None = None
+        # T_com_pen of each pen body (its base frame is its centre of mass, see bodies.pen_pose)
+        T_com_pen = [bodies.pen_inertial_frame(plant.pen_specs[n])[0].inverse() for n in self.pen_names]
+        self._pen_frames = [(plant.pens[n], T.position.tolist(), T.quaternion.tolist())
+                            for n, T in zip(self.pen_names, T_com_pen, strict=True)]
+        self._target_pose: object = None
+        self._target: list[float] = []
+        self._last: list[float] | None = None
 
-    def sample(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray] | None:
+    def sample(self) -> tuple[list[list[float]], float, list[float], list[list[float]], list[float]] | None:
         """(link frames (L, 7), gripper opening [m], TCP (7,), pens (P, 7), target (7,)) or None."""
         plant = self.plant
         c, body = plant.client, plant.panda.body
         states = p.getLinkStates(body, [*self._links, TCP_LINK], computeForwardKinematics=True,
                                  physicsClientId=c)
-        rows = {self.link_names[i + (1 if self._base in self.link_names else 0)]: pose7(s[4], s[5])
-                for i, s in enumerate(states[:-1])}
-        if self._base in self.link_names:
+        links = [[*s[4], *s[5]] for s in states[:-1]]
+        if self._has_base:
             pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=c)
-            rows[self._base] = pose7(*p.multiplyTransforms(pos, orn, *self._T_inertial_link))
-        links = np.array([rows[n] for n in self.link_names])
-        tcp = pose7(states[-1][4], states[-1][5])
-        fingers = p.getJointStates(body, list(FINGER_JOINTS), physicsClientId=c)
-        gripper = float(sum(s[0] for s in fingers))
-        pens = np.array([_pose7(plant.true_pen_pose(name)) for name in self.pen_names]).reshape(-1, 7)
-        target = _pose7(plant.T_world_target)
-        flat = np.concatenate([links.ravel(), [gripper], pens.ravel(), target])
-        if self._last is not None and np.max(np.abs(flat - self._last)) <= MOVED:
+            base_pos, base_orn = p.multiplyTransforms(pos, orn, *self._T_inertial_link)
+            links.insert(0, [*base_pos, *base_orn])
+        tcp = [*states[-1][4], *states[-1][5]]
+        gripper = sum(s[0] for s in p.getJointStates(body, FINGER_JOINTS, physicsClientId=c))
+        pens = []
+        for pen_body, T_pos, T_orn in self._pen_frames:
+            pos, orn = p.getBasePositionAndOrientation(pen_body, physicsClientId=c)
+            pen_pos, pen_orn = p.multiplyTransforms(pos, orn, T_pos, T_orn)
+            pens.append([*pen_pos, *pen_orn])
+        if plant.T_world_target is not self._target_pose:
+            self._target_pose = T = plant.T_world_target
+            self._target = [*T.position.tolist(), *T.quaternion.tolist()]
+        flat = [x for row in links for x in row] + [gripper] + [x for row in pens for x in row] + self._target
+        last = self._last
+        if last is not None and max(abs(a - b) for a, b in zip(flat, last, strict=True)) <= MOVED:
             return None
         self._last = flat
-        return links, gripper, tcp, pens, target
-
-
-def _pose7(T: object) -> np.ndarray:
-    return pose7(T.position, T.quaternion)  # type: ignore[attr-defined]
+        return links, gripper, tcp, pens, list(self._target)

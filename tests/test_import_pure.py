@@ -27,6 +27,8 @@ import drawbot.bt.loader, drawbot.bt.snapshots, drawbot.bt.render, drawbot.repor
 import drawbot.config.scene, drawbot.config.run
 import drawbot.trajectory.moves, drawbot.trajectory.timing, drawbot.grasping.grasp, drawbot.pen_model
 import drawbot.interfaces, drawbot.perception.rack
+import drawbot.recording.content, drawbot.recording.folder, drawbot.recording.writer, drawbot.recording.urdf
+import drawbot.recording.readback
 assert "drawbot.cli.exec" not in sys.modules, "import drawbot must not load the CLI"
 assert "skills" not in sys.modules and "sim" not in sys.modules
 print("ok")

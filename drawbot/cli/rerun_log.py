@@ -71,6 +71,7 @@ class LiveRecorder:
         self.tick = 0
         self._chain = reference_chain()
         self._seen: dict[str, Any] = {}
+        self._objects: dict[str, Any] = {}
         #: wall seconds spent in the hooks (what recording adds to the run before it is written)
         self.hooks_s = 0.0
         self.plant.observe_every_steps = max(1, round(POSE_PERIOD_S * self.plant.rate_hz))
@@ -120,10 +121,14 @@ class LiveRecorder:
         self.tick = tick
         storage = py_trees.blackboard.Blackboard.storage
         for pen, entry in (storage.get(keys.PENS) or {}).items():
+            if self._same_object(f"pen/{pen}", entry.get("T_world_pen")):
+                continue
             pose = _pose_of(entry.get("T_world_pen"))
             if pose is not None:
                 self._add_pen("pen", pen, pose)
         for pen, entry in (storage.get(keys.IN_HAND) or {}).items():
+            if self._same_object(f"in_hand/{pen}", entry.get("T_tcp_pen")):
+                continue
             T_tcp_pen = _pose_of(entry.get("T_tcp_pen"))
             if T_tcp_pen is not None and self._changed(f"in_hand/{pen}", T_tcp_pen):
                 from drawbot.geometry import Pose
@@ -140,6 +145,14 @@ class LiveRecorder:
                                 strokes=[np.round(s.points_m, 6).tolist() for s in plan.strokes])
 
     # ---- belief ------------------------------------------------------------------
+    def _same_object(self, key: str, value: Any) -> bool:
+        """Whether ``value`` is the very object seen last under ``key`` (a blackboard entry not
+        written again): then nothing changed, and no pose need be compared (ticks are many)."""
+        if value is not None and self._objects.get(key) is value:
+            return True
+        self._objects[key] = value
+        return False
+
     def _changed(self, key: str, value: np.ndarray) -> bool:
         last = self._seen.get(key)
         if last is not None and np.allclose(last, value, atol=1e-9, rtol=0.0):
@@ -165,6 +178,8 @@ class LiveRecorder:
                                 mesh_f=self.belief.add_array(mesh.faces, np.uint32))
             return
         T = self.belief_world.target_pose()
+        if self._same_object("target", T):
+            return
         pose = pose7(T.position, T.quaternion)
         if self._changed("target", pose):
             self.belief.add(self.plant.sim_time, self.tick, "target", pose=pose.tolist())

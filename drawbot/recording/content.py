@@ -11,8 +11,8 @@ Poses are 7-vectors: position [m] then quaternion (x, y, z, w), as in :class:`dr
 
 from __future__ import annotations
 
-import io
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -96,17 +96,17 @@ class PoseTrack:
     pen_names: list[str]
     t: list[float] = field(default_factory=list)
     tick: list[int] = field(default_factory=list)
-    links: list[np.ndarray] = field(default_factory=list)
+    links: list[npt.ArrayLike] = field(default_factory=list)
     gripper_m: list[float] = field(default_factory=list)
-    tcp: list[np.ndarray] = field(default_factory=list)
-    pens: list[np.ndarray] = field(default_factory=list)
-    target: list[np.ndarray] = field(default_factory=list)
+    tcp: list[npt.ArrayLike] = field(default_factory=list)
+    pens: list[npt.ArrayLike] = field(default_factory=list)
+    target: list[npt.ArrayLike] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.t)
 
-    def append(self, t: float, tick: int, links: np.ndarray, gripper_m: float, tcp: np.ndarray,
-               pens: np.ndarray, target: np.ndarray) -> None:
+    def append(self, t: float, tick: int, links: npt.ArrayLike, gripper_m: float, tcp: npt.ArrayLike,
+               pens: npt.ArrayLike, target: npt.ArrayLike) -> None:
         self.t.append(float(t))
         self.tick.append(int(tick))
         self.links.append(links)
@@ -213,10 +213,12 @@ class SceneRecord:
             arrays[f"cap{i}_depth"], arrays[f"cap{i}_points"], arrays[f"cap{i}_colours"] = \
                 c.depth_mm, c.points, c.colours
         arrays.update({f"belief_{k}": v for k, v in self.belief.arrays.items()})
-        buf = io.BytesIO()
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-        np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy stubs take the arrays as allow_pickle
-        path.write_bytes(buf.getvalue())
+        # np.savez_compressed's zlib level 6 took 3.4 s for multi_pen's 12 MB; level 1 a fifth of that
+        with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+            for name, value in arrays.items():
+                with archive.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                    np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
         return path
 
     @staticmethod

@@ -8,6 +8,7 @@ the material's ``<color rgba>`` (materials named once and reused by name, as xac
 from __future__ import annotations
 
 import functools
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -51,22 +52,27 @@ def urdf_visuals(urdf: Path) -> tuple[RobotVisual, ...]:
     return tuple(out)
 
 
+_VERTEX = re.compile(rb"^v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", re.M)
+_FACE = re.compile(rb"^f[ \t]+(.*?)[ \t]*\r?$", re.M)
+_AFTER_SLASH = re.compile(rb"/\S*")
+
+
 @functools.lru_cache(maxsize=32)
 def load_mesh(file: str) -> tuple[np.ndarray, np.ndarray]:
     """An OBJ file's vertices (N, 3) float32 and faces (M, 3) uint32, all its groups merged,
     polygons as triangle fans (``v`` and ``f`` lines only: a recording draws no materials).
-    A plain reader: trimesh's took 0.5 s per Panda link, this one 0.02 s."""
-    vertices: list[str] = []
-    faces: list[list[int]] = []
-    with open(file, encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            if line.startswith("v "):
-                vertices.append(line[2:])
-            elif line.startswith("f "):
-                corners = [int(token.split("/", 1)[0]) for token in line[2:].split()]
-                faces.extend([corners[0], corners[i], corners[i + 1]] for i in range(1, len(corners) - 1))
-    v = np.array(" ".join(" ".join(row.split()[:3]) for row in vertices).split(), dtype=np.float32).reshape(-1, 3)
-    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    Read with regular expressions: trimesh took 0.5 s per Panda link, this about 0.05 s."""
+    data = Path(file).read_bytes()
+    v = np.fromstring(b" ".join(x for row in _VERTEX.findall(data) for x in row).decode(), dtype=np.float32,
+                      sep=" ").reshape(-1, 3)
+    lines = _FACE.findall(data)
+    corners = np.fromstring(_AFTER_SLASH.sub(b"", b" ".join(lines)).decode(), dtype=np.int64, sep=" ")
+    if len(corners) == 3 * len(lines):  # triangles (an OBJ face has at least three corners)
+        f = corners.reshape(-1, 3)
+    else:  # polygons: fans around each face's first corner
+        rows = [_AFTER_SLASH.sub(b"", line).split() for line in lines]
+        f = np.array([[r[0], r[i], r[i + 1]] for r in rows for i in range(1, len(r) - 1)],
+                     dtype=np.int64).reshape(-1, 3)
     f = np.where(f < 0, f + len(v), f - 1)  # OBJ indices count from 1, negative ones from the end
     if len(f) and (f.min() < 0 or f.max() >= len(v)):
         raise ValueError(f"{file}: a face refers to a vertex it does not have")

@@ -110,12 +110,11 @@ def _times(rr: Any, t: Any, tick: Any = None) -> list[Any]:
 
 
 def _moved(rows: np.ndarray) -> np.ndarray:
-    """Indices of the rows (N, D) that differ from the last kept row: the first always."""
-    keep = [0] if len(rows) else []
-    for i in range(1, len(rows)):
-        if np.max(np.abs(rows[i] - rows[keep[-1]])) > STILL:
-            keep.append(i)
-    return np.asarray(keep, dtype=int)
+    """Indices of the rows (N, D) that differ from the row before: the first always."""
+    if len(rows) == 0:
+        return np.zeros(0, dtype=int)
+    step = np.max(np.abs(np.diff(rows.reshape(len(rows), -1), axis=0)), axis=1) if len(rows) > 1 else np.zeros(0)
+    return np.concatenate([[0], np.flatnonzero(step > STILL) + 1]).astype(int)
 
 
 def _send_poses(rec: Any, entity: str, t: np.ndarray, tick: np.ndarray, poses: np.ndarray) -> None:
@@ -190,7 +189,6 @@ def _log_static_bodies(rec: Any, g: SceneGeometry) -> None:
         rec.log(f"world/pens/{name}", _mesh(rr, mesh.vertices, mesh.faces, mesh.colour), static=True)
         _pen_marker(rec, f"truth/pens/{name}", g.pen_lengths[name], TRUTH_RGB)
         _pen_marker(rec, f"belief/pens/{name}", g.pen_lengths[name], BELIEF_RGB)
-        _pen_marker(rec, f"belief/in_hand/{name}", g.pen_lengths[name], BELIEF_RGB)
     m = g.target
     rec.log("world/target", _mesh(rr, m.vertices, m.faces, m.colour), static=True)
     rec.log("truth/target", rr.TransformAxes3D(0.08), static=True)
@@ -237,9 +235,12 @@ def _log_belief(rec: Any, scene: SceneRecord) -> None:
     for item in scene.belief.items:
         _at(rec, item["t"], item["tick"])
         kind = item["kind"]
-        if kind in ("pen", "in_hand"):
-            root = "belief/pens" if kind == "pen" else "belief/in_hand"
-            rec.log(f"{root}/{item['pen']}", _transform(rr, item["pose"]))
+        if kind == "pen":
+            rec.log(f"belief/pens/{item['pen']}", _transform(rr, item["pose"]))
+        elif kind == "in_hand":  # drawn from its first estimate on, not at the origin before it
+            axis = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, scene.geometry.pen_lengths[item["pen"]]]]])
+            rec.log(f"belief/in_hand/{item['pen']}", _transform(rr, item["pose"]), rr.TransformAxes3D(0.03),
+                    rr.LineStrips3D(axis, colors=[BELIEF_RGB], radii=0.001))
         elif kind == "target":
             rec.log("belief/target", _transform(rr, item["pose"]))
             if "cloud" in item:

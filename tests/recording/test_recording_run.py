@@ -7,6 +7,7 @@ One run of trees/circle_cylinder.yaml serves every test of this module.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import shutil
 import subprocess
@@ -37,10 +38,19 @@ def _run(*args: str, module: str = "drawbot.cli.exec", timeout: float = 900) -> 
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    run = tmp_path_factory.mktemp("rec") / "run"
-    out = _run("trees/circle_cylinder.yaml", "--out", str(run), "--quiet", "--no-svg", "--rerun")
-    assert out.returncode == 0, out.stderr
+def recorded(tmp_path_factory: pytest.TempPathFactory, request: pytest.FixtureRequest) -> Path:
+    """The recorded run, made once per test session: pytest-xdist's workers share it (the first
+    makes it under a lock, in the session's folder that all workers' folders are in)."""
+    base = tmp_path_factory.getbasetemp()
+    if hasattr(request.config, "workerinput"):
+        base = base.parent
+    run = base / "recorded_circle_cylinder"
+    with (base / "recorded_circle_cylinder.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (run / "metrics.json").is_file():
+            out = _run("trees/circle_cylinder.yaml", "--out", str(run), "--quiet", "--no-svg", "--rerun",
+                       "--overwrite")
+            assert out.returncode == 0, out.stderr
     return run
 
 
