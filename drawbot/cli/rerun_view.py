@@ -140,7 +140,9 @@ def _settled_screenshot(tools: _DevTools, session: str, wait_s: float) -> bytes:
     time.sleep(FIRST_LOOK_S)
     previous = b""
     while True:
-        shot = base64.b64decode(tools.call("Page.captureScreenshot", {"format": "png"}, session)["data"])
+        # a software-rendered frame of a large recording can take minutes
+        reply = tools.call("Page.captureScreenshot", {"format": "png"}, session, timeout_s=max(60.0, wait_s))
+        shot = base64.b64decode(reply["data"])
         if shot == previous or time.monotonic() - started > wait_s:
             return shot
         previous = shot

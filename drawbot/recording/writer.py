@@ -34,6 +34,7 @@ BELIEF_RGB = (255, 140, 0)
 TRUTH_RGB = (40, 180, 70)
 TRANSFER_RGB = (70, 130, 230)
 INK_RADIUS_M = 0.0004
+CLOUD_SHOWN_S = 3.0
 #: A pose row repeats the previous one when no coordinate moved more than this.
 STILL = 1e-6
 #: The 3D view's first eye: beside the robot, looking at the rack and at the side of the target that faces the robot, where it draws [m].
@@ -88,15 +89,21 @@ def blueprint(content: RunContent) -> Any:
     pens = sorted({str(r["pen"]) for r in content.samples} | set(content.ink))
     grow = rrb.VisibleTimeRange("sim_time", start=rrb.TimeRangeBoundary.infinite(),
                                 end=rrb.TimeRangeBoundary.cursor_relative())
-    scene = rrb.Spatial3DView(name="scene", origin="/", contents=["/world/**", "/belief/**", "/truth/**", "/ink/**"],
-                              overrides={f"/ink/{pen}": [grow] for pen in content.ink},
+    # a capture's cloud is shown for CLOUD_SHOWN_S after it was taken, not until the next one
+    recent = rrb.VisibleTimeRange("sim_time", start=rrb.TimeRangeBoundary.cursor_relative(seconds=-CLOUD_SHOWN_S),
+                                  end=rrb.TimeRangeBoundary.cursor_relative())
+    # the depth images are shown in their own view: in 3D they would be a second cloud, in false colour
+    scene = rrb.Spatial3DView(name="scene", origin="/",
+                              contents=["/world/**", "/belief/**", "/truth/**", "/ink/**", "- /world/camera/depth"],
+                              overrides={**{f"/ink/{pen}": [grow] for pen in content.ink},
+                                         "/world/camera/cloud": [recent]},
                               eye_controls=rrb.EyeControls3D(position=EYE_M, look_target=LOOK_AT_M, eye_up=(0, 0, 1)))
     plots = [rrb.TimeSeriesView(name=f"{pen}: force [N], depth and deviation [mm]", origin=f"/plots/{pen}")
              for pen in pens if any(r["pen"] == pen for r in content.samples)]
     right = rrb.Vertical(rrb.TextDocumentView(name="tree", origin="/tree/status"),
                          rrb.TextLogView(name="events", origin="/events"), row_shares=[3, 2])
-    parts: list[Any] = [scene, rrb.Tabs(*plots)] if plots else [scene]
-    left = rrb.Vertical(*parts, row_shares=[3, 1] if plots else None)
+    depth = rrb.Spatial2DView(name="depth camera", origin="/world/camera/depth")
+    left = rrb.Vertical(scene, rrb.Tabs(*plots, depth), row_shares=[3, 1])
     return rrb.Blueprint(rrb.Horizontal(left, right, column_shares=[3, 1]),
                          rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
                          rrb.TimePanel(state="expanded", timeline="sim_time"))
