@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -163,10 +164,14 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         if watcher is not None and rerun is not None:
             from drawbot.cli.rerun_log import live_content, write_live
 
-            content = live_content(tree_file.name, session.robot.sim_time, recorder, ctx, session.plant,
-                                   {pen: _plan_on_object(session.plant, plan) for pen, plan in plans.items()},
-                                   watcher.close())
-            metrics["recording"] = write_live(content, out, rerun, watcher.hooks_s)
+            try:
+                content = live_content(tree_file.name, session.robot.sim_time, recorder, ctx, session.plant,
+                                       {pen: _plan_on_object(session.plant, plan) for pen, plan in plans.items()},
+                                       watcher.close())
+                metrics["recording"] = write_live(content, out, rerun, watcher.hooks_s)
+            except Exception as exc:  # noqa: BLE001 -- the run's result stands without its recording
+                log.error("recording %s not written:\n%s", rerun, traceback.format_exc())
+                metrics["recording"] = {"file": str(rerun), "error": f"{type(exc).__name__}: {exc}"}
     return RunResult(metrics)
 
 

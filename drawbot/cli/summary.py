@@ -94,6 +94,12 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
         console.print(f"reason: {metrics['failure_reason']}")
     if report is not None:
         console.print(f"report: {report}")
+    recording = metrics.get("recording") or {}
+    if recording.get("error"):
+        console.print(f"recording: not written: {recording['error']} (see run.log)")
+    elif recording.get("file"):
+        console.print(f"recording: {recording['file']} ({recording['bytes'] / 1e6:.1f} MB; open it with "
+                      f"rerun {recording['file']})")
 
 
 def _drawing_note(metrics: dict[str, Any]) -> str:
