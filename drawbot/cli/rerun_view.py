@@ -12,8 +12,10 @@ ended when done.
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
+import signal
 import socket
 import subprocess
 import tempfile
@@ -50,7 +52,8 @@ class _DevTools:
              "--hide-scrollbars", f"--user-data-dir={profile}", "--use-angle=swiftshader",
              "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist", f"--window-size={window[0]},{window[1]}",
              "--remote-debugging-pipe", "about:blank"],
-            preexec_fn=child_fds, pass_fds=(3, 4), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            preexec_fn=child_fds, pass_fds=(3, 4), start_new_session=True, stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL)
         os.close(to_chrome_r)
         os.close(from_chrome_w)
@@ -83,11 +86,7 @@ class _DevTools:
     def close(self) -> None:
         for fd in (self._to_chrome, self._from_chrome):
             os.close(fd)
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
+        _end_group(self.proc)
 
 
 def screenshot(rrd: Path, png: Path, *, wait_s: float = 180.0, window: tuple[int, int] = WINDOW) -> Path:
@@ -99,8 +98,10 @@ def screenshot(rrd: Path, png: Path, *, wait_s: float = 180.0, window: tuple[int
     if cli is None or chromium is None:
         raise DrawbotError("a screenshot needs the rerun command (rerun-sdk) and Chromium (see the Makefile)")
     web, grpc = _free_port(), _free_port()
+    # in a process group of its own: the rerun command is a Python wrapper that runs the viewer
+    # binary as its child, which ending the wrapper alone would leave running
     viewer = subprocess.Popen([cli, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web),
-                               "--port", str(grpc), str(rrd)], env=no_analytics_env(),
+                               "--port", str(grpc), str(rrd)], env=no_analytics_env(), start_new_session=True,
                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         _wait_for_port(web, viewer)
@@ -114,12 +115,21 @@ def screenshot(rrd: Path, png: Path, *, wait_s: float = 180.0, window: tuple[int
             finally:
                 tools.close()
     finally:
-        viewer.terminate()
-        try:
-            viewer.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            viewer.kill()
+        _end_group(viewer)
     return png
+
+
+def _end_group(proc: subprocess.Popen[bytes]) -> None:
+    """End ``proc`` and whatever it started in its process group (one this module made)."""
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        return
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout=10)
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGKILL)  # what is left of the group
+    proc.wait(timeout=10)
 
 
 def _wait_for_port(port: int, proc: subprocess.Popen[bytes], timeout_s: float = 30.0) -> None:
