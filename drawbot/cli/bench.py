@@ -23,9 +23,11 @@ SUBCOMMANDS: dict[str, str] = {
     "digests": "drawbot.bench.digests",
     "objects": "drawbot.bench.objects",
     "report": "drawbot.cli.report_check",
+    "rerun": "drawbot.cli.rerun_log",
 }
 HELP = {"report": "(re)write a run folder's report.html",
         "digests": "every tree's ink and samples digests: did a change alter behaviour?",
+        "rerun": "a Rerun recording (.rrd) of a run folder",
         "objects": "one drawing on each object of a generated corpus no tree was tuned for"}
 
 
