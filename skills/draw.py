@@ -147,7 +147,7 @@ class DrawWithImpedance(Skill):
             self.feedback_message = "already drawn"
             return
         if progress.get("kind") == PLANNING and progress.get("grip") == grip_key(self.ctx):
-            raise PlanningFailed(progress["reason"])  # the same grip: the same verdict, not re-planned
+            raise PlanningFailed(progress["reason"])  # the same grip, the same verdict: not re-planned
         progress.update(reason="", kind="")
         store_progress(self.bb, prm.pen, progress)
         self._touch = None
@@ -171,10 +171,8 @@ class DrawWithImpedance(Skill):
         self.feedback_message = f"'{prm.pen}': {len(plan.strokes)} strokes drawn"
 
     def _unplannable(self, progress: dict[str, Any], si: int, start: int, exc: PlanningFailed) -> PlanningFailed:
-        """The drawing cannot be planned from point ``start`` of stroke ``si`` with this grip:
-        recorded as such (``kind`` planning), so recovery does not treat it as a contact error."""
-        pen = self.params.pen
-        reason = f"pen '{pen}' cannot draw stroke {si} from point {start}: {exc.reason}"
+        """Record a drawing unplannable with this grip (``kind`` planning): not a contact error."""
+        pen, reason = self.params.pen, f"pen '{self.params.pen}' cannot draw stroke {si} from point {start}: {exc.reason}"
         progress.update(reason=reason, kind=PLANNING, grip=grip_key(self.ctx), stroke=si, index=start)
         store_progress(self.bb, pen, progress)
         self.ctx.log_event("unplannable", pen=pen, stroke=si, index=start, reason=exc.reason)

@@ -85,7 +85,10 @@ class MapStrokesParams:
             raise ParamError("pens", str(exc)) from exc
         for warning in warnings:
             log.warning("MapStrokes: %s", warning)
-        problem = artwork_fit_problem(drawing, context.scene.target, self.height, self.azimuth)
+        from drawbot.drawing.fit import artwork_fit_problem
+        from sim.bodies import BUNNY_FILE
+
+        problem = artwork_fit_problem(drawing, context.scene.target, self.height, self.azimuth, BUNNY_FILE)
         if problem:
             raise ParamError("size", problem)
 
@@ -132,56 +135,6 @@ def choose_pens(drawing: Drawing, scene: Any, pens: tuple[str, ...] | dict[str, 
     rack = {p.name: tuple(p.colour[:3]) for p in scene.pens}
     layers = [(layer.name, layer.color) for layer in drawing.layers]
     return assign_pens(layers, rack, pens)
-
-
-def artwork_fit_problem(drawing: Drawing, target: Any, height: float, azimuth: float | None) -> str:
-    """Why the target cannot hold ``drawing`` anchored ``height`` above the table facing the
-    robot (or ``azimuth``), or "".
-
-    The bound is geometric and generous: the drawing's width must not exceed half the
-    target's girth at the anchor height (the side facing the robot), and its height the
-    length of the target's vertical section on that side (up the side and over the top,
-    never on the face standing on the table)."""
-    import trimesh
-
-    from drawbot.surfaces.targets import target_mesh
-    from sim.bodies import BUNNY_FILE
-
-    lo, hi = drawing.bounds_m()
-    width, tall = float(hi[0] - lo[0]), float(hi[1] - lo[1])
-    try:
-        mesh = target_mesh(target, BUNNY_FILE)
-    except DrawbotError:
-        return ""  # the scene reports its own mesh problems
-    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
-    top = float(mesh.vertices[:, 2].max())
-    if not 0.0 < height < top:
-        return f"anchor height {height * 1e3:.0f} mm is outside the target ({top * 1e3:.0f} mm tall)"
-    yaw = azimuth if azimuth is not None else float(np.arctan2(-target.position[1], -target.position[0]))
-    facing = np.array([np.cos(yaw - target.yaw), np.sin(yaw - target.yaw), 0.0])
-    girth = _section_length(tm, [0.0, 0.0, height], [0.0, 0.0, 1.0], None)
-    upright = _section_length(tm, [0.0, 0.0, 0.5 * top], np.cross(facing, [0.0, 0.0, 1.0]), facing)
-    across, up = 0.5 * girth, upright
-    if width <= across + 1e-6 and tall <= up + 1e-6:
-        return ""
-    return (f"the artwork is {width * 1e3:.0f} x {tall * 1e3:.0f} mm (size is its larger side) but the "
-            f"side of the {target.shape} facing the robot holds at most {across * 1e3:.0f} mm across (half "
-            f"its girth at {height * 1e3:.0f} mm) and {up * 1e3:.0f} mm up and over it")
-
-
-def _section_length(mesh: Any, origin: Any, normal: Any, side: np.ndarray | None) -> float:
-    """Length [m] of the mesh's section by a plane; with ``side``, only the part on that side
-    of the vertical axis, above the table face (z > 1 mm)."""
-    from trimesh.intersections import mesh_plane
-
-    segments = np.asarray(mesh_plane(mesh, plane_normal=normal, plane_origin=origin), dtype=float)
-    if len(segments) == 0:
-        return 0.0
-    lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
-    if side is not None:
-        mid = segments.mean(axis=1)
-        lengths = lengths[(mid[:, :2] @ side[:2] > 0.0) & (mid[:, 2] > 1e-3)]
-    return float(lengths.sum())
 
 
 def build_artwork(prm: MapStrokesParams) -> Drawing:
