@@ -22,6 +22,7 @@ from drawbot.bt.registry import (
 )
 from drawbot.config.scene import MAX_TARGET_M
 from drawbot.drawing import LayerPlan, layer_plans
+from drawbot.drawing.fit import facing_anchor
 from drawbot.drawing.pens import PenChoice, assign_pens
 from drawbot.errors import ConfigError, DrawbotError, MappingError
 from drawbot.geometry import Pose
@@ -218,13 +219,10 @@ def map_artwork(prm: MapStrokesParams, scene: Any, target_mesh: TriangleMesh, T_
     if not (lo[2] <= base[2] <= hi[2]):
         raise MappingError(f"anchor height {prm.height * 1e3:.0f} mm is outside the target "
                            f"(it is {(hi[2] - lo[2]) * 1e3:.0f} mm tall)")
-    # The ray starts outside the target's box (0.5 m out, farther for a target that large).
-    origin = base + max(0.5, float(np.linalg.norm(hi - lo))) * d_obj
-    hit = mesh_surface.cast_rays(origin[None], -d_obj[None])[0]
-    if not np.isfinite(hit):
+    anchor = facing_anchor(mesh_surface, base, d_obj, float(np.linalg.norm(hi - lo)))
+    if anchor is None:
         raise MappingError(f"no target surface at height {prm.height * 1e3:.0f} mm facing yaw "
                            f"{np.degrees(yaw):.0f} deg")
-    anchor = origin - hit * d_obj
     # A scanned target maps on the scan's smooth surface; a mesh on its side facing the robot.
     on = surface if surface is not None else surface_facing(mesh_surface, anchor, d_obj)
     on_surface = on.project(anchor[None])

@@ -37,6 +37,8 @@ def artwork_fit_problem(drawing: Drawing, target: Any, height: float, azimuth: f
     yaw = azimuth if azimuth is not None else float(np.arctan2(-target.position[1], -target.position[0]))
     facing = np.array([np.cos(yaw - target.yaw), np.sin(yaw - target.yaw), 0.0])
     girth = _section_length(tm, [0.0, 0.0, height], [0.0, 0.0, 1.0], None)
+    if girth == 0.0:
+        return f"the {target.shape} has no surface at the anchor height {height * 1e3:.0f} mm"
     upright = _section_length(tm, [0.0, 0.0, 0.5 * top], np.cross(facing, [0.0, 0.0, 1.0]), facing)
     across, up = 0.5 * girth, upright
     if width <= across + 1e-6 and tall <= up + 1e-6:
@@ -59,3 +61,30 @@ def _section_length(mesh: Any, origin: Any, normal: Any, side: np.ndarray | None
         mid = segments.mean(axis=1)
         lengths = lengths[(mid[:, :2] @ side[:2] > 0.0) & (mid[:, 2] > 1e-3)]
     return float(lengths.sum())
+
+
+#: Lateral offsets tried on each side of the target's vertical axis, for an anchor ray.
+ANCHOR_OFFSETS = 64
+
+
+def facing_anchor(surface: Any, centre_m: np.ndarray, toward: np.ndarray, reach_m: float) -> np.ndarray | None:
+    """Where the artwork is anchored: the first point of ``surface`` hit by a horizontal ray
+    coming from ``toward`` (a unit horizontal direction, the robot's side) at the height of
+    ``centre_m`` (on the target's vertical axis, object frame [m]), or None if no ray hits.
+
+    The ray through the vertical axis is taken when it hits. A target that has nothing on its
+    axis at that height (an L-shaped part, a body between two legs) is anchored on the hit
+    nearest the axis of parallel rays across its width (``reach_m``, its diagonal, each side)."""
+    side = np.cross([0.0, 0.0, 1.0], toward)
+    side /= max(float(np.linalg.norm(side)), 1e-12)
+    offsets = np.linspace(-reach_m, reach_m, 2 * ANCHOR_OFFSETS + 1)
+    offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
+    # Each ray starts outside the target's box (0.5 m out, farther for a target that large).
+    origins = centre_m + max(0.5, reach_m) * toward + offsets[:, None] * side
+    hits = surface.cast_rays(origins, np.broadcast_to(-toward, origins.shape).copy())
+    seen = np.flatnonzero(np.isfinite(hits))
+    if len(seen) == 0:
+        return None
+    k = int(seen[0])
+    result: np.ndarray = origins[k] - hits[k] * toward
+    return result
