@@ -27,6 +27,7 @@ from drawbot.drawing.pens import PenChoice, assign_pens
 from drawbot.errors import ConfigError, DrawbotError, MappingError
 from drawbot.geometry import Pose
 from drawbot.mapping import MappedDrawing, map_drawing
+from drawbot.mapping.creases import sharpen_creases
 from drawbot.pen_model import TriangleMesh
 from drawbot.strokes.model import Drawing
 from drawbot.surfaces.base import Surface
@@ -239,7 +240,7 @@ def map_artwork(prm: MapStrokesParams, scene: Any, target_mesh: TriangleMesh, T_
         raise MappingError(str(exc)) from exc
     for warning in warnings:
         log.warning("MapStrokes: %s", warning)
-    mapped = map_drawing(drawing, on, anchor, page_x, method=method)
+    mapped = sharpen_creases(map_drawing(drawing, on, anchor, page_x, method=method), on)
     _refuse_table_face(mapped, lo[2])
     plans = layer_plans(mapped, tuple(c.pen for c in choices), T)
     return MappedArtwork(drawing, tuple(choices), tuple(warnings), method, on, mapped, plans, T)
