@@ -184,7 +184,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "pen_assignment": next((e["layers"] for e in ctx.events if e["kind"] == "pens_assigned"), []),
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "touch": _touch_summary(session.plant),
-            "target": _target_row(tree_file.scene.target),
+            "target": {**_target_row(tree_file.scene.target), **_target_estimate_error(session)},
             "calibration": _calibration_summary(session),
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
@@ -290,6 +290,25 @@ def _target_row(spec: Any) -> dict[str, Any]:
     if spec.shape == "mesh":
         row.update(units=spec.units, scale=spec.scale, rpy_deg=[round(float(np.degrees(a)), 3) for a in spec.rpy])
     return row
+
+
+def _target_estimate_error(session: Any) -> dict[str, Any]:
+    """How far perception's estimate of a modelled target (DetectScene) was from where the
+    target really stood when the camera looked (ground truth): ``estimate_error_mm`` (x, y, z)
+    ``estimate_error_deg`` (the rotation's angle) and ``estimate_tilt_deg`` (between the up
+    axes); nothing when no estimate was made."""
+    from skills import keys
+
+    detected = _blackboard(keys.TARGET)
+    if not isinstance(detected, dict) or detected.get("kind") != "mesh":
+        return {}
+    from drawbot.geometry import Pose
+
+    estimate, truth = Pose(*detected["T_world_object"]), session.plant.T_world_target_perceived
+    return {"estimate_error_mm": [round(float(v) * 1e3, 3) for v in estimate.position - truth.position],
+            "estimate_error_deg": round(float(np.degrees(estimate.angle_to(truth))), 4),
+            "estimate_tilt_deg": round(float(np.degrees(np.arccos(np.clip(estimate.R[:, 2] @ truth.R[:, 2],
+                                                                          -1.0, 1.0)))), 4)}
 
 
 def _touch_summary(plant: Any) -> dict[str, Any] | None:

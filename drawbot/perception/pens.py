@@ -86,6 +86,7 @@ class RegistrationConfig:
     global_gate_m: float = 0.02
     global_gate_rad: float = float(np.radians(20.0))
     seed: int = 0
+    upright: bool = False  # move only on the table: x, y, the turn about z (a resting target)
 
 
 def register_pen(
@@ -264,6 +265,7 @@ class _Search:
             self.prior,
             cfg.template_weight,
             cfg.noise_sigma_m,
+            cfg.upright,
         )
         return evaluate_fit(self.coarse_scene, self.model, tpl, T, cfg.inlier_m), T, source
 
@@ -279,6 +281,7 @@ class _Search:
             self.prior,
             cfg.template_weight,
             cfg.noise_sigma_m,
+            cfg.upright,
         )
         return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
 

@@ -184,6 +184,7 @@ def icp(
     prior: PositionPrior | None = None,
     template_weight: float = 1.0,
     noise_sigma_m: float = 0.0005,
+    upright: bool = False,
 ) -> Pose:
     """Gauss-Newton point-to-plane ICP from ``T0``; returns the refined T_world_obj.
 
@@ -191,9 +192,12 @@ def icp(
     and runs ``iterations`` steps. Terms: scene → model (always), template →
     scene (when ``template`` is given; rescaled to the scene pair count, times
     ``template_weight``), each pair a measurement of ``noise_sigma_m``, and
-    the position ``prior`` with its own sigma.
+    the position ``prior`` with its own sigma. ``upright``: the pose moves only on the
+    table (x, y and the turn about world z; an object resting on a face keeps its tilt and
+    height, which noise on a scan's curved sides would otherwise turn by up to a degree).
     """
     R, t = _as_rt(T0)
+    free = np.array([2, 3, 4]) if upright else np.arange(6)
     # Twists rotate about the scene's centroid: a step along an unconstrained direction
     # (a pen's roll) then turns the model in place instead of swinging it about the origin.
     c = scene.points.mean(axis=0)
@@ -225,8 +229,10 @@ def icp(
                 g += Jp.T @ rp
             if not np.any(H):
                 return _from_rt(R, t)
-            damping = 1e-6 * np.trace(H) * np.eye(6) + 1e-3 * np.diag(np.diag(H))
-            xi = -np.linalg.solve(H + damping, g)
+            Hf = H[np.ix_(free, free)]
+            damping = 1e-6 * np.trace(Hf) * np.eye(len(free)) + 1e-3 * np.diag(np.diag(Hf))
+            xi = np.zeros(6)
+            xi[free] = -np.linalg.solve(Hf + damping, g[free])
             turn = float(np.linalg.norm(xi[:3]))
             if turn > MAX_STEP_RAD:
                 xi *= MAX_STEP_RAD / turn

@@ -27,7 +27,8 @@ from drawbot.perception.rack import RackLayout
 from drawbot.perception.register import ModelCloud, PositionPrior, Registration
 from drawbot.perception.segment import Plane, Segment, clusters
 
-#: Registration settings for a target: wide first ICP stage (the cloud centroid is a rough start).
+#: Registration settings for a target: wide first ICP stage (the cloud centroid is a rough start);
+#: the target rests on the table as the scene stands it, so only x, y and its yaw are free.
 TARGET_REGISTRATION = RegistrationConfig(
     roll_hypotheses=8,
     global_search=False,
@@ -36,6 +37,7 @@ TARGET_REGISTRATION = RegistrationConfig(
     min_points=200,
     coarse_schedule_m=(0.03, 0.015, 0.006),
     fine_schedule_m=(0.003, 0.0015),
+    upright=True,
 )
 
 

@@ -134,3 +134,31 @@ def test_a_box_yaw_is_found_modulo_its_quarter_turns_nearest_the_prior() -> None
     assert not reg.roll_observable  # four equally good quarter turns
     assert abs(np.degrees(roll_about_z(T_true, reg.T_world_obj))) < 1.0  # the one nearest the prior
     assert reg.T_world_obj.distance_to(T_true) < 1e-3
+
+
+def test_a_resting_target_registered_upright_keeps_its_tilt_and_finds_its_place() -> None:
+    import trimesh
+
+    from drawbot.pen_model import TriangleMesh
+    from drawbot.perception.pens import register_model
+    from drawbot.perception.register import ModelCloud
+    from drawbot.perception.target import TARGET_REGISTRATION
+
+    # A lumpy ball resting on the table (its lowest point at z = 0), as scans of blobs show.
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
+    v = np.asarray(ball.vertices)
+    lumps = 1.0 + 0.08 * np.sin(7 * v[:, 0] / 0.05) * np.cos(5 * v[:, 1] / 0.05) * np.sin(3 * v[:, 2] / 0.05)
+    v = v * lumps[:, None]
+    mesh = TriangleMesh(v - (0.0, 0.0, v[:, 2].min()), np.asarray(ball.faces))
+    T_true = Pose((0.553, -0.122, 0.0), Rotation.from_euler("z", 4, degrees=True).as_quat())
+    eye = np.array([0.2, 0.3, 0.6])
+    pts = depth_view(mesh, T_true, eye, spacing_m=0.0015, noise_m=0.0005, seed=2)
+    pts = pts[pts[:, 2] > 0.003]
+    start = Pose((float(pts[:, 0].mean()), float(pts[:, 1].mean()), 0.0))
+    reg = register_model(pts, mesh, ModelCloud.from_mesh(mesh, n=10000), eye, start, TARGET_REGISTRATION,
+                         what="target")
+    R = reg.T_world_obj.R
+    assert np.degrees(np.arccos(min(1.0, R[2, 2]))) < 1e-6  # upright: no tilt at all
+    assert abs(reg.T_world_obj.position[2]) < 1e-9  # still resting on the table
+    assert abs(np.degrees(roll_about_z(T_true, reg.T_world_obj))) < 0.3
+    assert np.linalg.norm(reg.T_world_obj.position - T_true.position) < 3e-4
