@@ -54,7 +54,7 @@ class Skill(py_trees.behaviour.Behaviour):
     def update(self) -> py_trees.common.Status:
         if self._run is None:
             self._run = self.run()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         robot = getattr(self._ctx, "robot", None)
         if not hasattr(robot, "watch_first_step"):
             robot = None  # a scripted context without a robot interface
@@ -74,10 +74,10 @@ class Skill(py_trees.behaviour.Behaviour):
                                     reason=str(exc))
             return py_trees.common.Status.FAILURE
         finally:
-            self._book_time(t0, robot)
+            self._book_time(t0, c0, robot)
         return py_trees.common.Status.RUNNING
 
-    def _book_time(self, t0: float, robot: Any) -> None:
+    def _book_time(self, t0: float, c0: float, robot: Any) -> None:
         """Split this update's wall time into planning and executing, per pen.
 
         Work before the update's first plant step is computation (planning, perception,
@@ -94,7 +94,8 @@ class Skill(py_trees.behaviour.Behaviour):
         else:
             planning, executing = first - t0, t1 - first
         self._moving = first is not None
-        self._ctx.add_time(getattr(self.params, "pen", None), planning, executing)
+        self._ctx.add_time(getattr(self.params, "pen", None), planning, executing,
+                           skill=type(self).__name__, cpu=time.process_time() - c0)
 
     def terminate(self, new_status: py_trees.common.Status) -> None:
         if self._run is not None and new_status == py_trees.common.Status.INVALID:

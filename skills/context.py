@@ -40,6 +40,9 @@ class SkillContext:
     samples: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     #: wall seconds per pen ("" for skills of no pen): {"planning": s, "executing": s}
     timing: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: per skill (its class name): {"updates": n, "planning": s, "executing": s, "cpu": s} (wall
+    #: seconds split as in ``timing``; CPU seconds of the process over the same updates)
+    skill_timing: dict[str, dict[str, float]] = field(default_factory=dict)
     #: told of every timed motion a skill starts to follow (what it is, the trajectory), when
     #: set: a recording draws the planned transfers this way
     on_motion: Callable[[str, JointTrajectory], None] | None = None
@@ -55,8 +58,16 @@ class SkillContext:
         to the run folder's ``samples.json`` for plots."""
         self.samples.setdefault(series, []).append({"t": round(self.robot.sim_time, 4), **data})
 
-    def add_time(self, pen: str | None, planning: float, executing: float) -> None:
-        """Book wall time of one skill update (see :meth:`skills.base.Skill.update`)."""
+    def add_time(self, pen: str | None, planning: float, executing: float,
+                 skill: str = "", cpu: float = 0.0) -> None:
+        """Book wall time of one skill update (see :meth:`skills.base.Skill.update`), per pen
+        and, when ``skill`` is named, per skill with the update's ``cpu`` seconds."""
         row = self.timing.setdefault(pen or "", {"planning": 0.0, "executing": 0.0})
         row["planning"] += planning
         row["executing"] += executing
+        if skill:
+            per = self.skill_timing.setdefault(skill, {"updates": 0, "planning": 0.0, "executing": 0.0, "cpu": 0.0})
+            per["updates"] += 1
+            per["planning"] += planning
+            per["executing"] += executing
+            per["cpu"] += cpu

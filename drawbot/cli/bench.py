@@ -24,10 +24,12 @@ SUBCOMMANDS: dict[str, str] = {
     "objects": "drawbot.bench.objects",
     "report": "drawbot.cli.report_check",
     "rerun": "drawbot.cli.rerun_log",
+    "profile": "drawbot.bench.profile",
 }
 HELP = {"report": "(re)write a run folder's report.html",
         "digests": "every tree's ink and samples digests: did a change alter behaviour?",
         "rerun": "a Rerun recording (.rrd) of a run folder",
+        "profile": "where a run's time goes, per phase and per skill (a run folder, or a tree it runs)",
         "objects": "one drawing on each object of a generated corpus no tree was tuned for"}
 
 

@@ -14,6 +14,7 @@ import logging
 import shutil
 import signal
 import sys
+import time
 import traceback
 from pathlib import Path
 from typing import Any, NoReturn
@@ -253,7 +254,11 @@ def run(tree_file: Any, args: argparse.Namespace, out: Path, warned: Any) -> int
     else:
         result.metrics["warnings"] = warned.messages
         (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
+        w0, c0 = time.perf_counter(), time.process_time()
         report = _write_report(out)
+        phases = result.metrics["timing"].setdefault("phases", {})
+        phases["report"] = {"wall_s": round(time.perf_counter() - w0, 3), "cpu_s": round(time.process_time() - c0, 3)}
+        (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
     finally:
         logging.getLogger().removeHandler(handler)
         handler.close()

@@ -15,6 +15,7 @@ import py_trees
 
 from drawbot.bt.loader import TreeFile, build_tree
 from drawbot.bt.snapshots import SnapshotRecorder
+from drawbot.cli.phases import PhaseClock
 
 log = logging.getLogger("drawbot.exec")
 
@@ -79,13 +80,15 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
     if stop is not None:  # from here a signal is noted: the set-up finishes, the loop stops at once
         stop.armed = True
     limit = max_sim_time if max_sim_time is not None else tree_file.run.max_sim_time
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    clock = PhaseClock()
     log.info("tree %s, seed %d, sim-time limit %.0f s", tree_file.path, seed, limit)
     py_trees.blackboard.Blackboard.clear()
     with Session(tree_file.scene, tree_file.faults, seed=seed, gui=gui) as session:
         ctx = SkillContext(robot=session.robot, camera=session.camera, belief=session.belief,
                            scene=tree_file.scene, steps_per_tick=tree_file.run.steps_per_tick, seed=seed)
-        images = _render_views(session.plant.client, out, "start")
+        with clock.phase("renders"):
+            images = _render_views(session.plant.client, out, "start")
         root = build_tree(tree_file)
         tree = py_trees.trees.BehaviourTree(root)
         tree.setup(context=ctx)
@@ -102,19 +105,24 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         tick = 0
         seen_events = 0
         interrupted_by = ""  # the signal that stopped the run, if one did
+        clock.add("set-up", time.perf_counter() - wall0 - clock.wall_s["renders"],  # the start renders apart
+                  time.process_time() - cpu0 - clock.cpu_s["renders"])
         try:
             while True:
                 if stop is not None and stop.signal:
                     raise KeyboardInterrupt(stop.signal)
                 tick += 1
-                tree.tick()
-                recorder.record(tick)
+                with clock.phase("ticks"):
+                    tree.tick()
+                with clock.phase("snapshots"):
+                    recorder.record(tick)
                 if watcher is not None:
                     watcher.on_tick(tick)
                 for event in ctx.events[seen_events:]:
                     if event["kind"] == "placed" and _blackboard(keys.DRAWING):
-                        images += _render_views(session.plant.client, out, f"after_{event['pen']}",
-                                                _ink(session.plant), _target_views(session.plant), base=False)
+                        with clock.phase("renders"):
+                                images += _render_views(session.plant.client, out, f"after_{event['pen']}",
+                                                    _ink(session.plant), _target_views(session.plant), base=False)
                 seen_events = len(ctx.events)
                 pen = bb.get(keys.CURRENT_PEN) if bb.exists(keys.CURRENT_PEN) else None
                 progress.update(tick, session.robot.sim_time, _tip_name(tree), pen, root.tip())
@@ -136,21 +144,24 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             if root.status == py_trees.common.Status.RUNNING:
                 root.stop(py_trees.common.Status.INVALID)
                 recorder.record(tick + 1)
-            recorder.close()
+            with clock.phase("snapshot graphs"):
+                recorder.close()
         status = "interrupted" if interrupted_by else (root.status.name if not stop_reason else "TIMEOUT")
         plans = _blackboard(keys.DRAWING) or {}
-        layers = _layer_rows(session.plant, plans, ctx.events)
-        ink = _ink(session.plant)
-        images += _render_views(session.plant.client, out, "final", ink,
-                                 _target_views(session.plant) if plans else None)
-        if plans:
-            session.plant.ink.export(out)
-        if ctx.samples:
-            (out / "samples.json").write_text(json.dumps(ctx.samples))
-        if plans:
-            (out / "plan.json").write_text(json.dumps(_plan_rows(session.plant, plans)))
+        with clock.phase("evaluation"):
+            layers = _layer_rows(session.plant, plans, ctx.events)
+            placement = pen_placement(session.plant)
+        with clock.phase("renders"):
+            images += _render_views(session.plant.client, out, "final", _ink(session.plant),
+                                    _target_views(session.plant) if plans else None)
+        with clock.phase("files"):
+            if plans:
+                session.plant.ink.export(out)
+            if ctx.samples:
+                (out / "samples.json").write_text(json.dumps(ctx.samples))
+            if plans:
+                (out / "plan.json").write_text(json.dumps(_plan_rows(session.plant, plans)))
         wall = time.perf_counter() - wall0
-        placement = pen_placement(session.plant)
         given_up = {e["pen"]: e["reason"] for e in ctx.events if e["kind"] == "pen_given_up"}
         checks = _pen_checks(placement, ctx.events) + _given_up_checks(given_up) + _layer_checks(layers)
         # A given-up pen's coverage says nothing its own check does not say better.
@@ -188,7 +199,8 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "calibration": _calibration_summary(session),
             "checks": checks,
             "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
-            "timing": _timing(ctx.timing, wall),
+            "timing": {**_timing(ctx.timing, wall), "phases": clock.as_dict(),
+                       "by_skill": _skill_timing(ctx.skill_timing)},
             "events": ctx.events,
             "slips": list(getattr(session.plant, "slip_log", [])),  # ground truth: the pen slid in the grip
             "samples": "samples.json" if ctx.samples else None,
@@ -445,6 +457,13 @@ def _timing(timing: dict[str, dict[str, float]], wall: float) -> dict[str, Any]:
         "by_pen": {pen or "-": {"planning_s": round(t["planning"], 2), "executing_s": round(t["executing"], 2)}
                    for pen, t in sorted(timing.items())},
     }
+
+
+def _skill_timing(per_skill: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
+    """Per skill class: its updates, wall seconds planning and executing, CPU seconds."""
+    return {name: {"updates": int(t["updates"]), "planning_s": round(t["planning"], 3),
+                   "executing_s": round(t["executing"], 3), "cpu_s": round(t["cpu"], 3)}
+            for name, t in per_skill.items()}
 
 
 def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],
