@@ -214,5 +214,19 @@ class SnapshotRecorder:
         self._closed = True
         if self.svg:
             self._write_graphs()
-        path.write_text(json.dumps(self.timeline(), indent=1), encoding="utf-8")
+        path.write_text(timeline_json(self.timeline()), encoding="utf-8")
         return path
+
+
+def timeline_json(timeline: dict[str, Any]) -> str:
+    """``timeline`` as JSON text, one snapshot per line, each part written by json's C encoder
+    (an indented dump takes json's pure-Python path: 0.63 s against 0.23 s for multi_pen's
+    96 snapshots of ~340 nodes, 15 MB)."""
+    parts = []
+    for key, value in timeline.items():
+        if key == "snapshots":
+            rows = ",\n".join(json.dumps(s) for s in value)
+            parts.append(f'"snapshots": [\n{rows}\n]')
+        else:
+            parts.append(f"{json.dumps(key)}: {json.dumps(value)}")
+    return "{" + ",\n".join(parts) + "}\n"
