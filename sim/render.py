@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pybullet as p
-from matplotlib import pyplot as plt
+from PIL import Image
 
 InkLayer = tuple[np.ndarray, tuple[float, float, float]]  # (N, 3) world points [m], RGB in [0, 1]
 
@@ -86,6 +86,7 @@ def render_image(client: int, path: Path, eye: npt.ArrayLike, target: npt.ArrayL
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".partial.png")
-    plt.imsave(tmp, image)
+    # zlib level 1: 0.05 s CPU per 800x600 image against 0.29 s for plt.imsave, 5 % larger
+    Image.fromarray(image).save(tmp, format="PNG", compress_level=1)
     tmp.replace(path)
     return path

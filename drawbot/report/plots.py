@@ -115,7 +115,7 @@ def pen_plot(pen: str, samples: Sequence[dict[str, Any]], events: Sequence[dict[
         pad = max(0.5, 0.01 * float(t[-1] - t[0]))
         axes[0].set_xlim(float(t[0]) - pad, float(t[-1]) + pad)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})  # 4x less CPU than the default 6
     t0, t1 = axes[0].get_xlim()
     top, bottom = axes[0].get_position(), axes[-1].get_position()
     return PenPlot(pen, buf.getvalue(), float(t0), float(t1), float(top.x0), float(top.x1),
