@@ -34,6 +34,17 @@ class RunResult:
     metrics: dict[str, Any]
 
 
+def tick_once(tree: py_trees.trees.BehaviourTree) -> None:
+    """``tree.tick()`` without its walk over every node for visitors when the tree has none
+    (and no tick handlers): that walk is ~340 generator steps per tick on multi_pen."""
+    if tree.visitors or tree.pre_tick_handlers or tree.post_tick_handlers:
+        tree.tick()
+        return
+    for _ in tree.root.tick():
+        pass
+    tree.count += 1
+
+
 def _tip_name(tree: py_trees.trees.BehaviourTree) -> str:
     tip = tree.root.tip()
     return tip.name if tip is not None else "-"
@@ -113,7 +124,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                     raise KeyboardInterrupt(stop.signal)
                 tick += 1
                 with clock.phase("ticks"):
-                    tree.tick()
+                    tick_once(tree)
                 with clock.phase("snapshots"):
                     recorder.record(tick)
                 if watcher is not None:
