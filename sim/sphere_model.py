@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 from collections.abc import Collection
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,6 +33,7 @@ from drawbot.planning.kinematics import SerialChain
 from drawbot.planning.spheres import SphereSet, cover_along_axis, cover_convex, radial_extent
 from sim.belief_scene import BeliefScene
 from sim.bodies import pen_inertial_frame
+from sim.model_cache import cached
 from sim.panda import ALWAYS_TOUCHING, ARM_JOINTS, FINGER_JOINTS, GRIPPER_LINKS, HAND_LINK, TCP_LINK
 from sim.rack import COLLISION_MARGIN
 
@@ -109,6 +112,8 @@ def link_hull_vertices(client: int, body: int, link: int) -> np.ndarray:
 
 
 _MODELS: dict[tuple, PandaSpheres] = {}
+#: The modules whose code builds the sphere model: a change to one builds it again (not from disk).
+_MODEL_SOURCES = (Path(__file__), *(Path(inspect.getfile(t)) for t in (SphereSet, PairTable, BroadPhase)))
 
 
 def _fingerprint(client: int, body: int) -> tuple:
@@ -127,7 +132,8 @@ def panda_spheres(belief: BeliefScene, chain: SerialChain) -> PandaSpheres:
     pose (about two seconds); leaves the Panda's state as found."""
     key = _fingerprint(belief.world.client, belief.panda.body)
     if key not in _MODELS:
-        _MODELS[key] = _build_panda_spheres(belief, chain)
+        settings = (key, LINK_SPHERES, LINK_MARGIN_M, TABLE_PAIRS, TABLE_MAX_M, TABLE_EPS_M, p.getAPIVersion())
+        _MODELS[key] = cached("panda_spheres", settings, _MODEL_SOURCES, lambda: _build_panda_spheres(belief, chain))
     return _MODELS[key]
 
 
