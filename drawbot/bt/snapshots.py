@@ -8,10 +8,13 @@ it writes
 * an entry of the timeline written by ``close()`` to ``timeline.json``;
 * at ``close()``: ``snapshots/NNNN_tick<T>.svg`` — the graph filled by status
   and labelled with feedback, drawn from the recorded states. Graphs are made
-  at close and converted by one ``dot`` process per 200 graphs, because a
-  ``dot`` process per snapshot costs ~20 ms while a batch costs a few ms per
-  graph, and ``record()`` stays under a millisecond for a ~50-node tree.
-  Without ``dot`` the ``.dot`` text is kept and one warning is logged.
+  from the recorded states in batches of ``GRAPH_BATCH`` and converted by one
+  ``dot`` process per batch, because a ``dot`` process per snapshot costs ~20 ms
+  while a batch costs a few ms per graph. While the tree runs, each full batch is
+  converted in the background (``dot`` works on the second core while the
+  simulation runs on the first); ``close()`` converts the rest and waits.
+  ``record()`` stays under a millisecond for a ~50-node tree. Without ``dot`` the
+  ``.dot`` text is kept and one warning is logged.
 
 Blackboard writes (activities WRITE, INITIALISED and UNSET of py_trees'
 activity stream, which the recorder enables) are drained at every
@@ -31,6 +34,7 @@ import logging
 import reprlib
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +44,9 @@ from py_trees.blackboard import ActivityType, Blackboard
 from drawbot.bt.render import StatusGraph, dot_files_to_svg, preorder
 
 log = logging.getLogger(__name__)
+#: Snapshot graphs converted by one ``dot`` process; while the tree runs, a full batch is
+#: converted in the background.
+GRAPH_BATCH = 24
 
 _KEPT_ACTIVITIES = {
     ActivityType.WRITE.value,
@@ -108,6 +115,10 @@ class SnapshotRecorder:
         self._started = time.perf_counter()
         self._started_iso = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
         self._closed = False
+        self._graph: StatusGraph | None = None
+        self._graphed = 0  # snapshots whose .dot is written
+        self._converting: list[Future[list[Path]]] = []
+        self._pool: ThreadPoolExecutor | None = None
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self._text_path = self.out_dir / "snapshots.txt"
         self._text_path.write_text("", encoding="utf-8")
@@ -148,22 +159,37 @@ class SnapshotRecorder:
         self.texts.append(text)
         with self._text_path.open("a", encoding="utf-8") as fh:
             fh.write(f"{header}\n{text}\n")
+        if self.svg and len(self.snapshots) - self._graphed >= GRAPH_BATCH:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="snapshot-dot")
+            self._converting.append(self._pool.submit(dot_files_to_svg, self._write_dots(), GRAPH_BATCH))
         return True
 
-    def _write_graphs(self) -> None:
-        """Write one ``.dot`` per snapshot from its recorded states, then convert them in a batch."""
-        started = time.perf_counter()
-        dot_paths = []
-        graph = StatusGraph(self.root)
-        for entry in self.snapshots:
+    def _write_dots(self) -> list[Path]:
+        """Write the ``.dot`` of every snapshot not written yet; returns their paths."""
+        if self._graph is None:
+            self._graph = StatusGraph(self.root)
+        paths = []
+        for entry in self.snapshots[self._graphed:]:
             states = {n["id"]: (n["status"], n["feedback"]) for n in entry["nodes"]}
             path = self.out_dir / "snapshots" / f"{entry['index']:04d}_tick{entry['tick']}.dot"
-            path.write_text(graph.source(states), encoding="utf-8")
-            dot_paths.append(path)
-        svgs = dot_files_to_svg(dot_paths)
+            path.write_text(self._graph.source(states), encoding="utf-8")
+            paths.append(path)
+        self._graphed = len(self.snapshots)
+        return paths
+
+    def _write_graphs(self) -> None:
+        """Write the ``.dot`` of the snapshots not converted yet, convert them, and wait for the
+        batches converting in the background."""
+        started = time.perf_counter()
+        svgs = dot_files_to_svg(self._write_dots())
+        for job in self._converting:
+            svgs += job.result()
+        if self._pool is not None:
+            self._pool.shutdown()
         log.info(
-            "wrote %d snapshot graphs (%d SVG) in %.2f s",
-            len(dot_paths),
+            "wrote %d snapshot graphs (%d SVG) in %.2f s at close",
+            len(self.snapshots),
             len(svgs),
             time.perf_counter() - started,
         )

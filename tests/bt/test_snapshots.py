@@ -129,6 +129,18 @@ def test_svg_snapshots_exist_after_close(write, tmp_path: Path) -> None:  # type
     assert "moving" in svg and "lightskyblue" in svg  # a is RUNNING with its feedback
 
 
+@needs_dot
+def test_full_batches_are_converted_while_the_tree_runs(write, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from drawbot.bt import snapshots
+
+    monkeypatch.setattr(snapshots, "GRAPH_BATCH", 2)
+    out = tmp_path / "run"
+    recorder = run_recorded(write, out, ticks=5)
+    assert len(recorder._converting) == 1  # the first two snapshots, before close
+    files = sorted(p.name for p in (out / "snapshots").iterdir())
+    assert files == ["0000_tick1.svg", "0001_tick3.svg", "0002_tick4.svg"]
+
+
 def test_without_dot_the_dot_text_is_kept_and_one_warning_logged(
     write, tmp_path: Path, monkeypatch, caplog
 ) -> None:  # type: ignore[no-untyped-def]
