@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Generator
-from typing import Any
+from typing import Any, ClassVar
 
 import py_trees
 
@@ -26,7 +26,13 @@ SkillRun = Generator[None, None, None]
 
 
 class Skill(py_trees.behaviour.Behaviour):
-    """Base of every registered skill: parameters in ``__init__``, the context in ``setup``."""
+    """Base of every registered skill: parameters in ``__init__``, the context in ``setup``.
+
+    A FAILURE is logged as a ``skill_failed`` event (what InvalidateGrasp and GiveUpPen name
+    as the cause) unless the skill is a question whose "no" only picks a branch
+    (``failure_is_cause`` False)."""
+
+    failure_is_cause: ClassVar[bool] = True
 
     def __init__(self, name: str, params: Any = None) -> None:
         super().__init__(name=name)
@@ -69,7 +75,7 @@ class Skill(py_trees.behaviour.Behaviour):
             self._run = None
             self.feedback_message = str(exc)
             log.info("%s failed: %s", self.name, exc)
-            if self._ctx is not None:
+            if self._ctx is not None and self.failure_is_cause:
                 self._ctx.log_event("skill_failed", skill=self.name, pen=getattr(self.params, "pen", None),
                                     reason=str(exc))
             return py_trees.common.Status.FAILURE

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import py_trees
 
@@ -10,7 +11,7 @@ from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import DrawbotError
 from skills import keys
 from skills.base import Skill, SkillRun, set_entry
-from skills.progress import BUDGET, PLANNING, read_progress, store_progress
+from skills.progress import BUDGET, LOST, PLANNING, read_progress, store_progress
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,31 @@ class ContactError(Skill):
         if progress.get("kind") == PLANNING:
             raise DrawbotError(f"not a contact error: {progress['reason']}")
         self.feedback_message = f"contact error: {progress['reason']}"
+        return
+        yield  # pragma: no cover
+
+
+@register_skill("PickMissed", params=DrawErrorParams)
+class PickMissed(Skill):
+    """SUCCESS when ``pen``'s last pick failed on what the hand felt (closed on nothing, lost
+    while lifting: ``/pick_misses[pen]``) and the rack has not been re-scanned since; FAILURE
+    otherwise (a pick that could not be planned, or one already re-scanned for). A pick loop
+    re-scans only after a miss: ``selector: [Pick, success_is_failure([PickMissed, RescanPen])]``.
+    Its "no" is not a cause: the pick's own failure stays the one InvalidateGrasp names.
+    """
+
+    failure_is_cause: ClassVar[bool] = False
+
+    def __init__(self, name: str, params: DrawErrorParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.PICK_MISSES, access=py_trees.common.Access.READ)
+
+    def run(self) -> SkillRun:
+        miss = (self.bb.get(keys.PICK_MISSES) if self.bb.exists(keys.PICK_MISSES) else {}).get(self.params.pen)
+        if miss is None or miss["rescanned"]:
+            raise DrawbotError(f"no pick of '{self.params.pen}' missed since the last re-scan")
+        self.feedback_message = f"missed: {miss['reason']}"
         return
         yield  # pragma: no cover
 
@@ -132,7 +158,8 @@ class WithinBudget(Skill):
     it) is within ``budget``; FAILURE once it is spent, recording on ``/draw_progress`` (kind
     "budget") that the pen stops there and why, so its drawing loop, its next grasp and its
     ranked pick all stop and the tree puts it back and goes on: repeated recoveries end at
-    the budget, never at the run's sim-time limit.
+    the budget, never at the run's sim-time limit. A pen a re-scan found lost (RescanPen:
+    kind "lost") fails it at once, with that reason.
     """
 
     def __init__(self, name: str, params: BudgetParams) -> None:
@@ -143,6 +170,9 @@ class WithinBudget(Skill):
 
     def run(self) -> SkillRun:
         pen, budget = self.params.pen, self.params.budget
+        lost = read_progress(self.bb, pen)
+        if lost.get("kind") == LOST:
+            raise DrawbotError(lost["reason"])
         now = self.ctx.robot.sim_time
         starts = dict(self.bb.get(keys.BUDGET_START) if self.bb.exists(keys.BUDGET_START) else {})
         start = starts.setdefault(pen, now)

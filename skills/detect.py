@@ -14,7 +14,13 @@ from drawbot.errors import MappingError, PerceptionError
 from drawbot.interfaces import Camera
 from drawbot.perception.cloud import PointCloud
 from drawbot.perception.pens import RegistrationConfig
-from drawbot.perception.rack import RackDetectConfig, RackLayout, detect_rack_pens, rack_layout
+from drawbot.perception.rack import (
+    RackDetectConfig,
+    RackLayout,
+    detect_rack_pens,
+    out_of_slot,
+    rack_layout,
+)
 from drawbot.perception.segment import Plane, Segment, fit_plane, valid_points
 from drawbot.perception.target import (
     TARGET_REGISTRATION,
@@ -24,7 +30,8 @@ from drawbot.perception.target import (
     target_segment,
 )
 from skills import keys
-from skills.base import Skill, SkillRun
+from skills.base import Skill, SkillRun, read_table, set_entry
+from skills.progress import LOST, read_progress, store_progress
 
 log = logging.getLogger(__name__)
 
@@ -181,3 +188,79 @@ def scan_target(camera: Camera, belief: Any, seed: int, radius_m: float = Detect
     plane = fit_plane(cloud.points, seed=seed)
     layout = rack_layout(belief.rack, belief.scene.pens)
     return scan_surface(target_area_segment(camera, belief, cloud, plane, layout, radius_m), camera, belief)
+
+
+@dataclass(frozen=True)
+class RescanPenParams:
+    pen: str = pen_name()
+    template: Literal["uneven", "even"] = "uneven"
+    min_score: float = 0.6
+
+
+@register_skill("RescanPen", params=RescanPenParams)
+class RescanPen(Skill):
+    """Look at ``pen``'s slot again (one capture, the rack only) after a pick the hand felt
+    fail, so the next pick uses where the pen really stands.
+
+    SUCCESS when the pen is found upright in its slot: its belief estimate and ``/pens[pen]``
+    are replaced, and ``/rescans[pen]`` gets how far the estimate moved. FAILURE when it is
+    not (missing, lying down, leaning out, in another slot): the pen is lost, recorded on
+    ``/draw_progress[pen]`` (kind "lost", which ends the work on it: WithinBudget fails) and
+    in a ``pen_lost`` event, so the tree gives it up and goes on with the other pens. Marks
+    ``/pick_misses[pen]`` rescanned. The arm should be out of the camera's view (home).
+    """
+
+    def __init__(self, name: str, params: RescanPenParams) -> None:
+        super().__init__(name, params)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.PENS, keys.RESCANS, keys.DRAW_PROGRESS, keys.PICK_MISSES):
+            self.bb.register_key(key, access=py_trees.common.Access.WRITE)
+
+    def run(self) -> SkillRun:
+        ctx, pen = self.ctx, self.params.pen
+        belief = ctx.belief
+        if pen not in belief.pens:
+            raise PerceptionError(f"unknown pen '{pen}' (known: {', '.join(belief.pens)})")
+        self.feedback_message = f"re-scanning the slot of '{pen}'"
+        miss = read_table(self.bb, keys.PICK_MISSES).get(pen)
+        if miss is not None:
+            set_entry(self.bb, keys.PICK_MISSES, pen, {**miss, "rescanned": True})
+        cloud = valid_points(ctx.camera.capture())
+        yield
+        plane = fit_plane(cloud.points, seed=ctx.seed)
+        layout = rack_layout(belief.rack, belief.scene.pens)
+        cfg = RackDetectConfig(registration=RegistrationConfig(template=self.params.template, seed=ctx.seed),
+                               min_score=self.params.min_score)
+        det = detect_rack_pens(cloud, plane, layout, (pen,), cfg)
+        found = det.pens.get(pen)
+        if found is None:
+            raise self._lost(det.failures.get(pen, f"pen '{pen}': not found"))
+        why = out_of_slot(found, layout)
+        if why is not None:
+            raise self._lost(why)
+        moved = found.T_world_pen.distance_to(belief.pen_estimates[pen])
+        belief.set_pen_estimate(pen, found.T_world_pen)
+        set_entry(self.bb, keys.PENS, pen, {**read_table(self.bb, keys.PENS).get(pen, {}),
+                                             "T_world_pen": pose_list(found.T_world_pen), "fitness": found.fitness,
+                                             "seated": found.seated})
+        self._note({"moved_mm": round(moved * 1e3, 2), "sim_time": round(ctx.robot.sim_time, 3)})
+        ctx.log_event("rescan", pen=pen, moved_mm=round(moved * 1e3, 2), fitness=round(found.fitness, 3),
+                      seated=found.seated)
+        self.feedback_message = f"'{pen}' found in its slot, {moved * 1e3:.1f} mm from the last estimate"
+
+    def _note(self, entry: dict[str, Any]) -> None:
+        set_entry(self.bb, keys.RESCANS, self.params.pen,
+                  [*read_table(self.bb, keys.RESCANS).get(self.params.pen, []), entry])
+
+    def _lost(self, why: str) -> PerceptionError:
+        """Record ``pen`` as lost (``/draw_progress`` kind "lost", a ``pen_lost`` event)."""
+        pen = self.params.pen
+        miss = read_table(self.bb, keys.PICK_MISSES).get(pen)
+        before = f"; the pick before: {miss['reason']}" if miss else ""
+        reason = f"pen '{pen}' lost: a re-scan does not find it upright in its slot ({why}){before}"
+        progress = read_progress(self.bb, pen)
+        progress.update(kind=LOST, reason=reason)
+        store_progress(self.bb, pen, progress)
+        self._note({"lost": why, "sim_time": round(self.ctx.robot.sim_time, 3)})
+        self.ctx.log_event("pen_lost", pen=pen, reason=reason)
+        return PerceptionError(reason)

@@ -21,3 +21,5 @@ REFINE = "/refine"  # dict[pen, {"grasp", "ok", "reason", "max_joint_change_rad"
 BUDGET_START = "/budget_start"  # dict[pen, sim time]: when WithinBudget first asked about the pen
 GIVEN_UP = "/given_up"  # dict[pen, reason]: pens whose layer the tree left undrawn (GiveUpPen)
 CALIBRATION = "/calibration"  # CalibrateCamera: {"T_camera_correction", "T_world_camera", "views", "rms_*_mm", ...}
+PICK_MISSES = "/pick_misses"  # dict[pen, {"reason", "count", "sim_time"}]: picks the hand felt fail (Pick)
+RESCANS = "/rescans"  # dict[pen, [{"moved_mm", "sim_time"} | {"lost": reason}]]: RescanPen's results

@@ -19,6 +19,11 @@ from skills.execution import follow, hold, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
 
 WIDTH_TOLERANCE = 0.004  # [m] finger gap vs the barrel diameter that still counts as holding it
+WRIST_READINGS = 24  # wrist readings averaged before closing and after the lift
+#: After the lift the wrist must carry at least this share of the pen's weight more than before
+#: the close (15 g: 0.15 N; 24 readings of a 0.05 N sensor average to 0.01 N).
+FELT_WEIGHT_SHARE = 0.5
+GRAVITY_MPS2 = 9.81
 
 
 @dataclass(frozen=True)
@@ -49,13 +54,17 @@ class Pick(Skill):
     from the annotated set; without one, the best feasible grasp of a small set). Writes ``/held_pen`` and ``/grasps[pen]`` (the grasp
     index and the assumed T_tcp_pen) and attaches the pen in the belief at the assumed
     grasp. RUNNING while moving; FAILURE when no grasp of the set is feasible (the reason
-    for each rejected grasp is logged as an event), or when the gripper closes on nothing.
+    for each rejected grasp is logged as an event), or when the hand feels the pick fail: the
+    fingers close on nothing (they open again and the hand backs out to the pre-grasp), or the
+    pen is lost during the lift (the fingers close past the barrel, or the wrist does not carry
+    the pen's weight). A felt failure is counted on ``/pick_misses[pen]`` (reason, count, sim
+    time, rescanned false): a re-scan of the rack (RescanPen) may mend it, a planning failure not.
     """
 
     def __init__(self, name: str, params: PickParams) -> None:
         super().__init__(name, params)
         self.bb = self.attach_blackboard_client(name=name)
-        for key in (keys.HELD_PEN, keys.GRASPS, keys.CURRENT_PEN):
+        for key in (keys.HELD_PEN, keys.GRASPS, keys.CURRENT_PEN, keys.PICK_MISSES):
             self.bb.register_key(key, access=py_trees.common.Access.WRITE)
         self.bb.register_key(keys.GRASP_CHOICE, access=py_trees.common.Access.READ)
         self.bb.register_key(keys.GRASP_CANDIDATES, access=py_trees.common.Access.READ)
@@ -130,13 +139,15 @@ class Pick(Skill):
         self.feedback_message = f"{g.describe()}: approach"
         yield from follow(ctx, plan.approach.trajectory, "approach")
         self.feedback_message = f"{g.describe()}: closing"
+        tare = self._wrist_force()
         ctx.robot.gripper_close()
         yield from wait_gripper(ctx)
         width = ctx.robot.gripper_width()
         diameter = 2 * grasp_opening_m(spec, g)
         if width < diameter - WIDTH_TOLERANCE:
-            raise ExecutionError(f"gripper closed on nothing (width {width * 1e3:.1f} mm, the barrel is "
-                                 f"{diameter * 1e3:.0f} mm) picking '{prm.pen}'")
+            yield from self._back_out(plan)
+            raise self._missed(f"gripper closed on nothing (width {width * 1e3:.1f} mm, the barrel is "
+                               f"{diameter * 1e3:.0f} mm) picking '{prm.pen}'")
         if width > diameter + WIDTH_TOLERANCE:
             ctx.robot.gripper_open(2 * (spec.barrel_radius + prm.clearance))
             yield from wait_gripper(ctx)
@@ -151,11 +162,42 @@ class Pick(Skill):
         yield from hold(ctx, 0.1)
         ctx.belief.set_q(plan.lift.q_goal)
         width = ctx.robot.gripper_width()
-        if width < diameter - WIDTH_TOLERANCE:
+        felt = float(np.linalg.norm(self._wrist_force() - tare))
+        weight = spec.mass * GRAVITY_MPS2
+        lost = (f"the fingers closed to {width * 1e3:.1f} mm" if width < diameter - WIDTH_TOLERANCE else
+                f"the wrist carries {felt:.2f} N more, the pen weighs {weight:.2f} N"
+                if felt < FELT_WEIGHT_SHARE * weight else "")
+        if lost:
             ctx.belief.detach()
-            raise ExecutionError(f"pen '{prm.pen}' slipped out while lifting (width {width * 1e3:.1f} mm)")
+            ctx.robot.gripper_open(2 * (spec.barrel_radius + prm.clearance))
+            yield from wait_gripper(ctx)
+            raise self._missed(f"pen '{prm.pen}' lost while lifting ({lost})")
         set_entry(self.bb, keys.GRASPS, prm.pen,
-                  {"grasp": g.index, "describe": g.describe(),
+                  {"grasp": g.index, "describe": g.describe(), "felt_n": round(felt, 3),
                    "T_tcp_pen": [T_tcp_pen.position.tolist(), T_tcp_pen.quaternion.tolist()]})
         self.bb.set(keys.HELD_PEN, prm.pen)
         self.feedback_message = f"holding '{prm.pen}' with {g.describe()}"
+
+    def _wrist_force(self) -> np.ndarray:
+        """The wrist force (3,) [N, hand-joint frame], averaged over WRIST_READINGS readings."""
+        return np.mean([self.ctx.robot.wrist_wrench()[:3] for _ in range(WRIST_READINGS)], axis=0)
+
+    def _back_out(self, plan: PickPlan) -> SkillRun:
+        """Open the fingers and back the hand out along the approach to the pre-grasp."""
+        ctx, spec = self.ctx, self.ctx.belief.pen_specs[self.params.pen]
+        ctx.robot.gripper_open(2 * (spec.barrel_radius + self.params.clearance))
+        yield from wait_gripper(ctx)
+        T_pre = ctx.belief.fk(plan.transfer.q_goal)
+        back = line_motion(ctx, ctx.robot.joint_positions(), T_pre, ignore_pens=(self.params.pen,))
+        yield from follow(ctx, back.trajectory, "back out")
+        ctx.belief.set_q(back.q_goal)
+
+    def _missed(self, reason: str) -> ExecutionError:
+        """A pick the hand felt fail, counted on ``/pick_misses[pen]``."""
+        pen = self.params.pen
+        count = int((read_table(self.bb, keys.PICK_MISSES).get(pen) or {}).get("count", 0)) + 1
+        set_entry(self.bb, keys.PICK_MISSES, pen,
+                  {"reason": reason, "count": count, "sim_time": round(self.ctx.robot.sim_time, 3),
+                   "rescanned": False})
+        self.ctx.log_event("pick_missed", pen=pen, reason=reason, count=count)
+        return ExecutionError(reason)

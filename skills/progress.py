@@ -18,6 +18,9 @@ from skills.planning import line_motion
 PLANNING = "planning"
 #: ``kind`` of a pen whose sim-time budget is spent (WithinBudget): it stops there.
 BUDGET = "budget"
+#: ``kind`` of a pen a re-scan did not find upright in its slot (RescanPen): knocked out or over,
+#: nothing more is tried with it.
+LOST = "lost"
 
 
 def grip_key(ctx: SkillContext) -> list[float]:

@@ -297,3 +297,25 @@ def _register_in_slot(
         seated,
         time.perf_counter() - t0,
     )
+
+
+#: A re-scanned pen stands in its slot while its axis is within this angle [rad] of the slot's
+#: and its tip within this distance [m] of the seat; further, it was knocked out (or over).
+IN_SLOT_TILT_RAD = float(np.radians(10.0))
+IN_SLOT_SEAT_M = 0.010
+
+
+def out_of_slot(det: PenDetection, layout: RackLayout) -> str | None:
+    """Why the detected pen ``det`` does not stand upright in its own slot of ``layout`` (tilted
+    past IN_SLOT_TILT_RAD, or its tip more than IN_SLOT_SEAT_M from the seat), None when it does."""
+    T_slot = layout.slots[layout.slot_of(det.pen)]
+    if det.slot != layout.slot_of(det.pen):
+        return f"pen '{det.pen}' is in slot {det.slot}, not in its own slot {layout.slot_of(det.pen)}"
+    axis, slot_axis = det.T_world_pen.R[:, 2], T_slot.R[:, 2]
+    tilt = float(np.arccos(np.clip(axis @ slot_axis, -1.0, 1.0)))
+    if tilt > IN_SLOT_TILT_RAD:
+        return f"pen '{det.pen}' leans {np.degrees(tilt):.0f} deg out of slot {det.slot}"
+    off = det.T_world_pen.distance_to(T_slot)
+    if off > IN_SLOT_SEAT_M:
+        return f"pen '{det.pen}' stands {off * 1e3:.0f} mm from its seat in slot {det.slot}"
+    return None

@@ -39,6 +39,8 @@ DEGENERATE: dict[str, tuple[dict[str, Any], str]] = {
     "DrawingDone": ({"pen": "red"}, "'red' is not drawn to its end"),
     "GiveUpPen": ({"pen": "red"}, "nothing failed with 'red'"),
     "WithinBudget": ({"pen": "red", "budget": -1.0}, "the budget of -1 s sim for 'red' is spent"),
+    "PickMissed": ({"pen": "red"}, "no pick of 'red' missed since the last re-scan"),
+    "RescanPen": ({"pen": "purple"}, "unknown pen 'purple'"),
 }
 
 

@@ -15,7 +15,9 @@
 # contact error: a drawing that cannot be planned leaves it at once (it is not retried as if
 # lifting could mend it), and DrawingDone then fails with the reason. Each pen has a budget
 # of sim time: once spent, no more recoveries, grasps or picks (WithinBudget), so a pen that
-# keeps failing is put back and given up long before the run's sim-time limit.
+# keeps failing is put back and given up long before the run's sim-time limit. A pick the hand
+# feels fail re-scans the pen's slot and picks again; a pen knocked out of its slot is lost and
+# given up (pick_or_rescan).
 subtrees:
   draw_cycle:
     params:
@@ -65,11 +67,8 @@ subtrees:
                                                 name: "draw ${pen} with this grasp"
                                                 memory: true
                                                 children:
-                                                  - retry:
-                                                      name: "pick ${pen} (2 tries)"
-                                                      num_failures: 2
-                                                      child:
-                                                        Pick: {pen: $pen}
+                                                  - subtree: pick_or_rescan
+                                                    with: {pen: $pen, budget: $budget}
                                                   - selector:
                                                       name: "in-hand estimate (two poses)"
                                                       memory: true
@@ -128,12 +127,8 @@ subtrees:
                           children:
                             - subtree: put_back_if_held
                               with: {pen: $pen}
-                            - WithinBudget: {pen: $pen, budget: $budget}
-                            - retry:
-                                name: "ranked pick of ${pen} (2 tries)"
-                                num_failures: 2
-                                child:
-                                  Pick: {pen: $pen, use_choice: false}
+                            - subtree: pick_or_rescan
+                              with: {pen: $pen, budget: $budget, use_choice: false}
                             - selector:
                                 name: "in-hand estimate of ${pen} (two poses)"
                                 memory: true
@@ -177,6 +172,42 @@ subtrees:
                 - subtree: put_back_if_held
                   with: {pen: $pen}
                 - GiveUpPen: {pen: $pen}
+
+  # A pick the hand feels fail (the fingers close on nothing, the pen is lost while lifting)
+  # looks at the pen's slot again from home and picks with the new estimate; a pen the
+  # re-scan does not find upright in its slot is lost: WithinBudget then fails for it, so
+  # no more picks or grasps are tried and the pen is given up with that reason.
+  pick_or_rescan:
+    params:
+      pen: null
+      use_choice: true     # the grasp NextGrasp chose (false: the best feasible grasp)
+      tries: 3
+      budget: 120s
+    root:
+      retry:
+        name: "pick ${pen}, re-scanning its slot after a miss (${tries} tries)"
+        num_failures: $tries
+        child:
+          sequence:
+            name: "pick ${pen} while it is worth it"
+            memory: true
+            children:
+              - WithinBudget: {pen: $pen, budget: $budget}
+              - selector:
+                  name: "pick ${pen}, or re-scan after a miss"
+                  memory: true
+                  children:
+                    - Pick: {pen: $pen, use_choice: $use_choice}
+                    - success_is_failure:
+                        name: "re-scan ${pen}'s slot, then pick again"
+                        child:
+                          sequence:
+                            name: "${pen} missed: look at the rack again"
+                            memory: true
+                            children:
+                              - PickMissed: {pen: $pen}
+                              - MoveToJoints: {name: "out of the camera's view"}
+                              - RescanPen: {pen: $pen}
 
   # A pen slid in the grip while drawing is put back where it really is in the hand.
   check_and_put_back:
