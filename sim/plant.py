@@ -25,7 +25,7 @@ import numpy.typing as npt
 import pybullet as p
 from scipy.spatial.transform import Rotation, Slerp
 
-from drawbot.config.scene import FaultsConfig, SceneConfig
+from drawbot.config.scene import FaultsConfig, SceneConfig, TargetSpec
 from drawbot.geometry import Pose
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
@@ -199,16 +199,27 @@ class Plant:
         p.changeDynamics(self.target.body_id, -1, physicsClientId=self.client, **kwargs)
 
     def _displace_target(self) -> None:
-        """Move the true target by the configured fault (once)."""
+        """Move the true target by the configured fault (once).
+
+        A yaw about the vertical axis of a body of revolution standing on it (an upright
+        cylinder, a sphere) turns it into itself: it occupies the same space, so no camera and
+        no touch can see it, and only the target's frame, where ink is recorded, would turn. That
+        frame has no mark to turn with, so the yaw is left out for such a target (otherwise a
+        2 deg yaw of a 40 mm cylinder moved all ink 1.4 mm round it in the recorded frame: the
+        letters were drawn where planned on the surface and scored 18-90 % coverage)."""
         f = self.faults.target
-        if not np.any(np.asarray(f.offset)) and f.yaw == 0.0:
+        yaw = 0.0 if _turns_into_itself(self.scene.target) else f.yaw
+        if f.yaw and not yaw:
+            log.info("the target's yaw fault of %.2f deg turns a body of revolution about its axis: left out",
+                     np.degrees(f.yaw))
+        if not np.any(np.asarray(f.offset)) and yaw == 0.0:
             return
         T = self.target.T_world_object
-        R = Rotation.from_euler("z", f.yaw) * T.rotation
+        R = Rotation.from_euler("z", yaw) * T.rotation
         self.T_world_target = Pose(T.position + np.asarray(f.offset), R.as_quat())
         p.resetBasePositionAndOrientation(self.target.body_id, *self.T_world_target.as_tuple(),
                                           physicsClientId=self.client)
-        log.info("target displaced by %s m, %.2f rad", f.offset, f.yaw)
+        log.info("target displaced by %s m, %.2f rad", f.offset, yaw)
 
     # ---- commands (reached through sim.robot.RobotInterface) ---------------
     def command_arm(self, q: npt.ArrayLike, qd: npt.ArrayLike | None = None) -> None:
@@ -595,3 +606,8 @@ class Plant:
     def close(self) -> None:
         set_contact_breaking(self.client, False)  # a process-wide value: PyBullet's default again
         self.world.close()
+
+
+def _turns_into_itself(spec: TargetSpec) -> bool:
+    """Whether a yaw about the vertical through its origin leaves ``spec``'s target as it is."""
+    return spec.shape == "sphere" or (spec.shape == "cylinder" and not spec.lying)
