@@ -199,13 +199,14 @@ def _print_table(args: argparse.Namespace, axes: Sequence[GridAxis], cases: Sequ
     lead = ([("tree", 16)] if len(trees) > 1 else []) + [(a.key.rsplit(".", 1)[-1], max(8, *map(len, a.values)))
                                                          for a in axes]
     head = "".join(f"{name[:width]:<{width}} " for name, width in lead)
-    print(f"{head}{'seed':>5} {'ok':>3} {'cov min':>8} {'dev mm':>7} {'wall s':>7} {'invalid':>8} {'recov':>5}  reason")
+    print(f"{head}{'seed':>5} {'ok':>3} {'cov min':>8} {'dev mm':>7} {'wall s':>7} {'invalid':>8} {'recov':>5} {'rescan':>6} {'lost':>4}  reason")
     for r in rows:
         values = ([Path(r["tree"]).stem] if len(trees) > 1 else []) + [str(r.get(a.key, "")) for a in axes]
         cells = "".join(f"{v[:width]:<{width}} " for v, (_, width) in zip(values, lead, strict=True))
         dev = "-" if r["mean_dev_mm"] is None else f"{r['mean_dev_mm']:.3f}"
         print(f"{cells}{r['seed']:5d} {'yes' if r['success'] else 'no':>3} {r['coverage_min']:8.3f} {dev:>7} "
-              f"{r['wall_s']:7.1f} {r['invalidated_grasps']:8d} {r['recoveries']:5d}  {r['reason'][:60]}")
+              f"{r['wall_s']:7.1f} {r['invalidated_grasps']:8d} {r['recoveries']:5d} {r.get('rescans', 0):6d} "
+              f"{r.get('lost_pens', 0):4d}  {r['reason'][:60]}")
     if len(points) > 1:
         for tree, point in points:
             mine = [r for r in rows if r["tree"] == tree and all(r.get(k) == v for k, v in point)]

@@ -15,6 +15,7 @@ import py_trees
 
 from drawbot.bt.loader import TreeFile, build_tree
 from drawbot.bt.snapshots import SnapshotRecorder
+from drawbot.report.counts import run_counts
 
 log = logging.getLogger("drawbot.exec")
 
@@ -181,6 +182,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "layers": layers,
             # which pen drew which layer of the artwork, and why (listed, named, by colour)
             "given_up": given_up,  # pens whose layer the tree left undrawn, and why
+            "counts": run_counts(ctx.events, given_up),  # calibrations, pick misses, re-scans, lost pens, ...
             "pen_assignment": next((e["layers"] for e in ctx.events if e["kind"] == "pens_assigned"), []),
             "drawing_realtime_factor": _drawing_realtime_factor(ctx.events),
             "touch": _touch_summary(session.plant),

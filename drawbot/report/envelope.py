@@ -25,7 +25,8 @@ from drawbot.report.envelope_plots import key_plot
 ENVELOPE_NAME = "sweep.html"
 #: The fields of a study's row that describe its run (``drawbot-bench sweep`` fills them).
 RUN_FIELDS = ("seed", "success", "coverage_min", "mean_dev_mm", "wall_s", "invalidated_grasps", "recoveries",
-              "given_up", "pens_put_back_unfinished", "warnings", "exit", "reason")
+              "given_up", "pens_put_back_unfinished", "calibrations", "pick_misses", "rescans", "lost_pens",
+              "warnings", "exit", "reason")
 #: Every field of a row that is not a grid key: the case's identity, its tree, the run fields,
 #: whether it was killed at the case time limit, its run folder (relative to the study's).
 FIXED_FIELDS = ("case", "tree", *RUN_FIELDS, "timed_out", "run")

@@ -36,7 +36,8 @@ def run_row(result: ExecResult, seed: int) -> dict[str, Any]:
     """The run fields (RUN_FIELDS) of one ``drawbot-exec`` run at ``seed``."""
     row: dict[str, Any] = {"seed": seed, "success": False, "coverage_min": 0.0, "mean_dev_mm": None,
                            "wall_s": round(result.wall_s, 1), "invalidated_grasps": 0, "recoveries": 0,
-                           "given_up": [], "pens_put_back_unfinished": 0, "warnings": 0,
+                           "given_up": [], "pens_put_back_unfinished": 0, "calibrations": 0, "pick_misses": 0,
+                           "rescans": 0, "lost_pens": 0, "warnings": 0,
                            "exit": result.status, "reason": ""}
     m = result.metrics
     if m is None:
@@ -54,6 +55,7 @@ def run_row(result: ExecResult, seed: int) -> dict[str, Any]:
         warnings=len(m.get("warnings") or []),
         reason=m.get("failure_reason", ""),
     )
+    row.update({k: int(v) for k, v in (m.get("counts") or {}).items() if k in row})
     return row
 
 
