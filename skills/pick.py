@@ -51,9 +51,10 @@ class Pick(Skill):
     the TCP axis, close with a force limit, lift.
 
     Reads the belief's pen estimate and ``/grasp_choice[pen]`` (the grasp NextGrasp chose
-    from the annotated set; without one, the best feasible grasp of a small set). Writes ``/held_pen`` and ``/grasps[pen]`` (the grasp
-    index and the assumed T_tcp_pen) and attaches the pen in the belief at the assumed
-    grasp. RUNNING while moving; FAILURE when no grasp of the set is feasible (the reason
+    from the annotated set; without one, the best feasible grasp of a small set). Writes
+    ``/held_pen`` and ``/grasps[pen]`` (the grasp index, the assumed T_tcp_pen and ``felt_n``,
+    the force [N] the wrist gained in the lift) and attaches the pen in the belief at the
+    assumed grasp. RUNNING while moving; FAILURE when no grasp of the set is feasible (the reason
     for each rejected grasp is logged as an event), or when the hand feels the pick fail: the
     fingers close on nothing (they open again and the hand backs out to the pre-grasp), or the
     pen is lost during the lift (the fingers close past the barrel, or the wrist does not carry
