@@ -146,9 +146,10 @@ class Pick(Skill):
         width = ctx.robot.gripper_width()
         diameter = 2 * grasp_opening_m(spec, g)
         if width < diameter - WIDTH_TOLERANCE:
+            miss = self._missed(f"gripper closed on nothing (width {width * 1e3:.1f} mm, the barrel is "
+                                f"{diameter * 1e3:.0f} mm) picking '{prm.pen}'")
             yield from self._back_out(plan)
-            raise self._missed(f"gripper closed on nothing (width {width * 1e3:.1f} mm, the barrel is "
-                               f"{diameter * 1e3:.0f} mm) picking '{prm.pen}'")
+            raise miss
         if width > diameter + WIDTH_TOLERANCE:
             ctx.robot.gripper_open(2 * (spec.barrel_radius + prm.clearance))
             yield from wait_gripper(ctx)
@@ -184,13 +185,18 @@ class Pick(Skill):
         return np.mean([self.ctx.robot.wrist_wrench()[:3] for _ in range(WRIST_READINGS)], axis=0)
 
     def _back_out(self, plan: PickPlan) -> SkillRun:
-        """Open the fingers and back the hand out along the approach to the pre-grasp."""
+        """Open the fingers and back the hand out along the approach to the pre-grasp (as far as
+        it goes: a back-out that cannot be planned or is blocked is logged, not raised)."""
         ctx, spec = self.ctx, self.ctx.belief.pen_specs[self.params.pen]
         ctx.robot.gripper_open(2 * (spec.barrel_radius + self.params.clearance))
         yield from wait_gripper(ctx)
         T_pre = ctx.belief.fk(plan.transfer.q_goal)
-        back = line_motion(ctx, ctx.robot.joint_positions(), T_pre, ignore_pens=(self.params.pen,))
-        yield from follow(ctx, back.trajectory, "back out")
+        try:
+            back = line_motion(ctx, ctx.robot.joint_positions(), T_pre, ignore_pens=(self.params.pen,))
+            yield from follow(ctx, back.trajectory, "back out")
+        except (PlanningFailed, ExecutionError) as exc:  # the miss stays the cause; the tree moves on
+            ctx.log_event("back_out_failed", pen=self.params.pen, reason=str(exc))
+            return
         ctx.belief.set_q(back.q_goal)
 
     def _missed(self, reason: str) -> ExecutionError:
