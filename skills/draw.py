@@ -39,10 +39,11 @@ from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.geometry.track import PoseTrack
+from drawbot.planning.lean import MAX_LEAN_RAD
 from drawbot.planning.probes import probe_points
-from drawbot.planning.rolls import choose_roll
 from skills import keys
-from skills.base import Skill, SkillRun, read_table
+from skills.base import Skill, SkillRun
+from skills.draw_poses import stroke_poses
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
 from skills.progress import PLANNING, grip_key, lift_along_axis, read_progress, store_progress
@@ -75,6 +76,8 @@ class DrawParams:
     loss_time: float = quantity("time", CONTROL.loss_time_s)  # force below a quarter of the target this long = lost
     control_every: int = CONTROL.control_every  # plant steps per control step
     use_refined: bool = True  # follow RefineReplan's rolls for the chosen grasp when there are some
+    # Where no roll along the normal works, the pen's axis may lean up to this far from it.
+    max_lean: float = quantity("angle", MAX_LEAN_RAD, low=0.0, high=np.radians(60.0))
     max_contact_depth: float = quantity("length", CONTROL.max_contact_depth_m)  # contact further: pen moved
     # Sharp edges: lifted by edge_clearance, swung round in the air, set down edge_landing beyond
     # after edge_settle still in the air (lift_at_edges false: rotated about the tip in contact).
@@ -115,7 +118,9 @@ class DrawWithImpedance(Skill):
     Reads ``/drawing`` (the pen's LayerPlan), ``/draw_progress`` (where to resume),
     ``/touch`` (the target's offset found by touch so far) and ``/refine[pen]`` with
     ``/grasp_choice[pen]`` (the refined rolls and joint path of the chosen grasp; without
-    them, the roll with the most joint-limit margin is chosen per stroke); writes
+    them, the roll with the most joint-limit margin is chosen per stroke, and where no roll
+    works along the normal the pen leans off it, up to ``max_lean``: :mod:`skills.draw_poses`,
+    logged per stroke as a ``stroke_lean`` event); writes
     ``/draw_progress`` (stroke, index, done, reason, kind) and ``/touch``. RUNNING while
     drawing; SUCCESS when every stroke is drawn; FAILURE with the reason and the index
     reached on force loss, excess force, TCP deviation or a force never reached — the index
@@ -214,49 +219,19 @@ class DrawWithImpedance(Skill):
         if points:
             self._store_touch(kept["stroke"], "probe")
 
-    def _refined(self, si: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """(rolls (N,), joint path (N, 7)) of stroke ``si`` from RefineReplan, when it refined
-        the grasp in the hand now; None otherwise."""
-        pen = self.params.pen
-        if not self.params.use_refined:
-            return None
-        refine = read_table(self.bb, keys.REFINE).get(pen)
-        choice = read_table(self.bb, keys.GRASP_CHOICE).get(pen)
-        if not refine or not refine.get("ok") or choice is None or refine["grasp"] != choice["grasp"]:
-            return None
-        motion = refine["motion"]
-        if si >= len(motion.rolls):
-            return None
-        return np.asarray(motion.rolls[si], dtype=float), np.asarray(motion.q_strokes[si])
-
-    def _stroke_poses(self, si: int, stroke: StrokePlan, start: int, T_pen_tcp: Pose
-                      ) -> tuple[np.ndarray, np.ndarray]:
-        """(T_world_pen (M, 4, 4) from point ``start``, q (7,) at the first): RefineReplan's
-        rolls when it solved this grasp's drawing, else the roll the arm tracks best."""
-        belief = self.ctx.belief
-        refined = self._refined(si)
-        if refined is not None:
-            rolls, q_path = refined
-            T_pens = stroke.poses.rolled(rolls)[start:]
-            return T_pens, belief.ik_local(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q_path[start])
-        pen = self.params.pen
-        return choose_roll(stroke.poses, start, T_pen_tcp, self.ctx.robot.joint_positions(), belief.ik,
-                           belief.ik_local, lambda q: belief.collisions(q, ignore_pens=(pen,)),
-                           belief.panda.lower, belief.panda.upper, pen)
-
     def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any],
                      probe: bool = False) -> SkillRun:
         """Transfer above point ``start`` of stroke ``si``, tare the wrist, then the control loop."""
         ctx, prm = self.ctx, self.params
         robot, belief = ctx.robot, ctx.belief
         T_pen_tcp = belief.attachment.T_tcp_pen.inverse()  # type: ignore[union-attr]
-        T_pens, q_first = self._stroke_poses(si, stroke, start, T_pen_tcp)
-        track = PoseTrack(T_pens)
+        poses = stroke_poses(ctx, self.bb, prm, si, stroke, start, T_pen_tcp, log_lean=not probe)
+        track = PoseTrack(poses.T_world_pen)
         T0 = track.start
         shift = np.zeros(3) if self._touch is None else self._touch.offset  # the target's offset so far
         T_pre = Pose(T0.position + shift + prm.approach * T0.R[:, 2], T0.quaternion) @ T_pen_tcp
         q_now = robot.joint_positions()
-        q_pre = ik_checked(ctx, T_pre, q_first, f"above stroke {si} point {start}")
+        q_pre = ik_checked(ctx, T_pre, poses.q_first, f"above stroke {si} point {start}")
         self.feedback_message = f"stroke {si}: transfer to point {start}"
         yield from follow(ctx, joint_motion(ctx, q_now, q_pre).trajectory, "transfer to the stroke")
         yield from hold(ctx, TARE_HOLD_S)
@@ -268,7 +243,7 @@ class DrawWithImpedance(Skill):
         wrist = Wrist(tare, R_hand_tare, T_tcp_hand, axis_hand, robot.wrench_noise_sigma_n)
         controller = DrawingController(prm.control(), track, start, si, T_pen_tcp, q_pre, wrist, robot.dt,
                                        belief.ik_track_pose, belief.fk, touch=self._touch, source=prm.pen,
-                                       shift_m=shift, probe=probe)
+                                       shift_m=shift, probe=probe, normals=poses.normals if poses.leans else None)
         yield from self._control_loop(controller, si, progress)
         if not probe:
             self._store_touch(si)

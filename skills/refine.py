@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import py_trees
 
 from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.planning.lean import MAX_LEAN_RAD
 from drawbot.planning.refine import refine_and_replan
 from drawbot.planning.task_motion import MotionOptions
 from skills import keys
@@ -20,6 +22,8 @@ from skills.grasping import belief_chain, belief_checks
 class RefineReplanParams:
     pen: str = pen_name()
     tip_speed: float = quantity("speed", 0.02)
+    # Where no roll along the normal fits the corrected grasp, the pen may lean this far off it.
+    max_lean: float = quantity("angle", MAX_LEAN_RAD, low=0.0, high=np.radians(60.0))
 
 
 @register_skill("RefineReplan", params=RefineReplanParams)
@@ -61,7 +65,8 @@ class RefineReplan(Skill):
             with checks.restored():
                 motion = refine_and_replan(belief_chain(ctx), checks, cands["problem"], verdict, T_tcp_pen,
                                            ctx.robot.joint_positions(), ctx.limits,
-                                           MotionOptions(tip_speed_mps=self.params.tip_speed, seed=ctx.seed))
+                                           MotionOptions(tip_speed_mps=self.params.tip_speed, seed=ctx.seed),
+                                           max_lean_rad=self.params.max_lean)
         except PlanningFailed as exc:
             table[pen] = {"grasp": verdict.grasp.index, "ok": False, "reason": exc.reason}
             self.bb.set(keys.REFINE, table)

@@ -148,7 +148,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         if ctx.samples:
             (out / "samples.json").write_text(json.dumps(ctx.samples))
         if plans:
-            (out / "plan.json").write_text(json.dumps(_plan_rows(session.plant, plans)))
+            (out / "plan.json").write_text(json.dumps(_plan_rows(session.plant, plans, ctx.events)))
         wall = time.perf_counter() - wall0
         placement = pen_placement(session.plant)
         given_up = {e["pen"]: e["reason"] for e in ctx.events if e["kind"] == "pen_given_up"}
@@ -264,6 +264,7 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
         target = contacts[0]["target_n"] if contacts else 0.0
         band = contacts[0]["band_n"] if contacts else 0.0
         in_band = force_in_band(times, forces, [(e["t_start"], e["t_end"]) for e in contacts], target, band)
+        leans = [e["max_deg"] for e in events if e["kind"] == "stroke_lean" and e["pen"] == pen]
         recoveries = [{"stroke": e["stroke"], "index": e["index"], "reason": e["reason"]}
                       for e in events if e["kind"] == "recovery" and e["pen"] == pen]
         rows.append({"pen": pen, "coverage": round(m.coverage, 4), "mean_dev_mm": round(m.mean_dev_mm, 3),
@@ -273,7 +274,7 @@ def _layer_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]])
                      "recovery_events": recoveries, "gaps_mm": list(m.gaps_mm),
                      "planned_mm": round(m.planned_mm, 1), "ink_points": m.ink_points,
                      "coverage_landed": round(landed.coverage, 4), "mean_dev_landed_mm": round(landed.mean_dev_mm, 3),
-                     "strokes": len(plan.strokes)})
+                     "strokes": len(plan.strokes), "max_lean_deg": max(leans) if leans else None})
     return rows
 
 
@@ -350,10 +351,13 @@ def _plan_on_object(plant: Any, plan: Any) -> list[np.ndarray]:
     return plan.points_surface()
 
 
-def _plan_rows(plant: Any, plans: dict[str, Any]) -> dict[str, Any]:
-    """Per pen: the planned points (surface frame, mm), their stroke, and each point's distance
-    to the nearest ink (ground truth; NaN-free: a point with no ink anywhere gets -1)."""
+def _plan_rows(plant: Any, plans: dict[str, Any], events: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per pen: the planned points (surface frame, mm), their stroke, each point's distance
+    to the nearest ink (ground truth; NaN-free: a point with no ink anywhere gets -1), and per
+    stroke how far the pen leaned off the normal (:func:`drawbot.planning.lean.stroke_leans`)."""
     from scipy.spatial import cKDTree
+
+    from drawbot.planning.lean import stroke_leans
 
     rows: dict[str, Any] = {}
     for pen, plan in plans.items():
@@ -363,7 +367,8 @@ def _plan_rows(plant: Any, plans: dict[str, Any]) -> dict[str, Any]:
         dev = cKDTree(ink).query(pts)[0] * 1e3 if len(ink) and len(pts) else np.full(len(pts), -1.0)
         rows[pen] = {"points_mm": np.round(pts * 1e3, 3).tolist(),
                      "stroke": [i for i, s in enumerate(strokes) for _ in range(len(s))],
-                     "ink_dev_mm": np.round(dev, 3).tolist()}
+                     "ink_dev_mm": np.round(dev, 3).tolist(),
+                     "lean_deg": stroke_leans(events, pen, len(plan.strokes))}
     return rows
 
 

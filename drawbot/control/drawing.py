@@ -18,6 +18,16 @@ detection and the touch readings; the arm's kinematics come in as callables:
   known, saves a forward kinematics);
 - ``fk(q) -> T_world_tcp``.
 
+Where the pen leans away from the normal (:mod:`drawbot.planning.lean`) the controller is
+given the surface normals beside the poses: the force it holds at its target is the
+*normal* contact force, read from the wrist along the normal (not the pen axis: for a
+frictionless contact the axial share is only F_n cos(lean), and the friction would add
+to it); the depth into the surface — the admittance, the contact-depth checks and the
+touch readings — is measured and moved along the normal, as the deviation is across it.
+Above the surface (a negative depth: the approach, the lift, a hop over an edge) the tip
+moves along the pen axis instead, which keeps the hand clear of the table the lean is
+for; the two meet at the surface point, so the set-point is continuous in the depth.
+
 The phases of a stroke: APPROACH (down along the normal until the force is there) —
 TRACE (along the stroke) — CATCH_UP (at a stop, until the tip has caught up) — LIFT.
 At a sharp edge: CATCH_UP — HOP (up by the clearance) — SWING (round the edge in the
@@ -104,13 +114,15 @@ class DrawingController:
     plant's step [s] (a control step is ``control_every`` of them). ``touch``: the estimate of the
     target's offset readings go into (None: no touch localisation), ``source`` (the pen)
     names them; ``shift_m`` (3,) [m, world] the offset the drawing is shifted by at the start.
-    ``probe``: hold at the first point for one reading, then lift (no drawing)."""
+    ``probe``: hold at the first point for one reading, then lift (no drawing). ``normals``:
+    (M, 3) the outward surface normal at each pose of ``track`` (None: the pen axis, no lean)."""
 
     def __init__(self, config: DrawingConfig, track: PoseTrack, start: int, stroke: int, T_pen_tcp: Pose,
                  q_start: np.ndarray, wrist: Wrist, plant_dt_s: float, ik_track: TrackIk, fk: Fk,
                  touch: TouchEstimate | None = None, source: str = "", shift_m: np.ndarray | None = None,
-                 probe: bool = False) -> None:
+                 probe: bool = False, normals: np.ndarray | None = None) -> None:
         cfg = self.config = config
+        self.normals = None if normals is None else np.asarray(normals, dtype=float)
         self.track, self.start, self.stroke, self.probe = track, start, stroke, probe
         self.T_pen_tcp = T_pen_tcp
         self.T_tcp_pen = T_pen_tcp.inverse()
@@ -163,11 +175,12 @@ class DrawingController:
 
     def _step(self, m: Measurement) -> Pose | None:
         T_nom = self.track.at(self.s)
-        n = T_nom.R[:, 2]
+        n = self.normal_at(self.s, T_nom)
         T_meas = m.T_world_tcp
         R_hand = (T_meas @ self.T_tcp_hand).R
+        along = self.axis_hand if self.normals is None else R_hand.T @ n  # the normal, in the hand
         f = self.filter.update(axial_contact_force(
-            m.wrench, turned_tare(self.tare, self.R_world_hand_tare, R_hand), self.axis_hand))
+            m.wrench, turned_tare(self.tare, self.R_world_hand_tare, R_hand), along))
         k = self.start + self.track.index(self.s)
         self._t_s = m.t_s
         if self._phase_step(k, f, n, T_nom, T_meas, R_hand, m.wrench):
@@ -350,7 +363,7 @@ class DrawingController:
         """One contact reading into the estimate: the measured tip past the planned one, along n."""
         assert self.touch is not None
         T_tip = T_meas @ self.T_tcp_pen
-        n = T_nom.R[:, 2]
+        n = self.normal_at(self.s, T_nom)
         reading = float(n @ (T_tip.position - T_nom.position))
         accepted = self.touch.add(self.source, self._hand_key, n, reading, T_tip.R[:, 2])
         self._events.append(TouchReading(k, n, reading, accepted))
@@ -359,7 +372,9 @@ class DrawingController:
     def _track_command(self, k: int, n: np.ndarray, T_nom: Pose) -> Pose:
         """The TCP set-point (the stroke's pose, shifted, at the admittance's depth) and its IK;
         while in contact, a residual beyond MAX_IK_RESIDUAL_M stops the stroke."""
-        T_cmd = Pose(T_nom.position + self.shift - n * self.admittance.depth, T_nom.quaternion) @ self.T_pen_tcp
+        depth = self.admittance.depth
+        away = n if self.normals is None or depth >= 0.0 else T_nom.R[:, 2]  # above the surface: up the pen
+        T_cmd = Pose(T_nom.position + self.shift - away * depth, T_nom.quaternion) @ self.T_pen_tcp
         q_new, tcp_new = self._ik_track(T_cmd, self.q_cmd, self._fk_cached(self.q_cmd))
         self.q_cmd = q_new
         if tcp_new is not None:
@@ -385,9 +400,22 @@ class DrawingController:
     def deviation(self, T_nom: Pose, q_cmd: np.ndarray, T_meas: Pose) -> float:
         """Tangential deviation [m] of the pen tip (the TCP that draws), measured through the
         encoders (``T_meas``) and the in-hand pose, from the one commanded by ``q_cmd``;
-        across the surface at ``T_nom`` (the pen axis)."""
-        e = _across(self._tip(T_meas) - self._tip(self.fk_of(q_cmd)), T_nom.R[:, 2])
+        across the surface at ``T_nom`` (its normal)."""
+        e = _across(self._tip(T_meas) - self._tip(self.fk_of(q_cmd)), self.normal_at(self.s, T_nom))
         return math.sqrt(float(e @ e))
+
+    def normal_at(self, s: float, T_nom: Pose) -> np.ndarray:
+        """(3,) the unit surface normal at arc length ``s`` [m]: the pen axis of ``T_nom`` (the
+        pose there) without a lean, else the given normals interpolated along the track."""
+        if self.normals is None:
+            return T_nom.R[:, 2]
+        track, k = self.track, self.track.index(s)
+        if k + 1 >= len(self.normals):
+            return self.normals[-1]
+        span = track.arc[k + 1] - track.arc[k]
+        u = 0.0 if span <= 0 else min(1.0, max(0.0, (s - track.arc[k]) / span))
+        n = (1.0 - u) * self.normals[k] + u * self.normals[k + 1]
+        return n / np.linalg.norm(n)
 
     def _tip(self, T_world_tcp: Pose) -> np.ndarray:
         """Where the pen tip is with the TCP at ``T_world_tcp`` (the in-hand pose the belief holds)."""

@@ -3,7 +3,8 @@
 *Refine*: every drawing pose's IK is re-solved with the corrected T_tcp_pen,
 each seeded from the planned solution at that pose (all poses of a stroke in
 one batch), keeping the planned roll; joint continuity and collisions are
-re-checked. *Re-plan*: the transfers and pen-up / pen-down lines around the
+re-checked; when no roll offset fits any more, the stroke is planned again with the pen
+leaning off the normal (up to ``max_lean_rad``, :mod:`drawbot.planning.lean`). *Re-plan*: the transfers and pen-up / pen-down lines around the
 strokes are planned again from where the arm is now. Either step failing
 raises PlanningFailed with the reason (so a tree can invalidate the grasp and
 try the next one).
@@ -22,8 +23,9 @@ from drawbot.geometry import Pose
 from drawbot.geometry.rotation import rolls_about_z
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
 from drawbot.planning.kinematics import SerialChain, solve_ik
+from drawbot.planning.lean import MAX_LEAN_RAD, choose_leaned_roll
 from drawbot.planning.lines import plan_line
-from drawbot.planning.penposes import offset_along_axis
+from drawbot.planning.penposes import PenPoseSequence, offset_along_axis
 from drawbot.planning.task_motion import ModeChecker, MotionOptions, MotionSegment, chain_ik
 from drawbot.planning.transfer import plan_transfer
 from drawbot.trajectory.limits import JointLimits
@@ -41,6 +43,8 @@ class DrawingMotion:
     max_joint_change_rad: float  # the largest change of a drawing solution by the refinement
     planning_time_s: float
     rolls: tuple[np.ndarray, ...] = ()  # per stroke (N,): the pen's roll at each drawing pose
+    #: per stroke: the drawing poses T_world_pen (N, 4, 4) where the pen leans off the normal, else None
+    leaned: tuple[np.ndarray | None, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -76,17 +80,45 @@ def _refine_stroke(chain: SerialChain, checks: SceneChecks, seq: object, q_old: 
     return res.q
 
 
+def _leaned_stroke(chain: SerialChain, checks: SceneChecks, seq: PenPoseSequence, q_old: np.ndarray,
+                   T_tcp_pen: Pose, max_lean_rad: float, max_joint_step_rad: float, touch_m: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(joint path (N, 7), rolls (N,), leaned poses T_world_pen (N, 4, 4)): the stroke planned
+    again leaning (:func:`~drawbot.planning.lean.choose_leaned_roll` from the planned first
+    solution), then every pose tracked and checked; PlanningFailed naming why not."""
+    ik = chain_ik(chain)
+    T_pen_tcp = T_tcp_pen.inverse()
+
+    def collisions(q: np.ndarray) -> list[str]:
+        return [] if checks.holding_ok(q, T_tcp_pen, touch_m=touch_m) else [
+            checks.holding(q, T_tcp_pen, touch_m=touch_m) or "collision"]
+
+    poses = choose_leaned_roll(seq, 0, T_pen_tcp, q_old[0], ik, ik, collisions, chain.lower, chain.upper,
+                               "held", max_lean_rad=max_lean_rad)
+    q = [poses.q_first]
+    for k, T in enumerate(poses.T_world_pen[1:], start=2):
+        q.append(ik(Pose.from_matrix(T) @ T_pen_tcp, q[-1]))
+        if float(np.max(np.abs(q[-1] - q[-2]))) > max_joint_step_rad or collisions(q[-1]):
+            raise PlanningFailed(f"leaning: joint jump or collision at drawing pose {k} of {len(seq)}")
+    R = seq.T_world_pen[:, :3, :3]
+    x = np.einsum("nji,nj->ni", R, poses.T_world_pen[:, :3, 0])  # the leaned x in the upright frames
+    return np.array(q), np.arctan2(x[:, 1], x[:, 0]), poses.T_world_pen
+
+
 def refine_strokes(chain: SerialChain, checks: SceneChecks, problem: ReasoningProblem, verdict: GraspVerdict,
-                   T_tcp_pen: Pose, *, max_joint_step_rad: float = 0.2, touch_m: float = 0.002
-                   ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
-    """The drawing IK re-solved for the corrected grasp ``T_tcp_pen``: (joint paths, rolls) per
-    stroke. The planned rolls first; when they no longer fit, the whole stroke turned about the
-    pen axis by the offsets of :data:`ROLL_OFFSETS_RAD`. PlanningFailed naming the first pose
-    without a solution, with a joint jump, or in collision at the planned rolls."""
+                   T_tcp_pen: Pose, *, max_joint_step_rad: float = 0.2, touch_m: float = 0.002,
+                   max_lean_rad: float = MAX_LEAN_RAD
+                   ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], tuple[np.ndarray | None, ...]]:
+    """The drawing IK re-solved for the corrected grasp ``T_tcp_pen``: (joint paths, rolls,
+    leaned poses or None) per stroke. The planned rolls first; when they no longer fit, the
+    whole stroke turned about the pen axis by the offsets of :data:`ROLL_OFFSETS_RAD`, then
+    leaning up to ``max_lean_rad``. PlanningFailed naming the first pose without a solution,
+    with a joint jump, or in collision at the planned rolls."""
     if not verdict.common or len(verdict.q_strokes) != len(problem.strokes):
         raise PlanningFailed(f"{verdict.describe()}: no drawing solution to refine")
     T_pen_tcp = T_tcp_pen.inverse().matrix()
     paths, out_rolls = [], []
+    leaned: list[np.ndarray | None] = []
     n_strokes = len(problem.strokes)
     for s, (seq, q_old, rolls) in enumerate(zip(problem.strokes, verdict.q_strokes, verdict.rolls, strict=True)):
         label = f"stroke {s + 1} of {n_strokes}: " if n_strokes > 1 else ""
@@ -100,20 +132,32 @@ def refine_strokes(chain: SerialChain, checks: SceneChecks, problem: ReasoningPr
                 continue
             paths.append(q)
             out_rolls.append(rolls + offset)
+            leaned.append(None)
             break
         else:
             assert first is not None
-            raise PlanningFailed(f"{first.reason} (and with the pen turned up to "
-                                 f"{np.degrees(max(ROLL_OFFSETS_RAD)):.0f} deg either way)")
-    return tuple(paths), tuple(out_rolls)
+            why = (f"{first.reason} (and with the pen turned up to "
+                   f"{np.degrees(max(ROLL_OFFSETS_RAD)):.0f} deg either way)")
+            if max_lean_rad <= 0.0:
+                raise PlanningFailed(why)
+            try:
+                q, r, T = _leaned_stroke(chain, checks, seq, q_old, T_tcp_pen, max_lean_rad, max_joint_step_rad,
+                                         touch_m)
+            except PlanningFailed as exc:
+                raise PlanningFailed(f"{why}; {label}{exc.reason}") from exc
+            paths.append(q)
+            out_rolls.append(r)
+            leaned.append(T)
+    return tuple(paths), tuple(out_rolls), tuple(leaned)
 
 
 def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: ReasoningProblem,
                       verdict: GraspVerdict, T_tcp_pen: Pose, q_now: npt.ArrayLike, limits: JointLimits,
-                      options: MotionOptions = MotionOptions()) -> DrawingMotion:
+                      options: MotionOptions = MotionOptions(), max_lean_rad: float = MAX_LEAN_RAD) -> DrawingMotion:
     """Refine the strokes for ``T_tcp_pen``, then plan from ``q_now`` through all of them."""
     t0 = time.perf_counter()
-    q_strokes, roll_list = refine_strokes(chain, checks, problem, verdict, T_tcp_pen, touch_m=options.touch_m)
+    q_strokes, roll_list, leaned = refine_strokes(chain, checks, problem, verdict, T_tcp_pen,
+                                                  touch_m=options.touch_m, max_lean_rad=max_lean_rad)
     change = max(float(np.max(np.abs(a - b))) for a, b in zip(q_strokes, verdict.q_strokes, strict=True))
     held = ModeChecker(checks, T_tcp_pen)
     touch = ModeChecker(checks, T_tcp_pen, options.touch_m)
@@ -122,8 +166,12 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
     segs: list[MotionSegment] = []
     prev = np.asarray(q_now, dtype=float)
     g = verdict.grasp.index
-    for s, (seq, q_path, rolls) in enumerate(zip(problem.strokes, q_strokes, roll_list, strict=True), start=1):
-        T_hover = offset_along_axis(seq.T_world_pen[0], problem.hover_m) @ rolls_about_z(rolls[:1])[0] @ T_pen_tcp
+    for s, (seq, q_path, rolls, lean) in enumerate(zip(problem.strokes, q_strokes, roll_list, leaned, strict=True),
+                                                   start=1):
+        if lean is None:
+            T_hover = offset_along_axis(seq.T_world_pen[0], problem.hover_m) @ rolls_about_z(rolls[:1])[0] @ T_pen_tcp
+        else:
+            T_hover = offset_along_axis(lean[0], problem.hover_m) @ T_pen_tcp
         try:
             q_hover = ik(Pose.from_matrix(T_hover), q_path[0])
             m = plan_transfer(prev, q_hover, limits, held.first_collision, held.is_valid, chain.lower,
@@ -140,7 +188,8 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
 
             traj = time_drawing(q_path, limits, tips, options.tip_speed_mps)
             segs.append(MotionSegment(f"stroke {s}", "draw", PlannedMotion(traj, q_path, "drawing"), True))
-            T_up = offset_along_axis(seq.T_world_pen[-1], problem.hover_m) @ rolls_about_z(rolls[-1:])[0] @ T_pen_tcp
+            T_up = (offset_along_axis(seq.T_world_pen[-1], problem.hover_m) @ rolls_about_z(rolls[-1:])[0]
+                    if lean is None else offset_along_axis(lean[-1], problem.hover_m)) @ T_pen_tcp
             q_up = ik(Pose.from_matrix(T_up), q_path[-1])
             m = plan_line(chain, q_path[-1], q_up, limits.scaled(0.5, 0.5, 0.5), touch.first_collision,
                           step_m=options.line_step_m)
@@ -148,4 +197,4 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
         except PlanningFailed as exc:
             raise PlanningFailed(f"replan: grasp {g}: stroke {s}: {exc.reason}") from exc
         prev = m.q_goal
-    return DrawingMotion(g, tuple(segs), q_strokes, change, time.perf_counter() - t0, roll_list)
+    return DrawingMotion(g, tuple(segs), q_strokes, change, time.perf_counter() - t0, roll_list, leaned)

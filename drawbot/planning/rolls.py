@@ -24,7 +24,7 @@ IkFn = Callable[[Pose, np.ndarray], np.ndarray]  # (T_world_tcp, seed q (7,)) ->
 CollisionsFn = Callable[[np.ndarray], list[str]]  # q (7,) -> what the arm and the held pen would touch
 
 
-def _tracked_margin(T_pens: np.ndarray, T_pen_tcp: Pose, q_first: np.ndarray, ik_local: IkFn,
+def tracked_margin(T_pens: np.ndarray, T_pen_tcp: Pose, q_first: np.ndarray, ik_local: IkFn,
                     collisions: CollisionsFn, lower: np.ndarray, upper: np.ndarray) -> float:
     """The least joint-limit margin [rad] tracking about ROLL_SAMPLES of the poses
     T_world_pen (M, 4, 4) from ``q_first``; raises PlanningFailed at a joint jump or a collision."""
@@ -58,7 +58,7 @@ def choose_roll(poses: PenPoseSequence, start: int, T_pen_tcp: Pose, q_now: np.n
         T_pens = poses.rolled(roll)[start:]
         try:
             q_first = ik(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q_now)
-            margin = _tracked_margin(T_pens, T_pen_tcp, q_first, ik_local, collisions, lower, upper)
+            margin = tracked_margin(T_pens, T_pen_tcp, q_first, ik_local, collisions, lower, upper)
             if best is None or margin > best[0]:
                 best = (margin, T_pens, q_first)
         except PlanningFailed as exc:

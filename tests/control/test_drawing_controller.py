@@ -167,17 +167,18 @@ class Run:
 
 def _draw(world: ContactWorld, T_pens: np.ndarray, config: DrawingConfig = CONFIG, start: int = 0,
           touch: TouchEstimate | None = None, probe: bool = False, ik: TrackIk = _ik_exact,
-          max_s: float = 30.0) -> Run:
-    """The controller stepped against ``world`` from ``approach`` above the first pose."""
+          max_s: float = 30.0, normals: np.ndarray | None = None) -> Run:
+    """The controller stepped against ``world`` from ``approach`` above the first pose (along
+    its axis); ``normals`` (N, 3) the surface's where the pen leans off it."""
     track = PoseTrack(T_pens)
     T0 = track.start
     T_pre = Pose(T0.position + config.approach_m * T0.R[:, 2], T0.quaternion)
     world.place(T_pre)
     q_pre = np.concatenate([T_pre.position, T_pre.quaternion])
     tare = world.wrench(noisy=False)
-    wrist = Wrist(tare, np.eye(3), Pose(), np.array([0.0, 0.0, 1.0]), world.sigma_n)
+    wrist = Wrist(tare, T0.R, Pose(), np.array([0.0, 0.0, 1.0]), world.sigma_n)
     ctl = DrawingController(config, track, start, 0, Pose(), q_pre, wrist, PLANT_DT_S, ik, _fk, touch=touch,
-                            source="pen", probe=probe)
+                            source="pen", probe=probe, normals=normals)
     run = Run()
     while world.t_s < max_s:
         command = ctl.step(world.measure())
@@ -383,3 +384,32 @@ def test_a_probe_touches_reads_once_and_lifts() -> None:
     assert reading.index == 5 and reading.accepted and abs(reading.reading_m - (-0.001 - 3.0 / 5000.0)) < 5e-5
     assert max(abs(tip[0] - 0.005) for tip in run.tips) < 1e-6
     assert {r.phase for r in run.of(SampleDue)} >= {"trace"}  # the hold counts as tracing in the series
+
+
+def test_a_leaning_pen_holds_the_normal_force_at_the_target_and_lifts_up_its_axis() -> None:
+    """The pen leaned 30 deg off the plane's normal (a frictionless contact: the force is along
+    the normal, its share along the axis F_n cos 30 deg): given the normals, the controller
+    holds the true normal force within 0.3 N of 3 N and the tip on the line, and lifts along
+    the pen axis; reading along the axis instead it would press to 3 / cos 30 deg = 3.46 N."""
+    cos30 = math.cos(np.radians(30.0))
+    T = _line(0.03)
+    T[:, :3, :3] = Rotation.from_rotvec([0.0, np.radians(30.0), 0.0]).as_matrix()
+    axis = T[0, :3, 2]
+
+    def held_normal_force(run: Run) -> list[float]:
+        t_touch = next(t for t, p in zip(run.t_s, run.phases, strict=True) if p is Phase.TRACE)
+        return [f / cos30 for t, f, p in zip(run.t_s, run.force_n, run.phases, strict=True)
+                if t >= t_touch + 0.3 and p is Phase.TRACE]
+
+    world = ContactWorld(_plane())
+    run = _draw(world, T, normals=np.tile([0.0, 0.0, 1.0], (len(T), 1)))
+    assert run.done and run.failure is None
+    assert run.sequence() == [Phase.APPROACH, Phase.TRACE, Phase.CATCH_UP, Phase.LIFT]
+    held = held_normal_force(run)
+    assert len(held) > 60 and max(abs(f - 3.0) for f in held) < 0.3, (min(held), max(held))
+    traced = [tip for tip, p in zip(run.tips, run.phases, strict=True) if p is Phase.TRACE]
+    assert max(abs(tip[1]) for tip in traced) < 1e-4  # on the line across the surface
+    lift = run.tips[-1] - T[-1, :3, 3]
+    assert np.linalg.norm(np.cross(lift, axis)) < 1e-4 and lift @ axis > 0.011  # up the pen
+    axial = held_normal_force(_draw(ContactWorld(_plane()), T))  # no normals: the axial share held
+    assert abs(float(np.mean(axial)) - 3.0 / cos30) < 0.1, np.mean(axial)

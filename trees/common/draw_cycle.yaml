@@ -29,6 +29,7 @@ subtrees:
       edge_lift: true      # lift the pen over sharp edges instead of turning it in contact
       localize: true       # shift the drawing by the target's offset found by touch
       budget: 120s         # sim time for this pen: past it, no more recoveries or grasps
+      max_lean: 30deg      # where no roll along the normal works, the pen may lean this far off it
     root:
       selector:
         name: "${pen}: draw its layer, or give it up and go on"
@@ -76,7 +77,7 @@ subtrees:
                                                       children:
                                                         - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand}
                                                         - InHandEstimate: {pen: $pen, pose: 1, apply: $in_hand}
-                                                  - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                                  - RefineReplan: {pen: $pen, tip_speed: $speed, max_lean: $max_lean}
                                                   - retry:
                                                       name: "draw ${pen} (recover up to 12 times)"
                                                       num_failures: 12
@@ -85,7 +86,7 @@ subtrees:
                                                           name: draw, or recover
                                                           memory: true
                                                           children:
-                                                            - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize}
+                                                            - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize, max_lean: $max_lean}
                                                             - inverter:
                                                                 name: "leave the loop on an error lifting cannot mend, or past the budget"
                                                                 child:
@@ -108,7 +109,7 @@ subtrees:
                                                                           memory: true
                                                                           children:
                                                                             - InHandEstimate: {pen: $pen, pose: 0, apply: $in_hand, max_tip_correction: 40mm, max_axis_correction: 30deg}
-                                                                            - RefineReplan: {pen: $pen, tip_speed: $speed}
+                                                                            - RefineReplan: {pen: $pen, tip_speed: $speed, max_lean: $max_lean}
                                                   - DrawingDone: {pen: $pen}
                                                   - subtree: check_and_put_back
                                                     with: {pen: $pen, in_hand: $in_hand}
@@ -148,7 +149,7 @@ subtrees:
                                     name: draw, or recover and skip
                                     memory: true
                                     children:
-                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize, use_refined: false}
+                                      - DrawWithImpedance: {pen: $pen, force: $force, speed: $speed, impedance: $impedance, detect_errors: $detect_errors, lift_at_edges: $edge_lift, localize: $localize, use_refined: false, max_lean: $max_lean}
                                       - inverter:
                                           name: "leave the loop on an error lifting cannot mend, or past the budget"
                                           child:
