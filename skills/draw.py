@@ -77,7 +77,7 @@ class DrawParams:
     control_every: int = CONTROL.control_every  # plant steps per control step
     use_refined: bool = True  # follow RefineReplan's rolls for the chosen grasp when there are some
     # Where no roll along the normal works, the pen's axis may lean up to this far from it.
-    max_lean: float = quantity("angle", MAX_LEAN_RAD, low=0.0, high=np.radians(60.0))
+    max_lean: float = quantity("angle", MAX_LEAN_RAD, low=0.0, high=np.radians(60.0), what="the pen's lean")
     max_contact_depth: float = quantity("length", CONTROL.max_contact_depth_m)  # contact further: pen moved
     # Sharp edges: lifted by edge_clearance, swung round in the air, set down edge_landing beyond
     # after edge_settle still in the air (lift_at_edges false: rotated about the tip in contact).

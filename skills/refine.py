@@ -23,7 +23,7 @@ class RefineReplanParams:
     pen: str = pen_name()
     tip_speed: float = quantity("speed", 0.02)
     # Where no roll along the normal fits the corrected grasp, the pen may lean this far off it.
-    max_lean: float = quantity("angle", MAX_LEAN_RAD, low=0.0, high=np.radians(60.0))
+    max_lean: float = quantity("angle", MAX_LEAN_RAD, low=0.0, high=np.radians(60.0), what="the pen's lean")
 
 
 @register_skill("RefineReplan", params=RefineReplanParams)

@@ -55,7 +55,8 @@ LEAN_RATE_RAD_PER_M = np.radians(2.0) / 1e-3  # the lean changes by at most 2 de
 DILATE_M = 0.003  # a point's lean also holds this far either way along the stroke
 TOWARD_BASE_WEIGHT = 0.25  # of the direction to the robot base in the lean direction field
 RIM_RAMP_RAD = np.radians(3.0)  # the apex's contact moves from its centre to its rim over this lean
-CANDIDATE_ROLLS = 3  # the rolls (least lean first) whose smoothed profile is checked
+CANDIDATE_ROLLS = 3  # the rolls (least lean first) whose smoothed profile is checked: the least
+# lean of them wins, then the most joint-limit margin
 
 #: (T_world_pen (4, 4), q (7,) [rad] reaching it) -> what the arm or the held pen would touch
 #: with the pen lifted off that drawing pose (as after a stroke or for a recovery)
@@ -206,7 +207,7 @@ def choose_leaned_roll(poses: PenPoseSequence, start: int, T_pen_tcp: Pose, q_no
                        ) -> DrawingPoses:
     """The poses to draw ``poses`` from point ``start`` with: along the normal at the roll of
     :func:`~drawbot.planning.rolls.choose_roll` when one works; else leaned (see the module) at
-    the roll needing the least lean that then tracks. Arguments as :func:`choose_roll`'s;
+    the roll needing the least lean that then tracks (of equal leans, with the most margin). Arguments as :func:`choose_roll`'s;
     ``lean_collisions`` (default ``collisions``) checks the leaned poses: next to the table
     it should hold the held pen to its clearance from it, which a pen along the normal keeps
     by itself; ``above`` checks a leaned pose's lift (a pen leaning out of an underside may
@@ -232,17 +233,22 @@ def choose_leaned_roll(poses: PenPoseSequence, start: int, T_pen_tcp: Pose, q_no
             needs.append((float(leans.max()), float(leans.mean()), roll, _per_pose(idx, leans, len(T0))))
         except PlanningFailed as e:
             reasons.append(f"roll {np.degrees(roll):.0f} deg: {e.reason}")
+    best: tuple[tuple[int, float], DrawingPoses] | None = None
     for _, _, roll, need in sorted(needs, key=lambda r: r[:2])[:CANDIDATE_ROLLS]:
         lean = smooth_lean(need, arc, max_lean_rad)
         T_pens = lean_poses(T0, lean, directions, apex_radius_m) @ rolls_about_z(np.full(len(T0), roll))
         try:
             q_first = ik(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q_now)
-            tracked_margin(T_pens, T_pen_tcp, q_first, ik_local, collisions, lower, upper)
+            margin = tracked_margin(T_pens, T_pen_tcp, q_first, ik_local, collisions, lower, upper)
         except PlanningFailed as e:
             reasons.append(f"roll {np.degrees(roll):.0f} deg leaning up to {np.degrees(lean.max()):.0f} deg: "
                            f"{e.reason}")
             continue
-        return DrawingPoses(T_pens, q_first, normals, lean)
+        rank = (int(round(lean.max() / LEAN_STEP_RAD)), -margin)  # the least lean, then the most margin
+        if best is None or rank < best[0]:
+            best = (rank, DrawingPoses(T_pens, q_first, normals, lean))
+    if best is not None:
+        return best[1]
     raise PlanningFailed(f"{upright.reason}; leaning up to {np.degrees(max_lean_rad):.0f} deg: "
                          + "; ".join(reasons[:6]))
 

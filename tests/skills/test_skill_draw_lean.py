@@ -4,13 +4,17 @@ the plan, the true tip force, and the true pen axis against the surface normal."
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import py_trees
+import pytest
 from skilltest import Status, blackboard, context, tick_tree
 
+from drawbot.bt.loader import load_tree_file
 from drawbot.config.scene import FaultsConfig, GraspFault, SceneConfig
 from drawbot.drawing.metrics import force_in_band, ink_metrics
-from drawbot.errors import PlanningFailed
+from drawbot.errors import ConfigError, PlanningFailed
 from drawbot.planning.lean import choose_leaned_roll
 from sim.session import Session
 from skills import keys
@@ -59,3 +63,12 @@ def test_a_circle_by_the_table_is_drawn_leaning_inked_at_the_target_force() -> N
         assert m.coverage >= 0.98 and m.mean_dev_mm <= 0.5 and in_band >= 0.95, (m.coverage, m.mean_dev_mm, in_band)
         forces = np.array(session.plant.ink.traces[PEN].force)
         assert len(forces) > 50 and forces.min() >= session.scene.plant.ink_threshold
+
+
+@pytest.mark.parametrize(("skill", "value", "limit"), [("DrawWithImpedance", "70deg", "over the limit of 60 deg"),
+                                                       ("RefineReplan", "-5deg", "under the limit of 0 deg")])
+def test_max_lean_is_checked_when_the_tree_loads(tmp_path: Path, skill: str, value: str, limit: str) -> None:
+    tree = tmp_path / "lean.yaml"
+    tree.write_text(f"tree:\n  {skill}: {{pen: black, max_lean: {value}}}\n")
+    with pytest.raises(ConfigError, match=f"lean.yaml:2:.*{skill}.max_lean: .* is {limit} for the pen's lean"):
+        load_tree_file(tree)
