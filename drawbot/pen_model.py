@@ -299,7 +299,19 @@ def _cone_hull(z0: float, r0: float, z1: float, r1: float, n: int = 32) -> np.nd
     return np.concatenate([ring0, ring1])
 
 
-def pen_parts(spec: PenSpec, hull_margin: float = 0.001) -> list[CollisionPart]:
+#: The collision margin physics engines inflate convex hulls by [m]; :func:`pen_parts` shrinks
+#: the hulls by it, so the tip's apex is a flat of ``tip_apex_radius - HULL_MARGIN_M`` rounded
+#: by this radius (where a leaning pen touches: :func:`tip_contact_radii`).
+HULL_MARGIN_M = 0.001
+
+
+def tip_contact_radii(spec: PenSpec) -> tuple[float, float]:
+    """(flat radius, rounding radius) [m] of the apex the collision model touches with: a flat
+    disc, HULL_MARGIN_M up the axis, swept by a ball of HULL_MARGIN_M (see :func:`pen_parts`)."""
+    return max(spec.tip_apex_radius - HULL_MARGIN_M, 1e-4), HULL_MARGIN_M
+
+
+def pen_parts(spec: PenSpec, hull_margin: float = HULL_MARGIN_M) -> list[CollisionPart]:
     """Convex collision primitives of the pen, posed in the pen frame.
 
     Tip and shoulder are convex hulls (cone frusta); barrel and cap cylinders;

@@ -11,6 +11,7 @@ import numpy as np
 from drawbot.drawing import StrokePlan
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.pen_model import tip_contact_radii
 from drawbot.planning.lean import DrawingPoses, choose_leaned_roll
 from drawbot.planning.penposes import offset_along_axis
 from drawbot.planning.task_motion import MotionOptions
@@ -56,7 +57,7 @@ def stroke_poses(ctx: SkillContext, bb: Any, params: Any, si: int, stroke: Strok
         poses = choose_leaned_roll(stroke.poses, start, T_pen_tcp, ctx.robot.joint_positions(), belief.ik,
                                    belief.ik_local, lambda q: belief.collisions(q, ignore_pens=(pen,)),
                                    belief.panda.lower, belief.panda.upper, pen, max_lean_rad=params.max_lean,
-                                   apex_radius_m=belief.pen_specs[pen].tip_apex_radius,
+                                   tip_radii_m=tip_contact_radii(belief.pen_specs[pen]),
                                    lean_collisions=lambda q: belief.collisions(q, penetration_m=TOUCH_M),
                                    above=lambda T, q: _lifted_hits(ctx, T, q, T_pen_tcp, params.approach))
     if log_lean:

@@ -19,9 +19,9 @@ pen's axis may lean away from the normal, within a cone of ``max_lean_rad``:
 
 The pen poses keep their indices (a leaned sequence has the stroke's poses, turned), so
 resuming a stroke at a pose index means the same point with or without a lean. Where the
-pen leans, its flat apex (radius ``apex_radius_m``) touches the surface on its rim, on the
-side the cap leans to: the apex is moved back by that offset (:func:`lean_poses`), so the
-ink lands on the stroke. The drawing controller then presses along the surface normal, not
+pen leans, its apex (a small flat, rounded: :func:`drawbot.pen_model.tip_contact_radii`)
+touches the surface off its centre, on the side the cap leans to: the apex is moved back by
+that offset (:func:`lean_poses`), so the ink lands on the stroke. The drawing controller then presses along the surface normal, not
 the pen axis (:mod:`drawbot.control.drawing`).
 """
 
@@ -110,20 +110,25 @@ def lean_directions(normals: npt.ArrayLike, tips_m: npt.ArrayLike,
 
 
 def lean_poses(T_world_pen: npt.ArrayLike, lean_rad: npt.ArrayLike, directions: npt.ArrayLike,
-               apex_radius_m: float = 0.0) -> np.ndarray:
+               tip_radii_m: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """(N, 4, 4) the poses T_world_pen (N, 4, 4) (axis along the normal) with the axis leaned by
     ``lean_rad`` (N,) toward ``directions`` (N, 3) (unit, tangent), turned about the tip so the
-    roll about the axis is kept; the apex is moved back so its rim, where it now touches, stays
-    on the stroke point: by ``apex_radius_m`` cos(lean) against the direction and sin(lean) up
-    the normal (the full offset past :data:`RIM_RAMP_RAD`)."""
+    roll about the axis is kept; the apex is moved so the point it now touches with stays on
+    the stroke point. ``tip_radii_m`` (flat r, rounding rho) [m] shape the apex: a flat disc of
+    radius r rho up the axis, swept by a ball of radius rho. Leaning by t it touches
+    (rho sin t + r cos t) toward the lean direction and (rho (1 - cos t) + r sin t) below the
+    apex along the normal (the flat's share in full past :data:`RIM_RAMP_RAD`)."""
     T = np.array(T_world_pen, dtype=float)
     lean = np.broadcast_to(np.asarray(lean_rad, dtype=float), (len(T),))
     d = np.asarray(directions, dtype=float).reshape(-1, 3)
     n = T[:, :3, 2].copy()
     R = Rotation.from_rotvec(np.cross(n, d) * lean[:, None]).as_matrix()
     T[:, :3, :3] = R @ T[:, :3, :3]
-    rim = apex_radius_m * np.minimum(1.0, lean / RIM_RAMP_RAD)
-    T[:, :3, 3] += (rim * np.sin(lean))[:, None] * n - (rim * np.cos(lean))[:, None] * d
+    flat, rho = tip_radii_m
+    rim = flat * np.minimum(1.0, lean / RIM_RAMP_RAD)
+    across = rho * np.sin(lean) + rim * np.cos(lean)
+    up = rho * (1.0 - np.cos(lean)) + rim * np.sin(lean)
+    T[:, :3, 3] += up[:, None] * n - across[:, None] * d
     return T
 
 
@@ -152,7 +157,7 @@ def smooth_lean(needed_rad: npt.ArrayLike, arc_m: npt.ArrayLike, max_lean_rad: f
 
 def needed_lean(T_world_pen: np.ndarray, directions: np.ndarray, roll_rad: float, T_pen_tcp: Pose,
                 q_now: np.ndarray, ik: IkFn, ik_local: IkFn, collisions: CollisionsFn,
-                max_lean_rad: float, apex_radius_m: float, above: AboveFn | None = None
+                max_lean_rad: float, tip_radii_m: tuple[float, float], above: AboveFn | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
     """(indices (J,), leans (J,) [rad]): at about ROLL_SAMPLES poses of T_world_pen (M, 4, 4)
     (axis along the normal) turned by ``roll_rad``, the least lean of the ladder that the arm
@@ -167,7 +172,7 @@ def needed_lean(T_world_pen: np.ndarray, directions: np.ndarray, roll_rad: float
         why: list[str] = []
         seed = q  # the first pose: each lean from the last one's answer, the arm's joints at first
         for lv in range(max(0, level - 1), len(ladder)):
-            T = lean_poses(T_world_pen[k:k + 1], ladder[lv:lv + 1], directions[k:k + 1], apex_radius_m)[0] @ Rz
+            T = lean_poses(T_world_pen[k:k + 1], ladder[lv:lv + 1], directions[k:k + 1], tip_radii_m)[0] @ Rz
             goal = Pose.from_matrix(T) @ T_pen_tcp
             try:
                 q_next = ik(goal, seed) if j == 0 else ik_local(goal, q)
@@ -201,7 +206,7 @@ def _per_pose(idx: np.ndarray, leans: np.ndarray, n: int) -> np.ndarray:
 
 def choose_leaned_roll(poses: PenPoseSequence, start: int, T_pen_tcp: Pose, q_now: np.ndarray, ik: IkFn,
                        ik_local: IkFn, collisions: CollisionsFn, lower: np.ndarray, upper: np.ndarray,
-                       pen: str, *, max_lean_rad: float = MAX_LEAN_RAD, apex_radius_m: float = 0.0,
+                       pen: str, *, max_lean_rad: float = MAX_LEAN_RAD, tip_radii_m: tuple[float, float] = (0.0, 0.0),
                        base_m: npt.ArrayLike = (0.0, 0.0, 0.0),
                        lean_collisions: CollisionsFn | None = None, above: AboveFn | None = None
                        ) -> DrawingPoses:
@@ -229,14 +234,14 @@ def choose_leaned_roll(poses: PenPoseSequence, start: int, T_pen_tcp: Pose, q_no
     for roll in ROLLS_RAD:
         try:
             idx, leans = needed_lean(T0, directions, roll, T_pen_tcp, q_now, ik, ik_local, collisions,
-                                     max_lean_rad, apex_radius_m, above)
+                                     max_lean_rad, tip_radii_m, above)
             needs.append((float(leans.max()), float(leans.mean()), roll, _per_pose(idx, leans, len(T0))))
         except PlanningFailed as e:
             reasons.append(f"roll {np.degrees(roll):.0f} deg: {e.reason}")
     best: tuple[tuple[int, float], DrawingPoses] | None = None
     for _, _, roll, need in sorted(needs, key=lambda r: r[:2])[:CANDIDATE_ROLLS]:
         lean = smooth_lean(need, arc, max_lean_rad)
-        T_pens = lean_poses(T0, lean, directions, apex_radius_m) @ rolls_about_z(np.full(len(T0), roll))
+        T_pens = lean_poses(T0, lean, directions, tip_radii_m) @ rolls_about_z(np.full(len(T0), roll))
         try:
             q_first = ik(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q_now)
             margin = tracked_margin(T_pens, T_pen_tcp, q_first, ik_local, collisions, lower, upper)

@@ -59,20 +59,25 @@ def test_lean_poses_lean_by_the_angle_keep_the_roll_and_put_the_rim_on_the_point
     T = seq.T_world_pen
     d = lean_directions(seq.axes, seq.tips_m)
     lean = np.radians([0.0, 1.0, 10.0, 20.0, 30.0])
-    apex_r = 0.0006
-    L = lean_poses(T, lean, d, apex_r)
+    flat, rho = 0.0001, 0.001
+    L = lean_poses(T, lean, d, (flat, rho))
     assert np.array_equal(L[0], T[0])  # no lean: the very pose
     cos = np.clip(np.sum(L[:, :3, 2] * T[:, :3, 2], axis=1), -1, 1)
     assert np.allclose(np.arccos(cos), lean, atol=1e-9)
     # the roll is kept: the leaned x stays the upright x turned about n x d
     for k in range(1, 5):
         assert np.degrees(np.arccos(np.clip(L[k, :3, 0] @ T[k, :3, 0], -1, 1))) <= np.degrees(lean[k]) + 1e-6
-    # past the rim ramp the lowest rim point of the apex disc is the stroke point
+    # past the rim ramp the apex's lowest point (the flat's rim, rho up the axis, less rho
+    # along the normal) is the stroke point, and the lowest of the rounded flat's points
     for k in (2, 3, 4):
         a, n = L[k, :3, 2], T[k, :3, 2]
         down = -n + (n @ a) * a  # the disc's direction most against the normal
-        rim = L[k, :3, 3] + apex_r * down / np.linalg.norm(down)
-        assert np.linalg.norm(rim - T[k, :3, 3]) < 1e-9
+        low = L[k, :3, 3] + rho * a + flat * down / np.linalg.norm(down) - rho * n
+        assert np.linalg.norm(low - T[k, :3, 3]) < 1e-9
+        u, v = np.cross(a, [0.0, 1.0, 0.0]), [0.0, 1.0, 0.0]
+        ring = [L[k, :3, 3] + rho * a + flat * (np.cos(t) * u + np.sin(t) * np.asarray(v)) - rho * n
+                for t in np.linspace(0, 2 * np.pi, 73)]
+        assert min(float(p @ n) for p in ring) >= float(low @ n) - 1e-12
 
 
 # ---- a stroke next to the table ------------------------------------------------------------
@@ -111,7 +116,7 @@ def test_a_stroke_by_the_table_no_roll_draws_upright_is_drawn_leaning() -> None:
         choose_leaned_roll(*args, max_lean_rad=0.0)
     with pytest.raises(PlanningFailed, match="leaning up to 5 deg"):
         choose_leaned_roll(*args, max_lean_rad=np.radians(5.0))
-    poses = choose_leaned_roll(*args, max_lean_rad=np.radians(30.0), apex_radius_m=0.0006)
+    poses = choose_leaned_roll(*args, max_lean_rad=np.radians(30.0), tip_radii_m=(0.0001, 0.001))
     lean_deg = np.degrees(poses.lean_rad)
     # the hand is 35 mm across its thinner side: 12 mm above the table it needs the TCP
     # raised by 23 mm, 90 mm up the pen: asin(23 / 90) = 14.8 deg, so the ladder's 15 deg
