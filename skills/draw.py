@@ -62,7 +62,7 @@ class DrawParams:
     reads_drawing: ClassVar[bool] = True  # works on /drawing[pen]: MapStrokes must give the pen a layer
     pen: str = pen_name()
     speed: float = quantity("speed", CONTROL.speed_mps)  # tip speed along the stroke
-    force: float = quantity("force", CONTROL.force_n)  # target contact force
+    force: float = quantity("force", CONTROL.force_n)  # target contact force, along the normal (leaning too)
     band: float = quantity("force", CONTROL.band_n)  # ± band counted as "in band"
     gain: float = CONTROL.gain  # admittance gain [m/(N s)]
     approach: float = quantity("length", CONTROL.approach_m)  # approach starts this far above the surface
