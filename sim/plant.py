@@ -25,8 +25,9 @@ import numpy.typing as npt
 import pybullet as p
 from scipy.spatial.transform import Rotation, Slerp
 
-from drawbot.config.scene import FaultsConfig, SceneConfig, TargetSpec
+from drawbot.config.scene import FaultsConfig, SceneConfig
 from drawbot.geometry import Pose
+from drawbot.surfaces.targets import turns_into_itself
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
 from sim.contact_surface import set_contact_breaking
@@ -201,20 +202,22 @@ class Plant:
     def _displace_target(self) -> None:
         """Move the true target by the configured fault (once).
 
-        A yaw about the vertical axis of a body of revolution standing on it (an upright
-        cylinder, a sphere) turns it into itself: it occupies the same space, so no camera and
+        A yaw that turns the target into itself (about the vertical through its origin: an
+        upright cylinder, a sphere, a vase or bottle as a mesh file; tested on its surface by
+        :func:`drawbot.surfaces.targets.turns_into_itself`): it occupies the same space, so no camera and
         no touch can see it, and only the target's frame, where ink is recorded, would turn. That
         frame has no mark to turn with, so the yaw is left out for such a target (otherwise a
         2 deg yaw of a 40 mm cylinder moved all ink 1.4 mm round it in the recorded frame: the
         letters were drawn where planned on the surface and scored 18-90 % coverage)."""
         f = self.faults.target
-        yaw = 0.0 if _turns_into_itself(self.scene.target) else f.yaw
+        T = self.target.T_world_object
+        up = T.rotation.inv().apply([0.0, 0.0, 1.0])  # the vertical, in the object frame
+        yaw = 0.0 if f.yaw and turns_into_itself(self.target.mesh, up, f.yaw) else f.yaw
         if f.yaw and not yaw:
             log.info("the target's yaw fault of %.2f deg turns a body of revolution about its axis: left out",
                      np.degrees(f.yaw))
         if not np.any(np.asarray(f.offset)) and yaw == 0.0:
             return
-        T = self.target.T_world_object
         R = Rotation.from_euler("z", yaw) * T.rotation
         self.T_world_target = Pose(T.position + np.asarray(f.offset), R.as_quat())
         p.resetBasePositionAndOrientation(self.target.body_id, *self.T_world_target.as_tuple(),
@@ -607,7 +610,3 @@ class Plant:
         set_contact_breaking(self.client, False)  # a process-wide value: PyBullet's default again
         self.world.close()
 
-
-def _turns_into_itself(spec: TargetSpec) -> bool:
-    """Whether a yaw about the vertical through its origin leaves ``spec``'s target as it is."""
-    return spec.shape == "sphere" or (spec.shape == "cylinder" and not spec.lying)

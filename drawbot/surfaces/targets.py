@@ -315,3 +315,24 @@ def _orient_open_parts(m: trimesh.Trimesh) -> int:
         faces[flip] = faces[flip][:, ::-1]
         m.faces = faces
     return int(flip.sum())
+
+
+#: A turned target counts as unchanged while every sampled surface point lands this close [m]
+#: to the surface: ten times finer than the 1 mm coverage radius ink is scored with.
+SAME_SURFACE_M = 1e-4
+
+
+def turns_into_itself(mesh: TriangleMesh, axis: np.ndarray, angle_rad: float,
+                      tolerance_m: float = SAME_SURFACE_M, samples: int = 4000) -> bool:
+    """Whether turning ``mesh`` (object frame [m]) by ``angle_rad`` about the line through the
+    object origin along the unit ``axis`` leaves its surface where it was (a body of
+    revolution about that line, or a shape the turn maps onto itself): its vertices and
+    ``samples`` surface points (seeded) land within ``tolerance_m`` of the surface."""
+    from scipy.spatial.transform import Rotation
+
+    from drawbot.surfaces import MeshSurface
+
+    surface = MeshSurface(mesh.vertices, mesh.faces, name="target")
+    points, _ = surface.samples(samples, seed=0)
+    turned = Rotation.from_rotvec(np.asarray(axis, dtype=float) * angle_rad).apply(points)
+    return bool(np.max(surface.project(turned).distance_m) <= tolerance_m)
