@@ -81,27 +81,12 @@ class DetectScene(Skill):
         self.feedback_message = "capturing"
         cloud = valid_points(ctx.camera.capture())
         yield
-        plane = fit_plane(cloud.points, seed=ctx.seed)
-        layout = rack_layout(belief.rack, belief.scene.pens)
-        cfg = RackDetectConfig(
-            registration=RegistrationConfig(template=prm.template, seed=ctx.seed),
-            min_score=prm.min_score,
-        )
-        det = detect_rack_pens(cloud, plane, layout, tuple(prm.pens), cfg)
+        plane, layout, det = rack_scan(ctx, cloud, tuple(prm.pens), prm.template, prm.min_score)
         failures = dict(det.failures)
         pens: dict[str, dict[str, Any]] = {}
         for name, d in det.pens.items():
             belief.set_pen_estimate(name, d.T_world_pen)
-            pens[name] = {
-                "T_world_pen": pose_list(d.T_world_pen),
-                "slot": d.slot,
-                "colour": list(d.colour),
-                "fitness": d.registration.score,
-                "rmse_mm": d.registration.rmse_m * 1e3,
-                "roll_observable": d.registration.roll_observable,
-                "roll_spread_deg": float(np.degrees(d.registration.roll_spread_rad)),
-                "seated": d.seated,
-            }
+            pens[name] = pen_row(d)
         self.bb.set(keys.PENS, pens)
         if prm.target:
             yield
@@ -143,6 +128,30 @@ class DetectScene(Skill):
             "yaw_observable": reg.roll_observable,
             "points": len(seg),
         }
+
+
+def rack_scan(ctx: Any, cloud: PointCloud, pens: tuple[str, ...], template: Literal["uneven", "even"],
+              min_score: float) -> tuple[Plane, RackLayout, Any]:
+    """The table plane of ``cloud``, the rack's layout in the belief and the detection of
+    ``pens`` in their slots (:func:`drawbot.perception.rack.detect_rack_pens`)."""
+    plane = fit_plane(cloud.points, seed=ctx.seed)
+    layout = rack_layout(ctx.belief.rack, ctx.belief.scene.pens)
+    cfg = RackDetectConfig(registration=RegistrationConfig(template=template, seed=ctx.seed), min_score=min_score)
+    return plane, layout, detect_rack_pens(cloud, plane, layout, pens, cfg)
+
+
+def pen_row(d: Any) -> dict[str, Any]:
+    """A pen detection as ``/pens[pen]`` holds it."""
+    return {
+        "T_world_pen": pose_list(d.T_world_pen),
+        "slot": d.slot,
+        "colour": list(d.colour),
+        "fitness": d.registration.score,
+        "rmse_mm": d.registration.rmse_m * 1e3,
+        "roll_observable": d.registration.roll_observable,
+        "roll_spread_deg": float(np.degrees(d.registration.roll_spread_rad)),
+        "seated": d.seated,
+    }
 
 
 def target_area_segment(camera: Camera, belief: Any, cloud: PointCloud, plane: Plane, layout: RackLayout,
@@ -227,11 +236,7 @@ class RescanPen(Skill):
             set_entry(self.bb, keys.PICK_MISSES, pen, {**miss, "rescanned": True})
         cloud = valid_points(ctx.camera.capture())
         yield
-        plane = fit_plane(cloud.points, seed=ctx.seed)
-        layout = rack_layout(belief.rack, belief.scene.pens)
-        cfg = RackDetectConfig(registration=RegistrationConfig(template=self.params.template, seed=ctx.seed),
-                               min_score=self.params.min_score)
-        det = detect_rack_pens(cloud, plane, layout, (pen,), cfg)
+        _, layout, det = rack_scan(ctx, cloud, (pen,), self.params.template, self.params.min_score)
         found = det.pens.get(pen)
         if found is None:
             raise self._lost(det.failures.get(pen, f"pen '{pen}': not found"))
@@ -240,9 +245,7 @@ class RescanPen(Skill):
             raise self._lost(why)
         moved = found.T_world_pen.distance_to(belief.pen_estimates[pen])
         belief.set_pen_estimate(pen, found.T_world_pen)
-        set_entry(self.bb, keys.PENS, pen, {**read_table(self.bb, keys.PENS).get(pen, {}),
-                                             "T_world_pen": pose_list(found.T_world_pen), "fitness": found.fitness,
-                                             "seated": found.seated})
+        set_entry(self.bb, keys.PENS, pen, pen_row(found))
         self._note({"moved_mm": round(moved * 1e3, 2), "sim_time": round(ctx.robot.sim_time, 3)})
         ctx.log_event("rescan", pen=pen, moved_mm=round(moved * 1e3, 2), fitness=round(found.fitness, 3),
                       seated=found.seated)
