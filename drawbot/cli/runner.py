@@ -329,12 +329,12 @@ def _target_estimate_error(session: Any) -> dict[str, Any]:
     if not isinstance(detected, dict) or detected.get("kind") != "mesh":
         return {}
     from drawbot.geometry import Pose
+    from drawbot.perception.register import axis_angle_between
 
     estimate, truth = Pose(*detected["T_world_object"]), session.plant.T_world_target_perceived
     return {"estimate_error_mm": [round(float(v) * 1e3, 3) for v in estimate.position - truth.position],
             "estimate_error_deg": round(float(np.degrees(estimate.angle_to(truth))), 4),
-            "estimate_tilt_deg": round(float(np.degrees(np.arccos(np.clip(estimate.R[:, 2] @ truth.R[:, 2],
-                                                                          -1.0, 1.0)))), 4)}
+            "estimate_tilt_deg": round(float(np.degrees(axis_angle_between(estimate, truth))), 4)}
 
 
 def _touch_summary(plant: Any) -> dict[str, Any] | None:
