@@ -16,10 +16,12 @@ from scipy.spatial.transform import Rotation
 from drawbot.config.scene import PenSpec, RackSpec
 from drawbot.errors import ConfigError
 from drawbot.geometry.pose import Pose
+from drawbot.pen_model import HULL_MARGIN_M
 
 RACK_COLOUR = (0.35, 0.35, 0.38, 1.0)
-#: Bullet's collision margin for boxes and convex hulls created by pybullet [m].
-COLLISION_MARGIN = 0.001
+#: Bullet's collision margin for boxes and convex hulls created by pybullet [m] (the one the
+#: pen model's hulls are shrunk by).
+COLLISION_MARGIN = HULL_MARGIN_M
 #: The seat hole's half-width as a fraction of the way from the apex flat to the tip base radius.
 SEAT_FRACTION = 0.9
 #: Rack (lateral, spinning [m], rolling [m]) friction: a grippy seat. A pen balanced on its
