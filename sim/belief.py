@@ -75,6 +75,11 @@ class Belief(BeliefScene):
     def is_valid(self, q: npt.ArrayLike) -> bool:
         return self.panda.within_limits(q, margin=0.0) and not self.collisions(q)
 
+    def first_invalid(self, Q: npt.ArrayLike, ignore_pens: tuple[str, ...] = ()) -> int:
+        """The first row of ``Q`` (B, 7) [rad] in collision, in order, or -1
+        (:meth:`sim.collision.BeliefCollisions.first_invalid`)."""
+        return self.checker.first_invalid(Q, ignore_pens=ignore_pens)
+
     def first_collision_on_segment(self, q0: npt.ArrayLike, q1: npt.ArrayLike, step_rad: float = 0.006,
                                    ignore_pens: tuple[str, ...] = ()) -> str | None:
         """The first collision along the straight joint segment, as "at s=0.42: a vs b", or None

@@ -123,6 +123,20 @@ class BeliefCollisions:
             self.scene.set_q(b)
         return None
 
+    def first_invalid(self, Q: npt.ArrayLike, ignore_pens: tuple[str, ...] = ()) -> int:
+        """The index of the first row of ``Q`` (B, 7) [rad], in the given order, that :meth:`hits`
+        finds in collision, or -1 when none is: the same answer as checking the rows one by one
+        in that order, with the rows the sphere broad phase certainly clears skipped. The arm is
+        left where the one-by-one check leaves it: at the colliding row, else at the last."""
+        Q = np.asarray(Q, dtype=float)
+        clear = self._broad_clear(Q, ignore_pens)
+        for k in np.flatnonzero(~clear):
+            if self.hits(Q[k], ignore_pens=ignore_pens):
+                return int(k)
+        if len(Q) and clear[-1]:
+            self.scene.set_q(Q[-1])
+        return -1
+
     def _broad_clear(self, Q: np.ndarray, ignore_pens: tuple[str, ...]) -> np.ndarray:
         """(B,) which rows of ``Q`` the broad phase finds certainly free of what :meth:`hits`
         (no penetration allowed) would report."""

@@ -41,8 +41,12 @@ def joint_motion(ctx: SkillContext, q_start: np.ndarray, q_goal: np.ndarray,
     def is_valid(q: np.ndarray) -> bool:
         return not belief.collisions(q, ignore_pens=ignore_pens)
 
+    def first_invalid(Q: np.ndarray) -> int:
+        return belief.first_invalid(Q, ignore_pens=ignore_pens)
+
     return plan_joint_motion(q_start, q_goal, limits or ctx.limits, first_collision, is_valid,
-                             belief.panda.lower, belief.panda.upper, seed=ctx.seed)
+                             belief.panda.lower, belief.panda.upper, seed=ctx.seed,
+                             first_invalid=first_invalid)
 
 
 def line_motion(ctx: SkillContext, q_start: np.ndarray, T_goal: Pose,

@@ -175,7 +175,8 @@ def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: Reasonin
         try:
             q_hover = ik(Pose.from_matrix(T_hover), q_path[0])
             m = plan_transfer(prev, q_hover, limits, held.first_collision, held.is_valid, chain.lower,
-                              chain.upper, seed=options.seed, timeout_s=options.rrt_timeout_s)
+                              chain.upper, seed=options.seed, timeout_s=options.rrt_timeout_s,
+                              first_invalid=held.first_invalid)
             segs.append(MotionSegment(f"→ hover start {s}", "transfer", m, True))
             m = plan_line(chain, q_hover, q_path[0], limits.scaled(0.5, 0.5, 0.5), touch.first_collision,
                           step_m=options.line_step_m)

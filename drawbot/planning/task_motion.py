@@ -88,6 +88,16 @@ class ModeChecker:
             return self.checks.free_hand(q)
         return self.checks.holding(q, self.T_tcp_pen, touch_m=self.touch_m)
 
+    def first_invalid(self, Q: np.ndarray) -> int:
+        """The first row of ``Q`` (B, 7) [rad] in collision, in order, or -1: the rows as one
+        batch, as :meth:`is_valid` would answer them one by one (a planner's motion check)."""
+        if self.T_tcp_pen is None:
+            ok = self.checks.free_hand_ok_batch(Q, stop_at_collision=True)
+        else:
+            ok = self.checks.holding_ok_batch(Q, self.T_tcp_pen, touch_m=self.touch_m, stop_at_collision=True)
+        bad = np.flatnonzero(~ok)
+        return int(bad[0]) if len(bad) else -1
+
     def first_collision(self, q0: np.ndarray, q1: np.ndarray) -> str | None:
         """The first configuration in collision every ``CHECK_STEP_RAD`` along the joint segment,
         as "at s=0.42: reason", or None; the samples are checked as one batch."""
@@ -136,7 +146,7 @@ def plan_task_motion(chain: SerialChain, checks: SceneChecks, problem: Reasoning
     def transfer(name: str, a: np.ndarray, b: np.ndarray, chk: ModeChecker, is_held: bool) -> None:
         try:
             m = plan_transfer(a, b, limits, chk.first_collision, chk.is_valid, lo, hi,
-                              seed=options.seed, timeout_s=options.rrt_timeout_s)
+                              seed=options.seed, timeout_s=options.rrt_timeout_s, first_invalid=chk.first_invalid)
         except PlanningFailed as exc:
             raise PlanningFailed(f"grasp {g.index}: transfer {name}: {exc.reason}") from exc
         segs.append(MotionSegment(name, "transfer", m, is_held))

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.trajectory.limits import JointLimits
-from drawbot.trajectory.rrt import plan_rrt_connect
+from drawbot.trajectory.rrt import FirstInvalid, plan_rrt_connect
 from drawbot.trajectory.timing import (
     JointTrajectory,
     densify,
@@ -47,15 +47,20 @@ class PlannedMotion:
 def plan_joint_motion(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, limits: JointLimits,
                       first_collision: SegmentCheck, is_valid: Callable[[np.ndarray], bool],
                       lower: npt.ArrayLike, upper: npt.ArrayLike, *, seed: int = 0,
-                      timeout_s: float = 2.0) -> PlannedMotion:
-    """The straight joint segment when it is collision-free, else RRT-Connect; then timed."""
+                      timeout_s: float = 2.0, first_invalid: FirstInvalid | None = None) -> PlannedMotion:
+    """The straight joint segment when it is collision-free, else RRT-Connect; then timed.
+
+    ``first_invalid(Q)`` (optional) answers many configurations (B, n) at once with the first
+    invalid row's index or -1, as ``is_valid`` would row by row: the planner's motions and the
+    timed path's samples are then checked in batches (see :func:`plan_rrt_connect`)."""
     q0 = np.asarray(q_start, dtype=float)
     q1 = np.asarray(q_goal, dtype=float)
     reason = first_collision(q0, q1)
     if reason is None:
         return PlannedMotion(time_point_to_point(q0, q1, limits), np.stack([q0, q1]), "straight")
     try:
-        W = plan_rrt_connect(q0, q1, is_valid, lower, upper, timeout_s=timeout_s, seed=seed)
+        W = plan_rrt_connect(q0, q1, is_valid, lower, upper, timeout_s=timeout_s, seed=seed,
+                             first_invalid=first_invalid)
     except PlanningFailed as exc:
         raise PlanningFailed(f"straight move blocked ({reason}); {exc.reason}") from exc
     # A spline through the dense polyline is smooth and fast; if it cuts a corner into an
@@ -63,7 +68,11 @@ def plan_joint_motion(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, limits: Joi
     dense = densify(W, 0.05)
     traj = time_path(dense, limits)
     ts = np.linspace(0.0, traj.duration, max(2, int(traj.duration * 100)))
-    if not all(is_valid(traj.sample(float(t))[0]) for t in ts):
+    if first_invalid is not None:
+        spline_ok = first_invalid(np.array([traj.sample(float(t))[0] for t in ts])) < 0
+    else:
+        spline_ok = all(is_valid(traj.sample(float(t))[0]) for t in ts)
+    if not spline_ok:
         traj = time_polyline(W, limits)
     return PlannedMotion(traj, W, "rrt_connect")
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -10,6 +12,9 @@ import numpy.typing as npt
 from drawbot.errors import PlanningFailed
 
 _SEEDED = False
+
+#: ``first_invalid(Q)``: the index of the first row of Q (B, n) in collision, in order, or -1.
+FirstInvalid = Callable[[np.ndarray], int]
 
 #: Validity checks per second of budget: ``timeout_s`` and ``simplify_s`` are spent as this
 #: many collision checks per second, so the planner and the shortcutting stop on a count,
@@ -48,16 +53,59 @@ def _seed_once(seed: int) -> None:
         seed_ompl(seed)
 
 
+def bisection_order(nd: int) -> np.ndarray:
+    """The order in which OMPL's ``DiscreteMotionValidator`` checks the interior states
+    ``1 .. nd-1`` of a motion cut into ``nd`` segments: the middle first, then the middles of
+    the halves, breadth first (its queue of index ranges)."""
+    out: list[int] = []
+    queue: deque[tuple[int, int]] = deque([(1, nd - 1)] if nd >= 2 else [])
+    while queue:
+        a, b = queue.popleft()
+        mid = (a + b) // 2
+        out.append(mid)
+        if a < mid:
+            queue.append((a, mid - 1))
+        if b > mid:
+            queue.append((mid + 1, b))
+    return np.array(out, dtype=int)
+
+
+def _batch_motion_validator(ob: Any, si: Any, space: Any, n: int, first_invalid: FirstInvalid,
+                            count: Callable[[int], None]) -> Any:
+    """An OMPL motion validator that checks a motion's states as one batch
+    (``first_invalid``), in the order and with the answer and count of checks of OMPL's
+    ``DiscreteMotionValidator``: the end state first, then the interior by bisection."""
+
+    class BatchMotionValidator(ob.MotionValidator):
+        def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:  # noqa: N802 (OMPL's name)
+            if last_valid:
+                raise NotImplementedError("checkMotion with a last valid state is not provided")
+            a = np.array([s1[i] for i in range(n)])
+            b = np.array([s2[i] for i in range(n)])
+            nd = int(space.validSegmentCount(s1, s2))
+            t = bisection_order(nd) / float(nd)
+            Q = np.vstack([b[None], a + (b - a) * t[:, None]])
+            k = first_invalid(Q)
+            count(len(Q) if k < 0 else k + 1)
+            return k < 0
+
+    return BatchMotionValidator(si)
+
+
 def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Callable[[np.ndarray], bool],
                      lower: npt.ArrayLike, upper: npt.ArrayLike, *, timeout_s: float = 2.0,
-                     resolution_rad: float = 0.01, simplify_s: float = 0.5, seed: int = 0) -> np.ndarray:
+                     resolution_rad: float = 0.01, simplify_s: float = 0.5, seed: int = 0,
+                     first_invalid: FirstInvalid | None = None) -> np.ndarray:
     """A collision-free joint path (K, dof) from ``q_start`` to ``q_goal``.
 
     ``is_valid(q)`` is the belief's collision check. Edges are checked every
     ``resolution_rad`` of joint-space distance. The solution is simplified
     (shortcutting) before it is returned. Raises PlanningFailed when OMPL finds
     no exact solution within ``timeout_s``. Both budgets are counted in validity
-    checks (:data:`CHECKS_PER_S`), so the path is the same on a busy machine. OMPL's
+    checks (:data:`CHECKS_PER_S`), so the path is the same on a busy machine.
+    ``first_invalid(Q)``, when given, answers a whole motion's states (B, n) at once with the
+    index of the first in collision (or -1), the same as ``is_valid`` row by row: motions are
+    then checked as batches, with the same paths and counts as state by state. OMPL's
     RNGs come from the seed generator of :func:`seed_ompl` (a run's seed); ``seed``
     seeds it only when nothing has yet.
     """
@@ -95,9 +143,17 @@ def plan_rrt_connect(q_start: npt.ArrayLike, q_goal: npt.ArrayLike, is_valid: Ca
         stop = checks + int(seconds * CHECKS_PER_S)
         return ob.PlannerTerminationCondition(lambda: checks >= stop)
 
+    def count(k: int) -> None:
+        nonlocal checks
+        checks += k
+
     ss.setStateValidityChecker(check)
     extent = float(np.linalg.norm(hi - lo))
-    ss.getSpaceInformation().setStateValidityCheckingResolution(resolution_rad / extent)
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(resolution_rad / extent)
+    if first_invalid is not None:
+        validator = _batch_motion_validator(ob, si, space, n, first_invalid, count)
+        si.setMotionValidator(validator)
     start, goal = space.allocState(), space.allocState()
     for i in range(n):
         start[i] = float(q0[i])

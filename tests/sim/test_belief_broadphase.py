@@ -198,3 +198,29 @@ def test_segment_checks_find_the_same_first_collision(world: dict[str, Any], att
                     want = f"at s={s:.2f}: {checker.reason(q) or 'collision'}"
                     break
             assert checker.first_collision(q0, q1) == want
+
+
+@pytest.mark.parametrize("attached", [False, True])
+def test_first_invalid_answers_as_the_rows_one_by_one_and_leaves_the_arm_there(
+        world: dict[str, Any], attached: bool) -> None:
+    """Belief.first_invalid (a planner's motion check) finds the row the exact check finds first,
+    and leaves the arm where checking the rows one by one would: at that row, else the last."""
+    b, Q, rng = world["belief"], world["Q"], world["rng"]
+    if attached:
+        b.attach(PEN, T_TCP_PEN)
+    try:
+        answers = []
+        for i, j in rng.integers(len(Q), size=(30, 2)):
+            S = np.linspace(0.0, 1.0, 40)
+            rows = Q[i] + S[:, None] * (np.clip(Q[j] - Q[i], -0.4, 0.4))
+            rows = rows[rng.permutation(len(rows))]  # any order, e.g. a bisection's
+            want = next((k for k, q in enumerate(rows) if b.collisions(q)), -1)
+            got = b.first_invalid(rows)
+            assert got == want
+            np.testing.assert_allclose(b.panda.q(), rows[want], atol=1e-12)
+            answers.append(got < 0)
+        assert 0 < sum(answers) < len(answers)
+    finally:
+        if attached:
+            b.detach(b.pen_estimates[PEN])
+            b.set_pen_estimate(PEN, b.slot_pose(PEN))

@@ -80,3 +80,38 @@ def test_a_slow_collision_check_gives_the_same_paths() -> None:
     assert plans(slow, simplify_s=0.02) == fast
     seed_ompl(5)
     assert plans(simplify_s=0.5) != fast  # the budget is what stops the shortcutting
+
+
+def test_bisection_order_is_ompls_discrete_motion_validator_order() -> None:
+    from drawbot.trajectory.rrt import bisection_order
+
+    # nd = 8: the queue holds (1, 7); 4 first, then (1, 3) -> 2, (5, 7) -> 6, then 1, 3, 5, 7.
+    assert bisection_order(8).tolist() == [4, 2, 6, 1, 3, 5, 7]
+    assert bisection_order(1).tolist() == []
+    for nd in (2, 3, 17, 240):
+        assert sorted(bisection_order(nd).tolist()) == list(range(1, nd))
+
+
+def test_motions_checked_in_batches_give_the_same_paths_and_checks() -> None:
+    """A ``first_invalid`` batch check stands in for OMPL's state-by-state motion check: the
+    same states are judged, in the same order, so the paths (shortcutting, which stops on a
+    count of checks, included) are the same; the checker sees each motion once, as a batch."""
+    batches: list[int] = []
+
+    def first_invalid(Q: np.ndarray) -> int:
+        batches.append(len(Q))
+        bad = [k for k, q in enumerate(Q) if not _valid(q)]
+        return bad[0] if bad else -1
+
+    def batched(q0: np.ndarray, q1: np.ndarray, simplify_s: float) -> list[list[float]]:
+        return plan_rrt_connect(q0, q1, _valid, LO, HI, timeout_s=2.0, resolution_rad=0.05,
+                                simplify_s=simplify_s, first_invalid=first_invalid).tolist()
+
+    for simplify_s in (0.02, 0.5):
+        seed_ompl(5)
+        single = plans(simplify_s=simplify_s)
+        seed_ompl(5)
+        together = [batched(np.array([-1.0, y, 0.0, 0.0]), np.array([1.0, y, 0.3, -0.3]), simplify_s)
+                    for y in (0.0, -1.0, 0.5)]
+        assert together == single
+    assert batches and max(batches) > 1
