@@ -6,6 +6,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from drawbot.report.wording import touch_text
 
 
@@ -90,6 +92,9 @@ def print_summary(metrics: dict[str, Any], out: Path, report: Path | None = None
         console.print(f"target offset found by touch: {touch}")
     if metrics.get("drawing_realtime_factor"):
         console.print(f"plant while drawing: {metrics['drawing_realtime_factor']:.1f}x real time")
+    for line in (loop_note(metrics), estimates_note(metrics)):
+        if line:
+            console.print(line, overflow="fold", highlight=False)
     if metrics.get("failure_reason"):
         console.print(f"reason: {metrics['failure_reason']}")
     if report is not None:
@@ -109,3 +114,35 @@ def _drawing_note(metrics: dict[str, Any]) -> str:
     if metrics.get("draws"):
         return "  (no drawing was made: the strokes were never mapped, so no drawing was checked)"
     return "  (this tree draws nothing)"
+
+
+#: metrics.json ``counts`` keys and how the summary names them, in the order it prints them.
+COUNT_NAMES = (("calibrations", "camera calibrations"), ("pick_misses", "pick misses"), ("rescans", "re-scans"),
+               ("lost_pens", "lost pens"), ("pens_put_back_unfinished", "pens put back unfinished"))
+
+
+def loop_note(metrics: dict[str, Any]) -> str:
+    """One line of what the closed loops did (metrics ``counts``) and how far the pen leaned
+    (the layers' ``max_lean_deg``), or "" when the run has neither."""
+    counts = metrics.get("counts") or {}
+    parts = [f"{name} {counts[key]}" for key, name in COUNT_NAMES if key in counts]
+    leans = [(str(layer.get("pen")), float(layer["max_lean_deg"])) for layer in metrics.get("layers") or []
+             if layer.get("max_lean_deg") is not None]
+    if leans:
+        most = max(leans, key=lambda pl: pl[1])
+        parts.append(f"pen lean max {most[1]:.0f} deg ({most[0]})" if most[1] > 0 else "no pen lean")
+    return "loop: " + ", ".join(parts) if parts else ""
+
+
+def estimates_note(metrics: dict[str, Any]) -> str:
+    """One line of how far the camera calibration and the target estimate ended from the truth
+    (the evaluator's numbers), or "" when the run has neither."""
+    parts = []
+    cal = metrics.get("calibration") or {}
+    if cal.get("error_mm") is not None and cal.get("error_deg") is not None:
+        parts.append(f"camera {cal['error_mm']:.2f} mm, {cal['error_deg']:.3f} deg")
+    target = metrics.get("target") or {}
+    err = target.get("estimate_error_mm")
+    if err is not None and target.get("estimate_error_deg") is not None:
+        parts.append(f"target {float(np.linalg.norm(err)):.2f} mm, {target['estimate_error_deg']:.2f} deg")
+    return "estimates vs truth: " + "; ".join(parts) if parts else ""

@@ -31,3 +31,18 @@ def test_a_tree_draws_when_it_holds_map_strokes() -> None:
                                                                         MapStrokes("m")])
     without = py_trees.composites.Sequence("s", memory=True, children=[py_trees.behaviours.Success("a")])
     assert _draws(with_map) and not _draws(without)
+
+
+def test_the_summary_names_the_loops_counts_the_lean_and_the_estimates_errors() -> None:
+    from drawbot.cli.summary import estimates_note, loop_note
+
+    m = {"counts": {"calibrations": 1, "pick_misses": 2, "rescans": 1, "lost_pens": 0,
+                    "pens_put_back_unfinished": 1},
+         "layers": [{"pen": "red", "max_lean_deg": 0.0}, {"pen": "blue", "max_lean_deg": 22.4}],
+         "calibration": {"error_mm": 0.0268, "error_deg": 0.00475},
+         "target": {"estimate_error_mm": [0.3, -0.4, 0.0], "estimate_error_deg": 0.12}}
+    assert loop_note(m) == ("loop: camera calibrations 1, pick misses 2, re-scans 1, lost pens 0, "
+                            "pens put back unfinished 1, pen lean max 22 deg (blue)")
+    assert estimates_note(m) == "estimates vs truth: camera 0.03 mm, 0.005 deg; target 0.50 mm, 0.12 deg"
+    assert loop_note({"layers": [{"pen": "red", "max_lean_deg": 0.0}]}) == "loop: no pen lean"
+    assert loop_note({}) == "" and estimates_note({}) == ""
