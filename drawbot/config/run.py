@@ -17,7 +17,7 @@ class RunConfig:
     run folder), as ``drawbot-exec --rerun`` does.
     """
 
-    max_sim_time: float = quantity("time", 900.0)
+    max_sim_time: float = quantity("time", 900.0, low=1e-3, what="the run's sim-time limit")
     max_ticks: int = 200_000
     steps_per_tick: int = 24
     rerun: bool | str = False

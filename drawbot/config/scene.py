@@ -92,6 +92,9 @@ MAX_TARGET_M = 1.0
 #: A mesh file's object is at least this large [m] across (after ``units`` and ``scale``): smaller
 #: is a file read in the wrong unit far more often than a real object.
 MIN_MESH_M = 0.01
+#: No pen tip reaches further [m] from the robot base's vertical axis: the Panda's reach (855 mm,
+#: Franka Emika's datasheet) and a pen's length past the fingers, rounded up.
+REACH_WITH_PEN_M = 1.0
 #: The units a mesh file may be written in (``TargetSpec.units``), in metres.
 MESH_UNITS_M: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 
@@ -143,6 +146,8 @@ class TargetSpec:
             for key, given in (("units", self.units != "m"), ("rpy", any(self.rpy))):
                 if given:
                     raise ParamError(key, f"'{key}' applies to a mesh file (shape: mesh), not to a {self.shape}")
+            if self.shape != "bunny":
+                self._check_reach(self._footprint_radius())
             return
         if not self.mesh:
             raise ParamError("mesh", "a target of shape 'mesh' needs a mesh file ('mesh: FILE')")
@@ -154,6 +159,7 @@ class TargetSpec:
             raise ParamError("mesh", exc.reason.removeprefix("target.mesh: ")) from exc
         big, small = float(extents.max()), float(extents.min())
         if MIN_MESH_M <= big <= MAX_TARGET_M and small >= MIN_TARGET_M:
+            self._check_reach(0.5 * float(np.hypot(extents[0], extents[1])))
             return
         if big > MAX_TARGET_M:
             limit = f"over the limit of {MAX_TARGET_M:g} m"
@@ -166,6 +172,22 @@ class TargetSpec:
         raise ParamError(key, f"the mesh, read in {unit} at scale {self.scale:g}, is {_sides(extents)}: {limit} "
                          f"(a mesh target is {MIN_MESH_M * 1e3:.0f} mm to {MAX_TARGET_M:g} m across, no side under "
                          f"{MIN_TARGET_M * 1e3:.0f} mm); give the file's unit with 'units:' (m, cm, mm or in)")
+
+
+    def _footprint_radius(self) -> float:
+        """The radius [m] of a circle about ``position`` that holds a primitive's footprint."""
+        if self.shape in ("cylinder", "sphere"):
+            return self.height / 2 if self.shape == "cylinder" and self.lying else self.radius
+        return 0.5 * float(np.hypot(self.size[0], self.size[1]))
+
+    def _check_reach(self, footprint_radius_m: float) -> None:
+        """ParamError on ``position`` when no part of the footprint (within ``footprint_radius_m``
+        of the position) is within :data:`REACH_WITH_PEN_M` of the robot base."""
+        near = float(np.hypot(*self.position)) - footprint_radius_m
+        if near > REACH_WITH_PEN_M:
+            raise ParamError("position", f"the target's nearest side is {near:.2f} m from the robot base, beyond "
+                             f"what the arm reaches with a pen ({REACH_WITH_PEN_M:g} m): put it within about "
+                             "0.4-0.7 m of the base (the world's origin)")
 
 
 def _sides(extents_m: np.ndarray) -> str:
@@ -230,6 +252,30 @@ class SceneConfig:
     target: TargetSpec = field(default_factory=TargetSpec)
     camera: CameraSpec = field(default_factory=CameraSpec)
     plant: PlantSpec = field(default_factory=PlantSpec)
+
+    def validate(self, context: object = None) -> None:
+        """ParamError on ``target`` when it certainly stands on the rack: the circle its footprint
+        certainly covers (a cylinder's or sphere's radius, half a box's or a file's shorter side
+        about ``position``) meets the rack's base plate."""
+        t = self.target
+        if t.shape == "bunny":
+            return
+        if t.shape in ("cylinder", "sphere") and not t.lying:
+            covered = t.radius
+        elif t.shape == "mesh":
+            from drawbot.surfaces.targets import target_facts
+
+            covered = 0.5 * float(min(target_facts(t).extents_m[:2]))
+        else:
+            covered = 0.5 * float(min(t.size[:2])) if t.shape != "cylinder" else min(t.radius, t.height / 2)
+        c, s_ = np.cos(self.rack.yaw), np.sin(self.rack.yaw)
+        d = np.subtract(t.position, self.rack.position)
+        local = np.abs([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1]])  # the target's centre, rack frame
+        gap = float(np.linalg.norm(np.maximum(local - self.rack.plate_half_extents(len(self.pens)), 0.0)))
+        if gap < covered:
+            raise ParamError("target", f"the target at ({t.position[0]:.3f}, {t.position[1]:.3f}) m stands on the pen "
+                             f"rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m: move it "
+                             "(scene.target.position) or the rack (scene.rack.position)")
 
 
 @dataclass(frozen=True)

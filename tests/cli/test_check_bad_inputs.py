@@ -201,3 +201,22 @@ def test_warnings_are_printed_at_check(tmp_path: Path, capsys: pytest.CaptureFix
     assert status == 0, err
     assert "warning: " in err and "skipped 1 fill-only shape(s) with no stroke: box" in err
     assert "pens blue are listed but the artwork has only 1 layer(s)" in err
+
+
+def test_a_target_out_of_the_arms_reach_and_a_negative_time_limit_are_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    match, text = one_error(tmp_path, capsys, "position: [0.55, -0.12]", "position: [1.5, 0.0]")
+    assert match["path"] == "scene.target.position" and int(match["line"]) == line_of(text, "[1.5, 0.0]")
+    assert match["reason"].startswith("the target's nearest side is 1.46 m from the robot base, beyond what "
+                                      "the arm reaches with a pen (1 m)")
+    match, text = one_error(tmp_path, capsys, "scene:\n", "run: {max_sim_time: -5s}\nscene:\n")
+    assert match["path"] == "run.max_sim_time" and int(match["line"]) == line_of(text, "-5s")
+    assert "-5 s is under the limit of 1 ms for the run's sim-time limit" in match["reason"]
+
+
+def test_a_target_standing_on_the_pen_rack_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    match, text = one_error(tmp_path, capsys, "position: [0.55, -0.12]", "position: [0.45, 0.25]")
+    assert match["path"] == "scene.target" and int(match["line"]) == line_of(text, "[0.45, 0.25]")
+    assert match["reason"].startswith("the target at (0.450, 0.250) m stands on the pen rack at (0.420, 0.300) m")
+    status, _, err = check(tmp_path, capsys, TREE.replace("position: [0.55, -0.12]", "position: [0.5, 0.15]"))
+    assert status == 0, err  # beside the rack, not on it
