@@ -11,8 +11,7 @@ import numpy as np
 from drawbot.drawing import StrokePlan
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.pen_model import tip_contact_radii
-from drawbot.planning.lean import DrawingPoses, choose_leaned_roll
+from drawbot.planning.lean import DrawingPoses, LeanCone, choose_leaned_roll
 from drawbot.planning.penposes import offset_along_axis
 from drawbot.planning.task_motion import MotionOptions
 from skills import keys
@@ -54,10 +53,11 @@ def stroke_poses(ctx: SkillContext, bb: Any, params: Any, si: int, stroke: Strok
         q = belief.ik_local(Pose.from_matrix(T_pens[0]) @ T_pen_tcp, q_path[start])
         poses = DrawingPoses.of(T_pens, q, stroke.poses.axes[start:])
     else:
+        cone = LeanCone.of_pen(belief.pen_specs[pen], params.max_lean)
         poses = choose_leaned_roll(stroke.poses, start, T_pen_tcp, ctx.robot.joint_positions(), belief.ik,
                                    belief.ik_local, lambda q: belief.collisions(q, ignore_pens=(pen,)),
-                                   belief.panda.lower, belief.panda.upper, pen, max_lean_rad=params.max_lean,
-                                   tip_radii_m=tip_contact_radii(belief.pen_specs[pen]),
+                                   belief.panda.lower, belief.panda.upper, pen, max_lean_rad=cone.max_lean_rad,
+                                   tip_radii_m=cone.tip_radii_m,
                                    lean_collisions=lambda q: belief.collisions(q, penetration_m=TOUCH_M),
                                    above=lambda T, q: _lifted_hits(ctx, T, q, T_pen_tcp, params.approach))
     if log_lean:

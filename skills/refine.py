@@ -10,7 +10,7 @@ import py_trees
 from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
-from drawbot.planning.lean import MAX_LEAN_RAD
+from drawbot.planning.lean import MAX_LEAN_RAD, LeanCone
 from drawbot.planning.refine import refine_and_replan
 from drawbot.planning.task_motion import MotionOptions
 from skills import keys
@@ -66,7 +66,7 @@ class RefineReplan(Skill):
                 motion = refine_and_replan(belief_chain(ctx), checks, cands["problem"], verdict, T_tcp_pen,
                                            ctx.robot.joint_positions(), ctx.limits,
                                            MotionOptions(tip_speed_mps=self.params.tip_speed, seed=ctx.seed),
-                                           max_lean_rad=self.params.max_lean)
+                                           cone=LeanCone.of_pen(ctx.belief.pen_specs[pen], self.params.max_lean))
         except PlanningFailed as exc:
             table[pen] = {"grasp": verdict.grasp.index, "ok": False, "reason": exc.reason}
             self.bb.set(keys.REFINE, table)

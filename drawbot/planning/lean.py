@@ -35,9 +35,11 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from drawbot.config.scene import PenSpec
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.geometry.rotation import rolls_about_z
+from drawbot.pen_model import tip_contact_radii
 from drawbot.planning.penposes import PenPoseSequence
 from drawbot.planning.rolls import (
     MAX_JOINT_STEP_RAD,
@@ -61,6 +63,22 @@ CANDIDATE_ROLLS = 3  # the rolls (least lean first) whose smoothed profile is ch
 #: (T_world_pen (4, 4), q (7,) [rad] reaching it) -> what the arm or the held pen would touch
 #: with the pen lifted off that drawing pose (as after a stroke or for a recovery)
 AboveFn = Callable[[np.ndarray, np.ndarray], list[str]]
+
+
+@dataclass(frozen=True)
+class LeanCone:
+    """How far a pen may lean off the normal (``max_lean_rad``) and the apex it touches the
+    surface with when it does (``tip_radii_m``: flat radius, rounding [m], as
+    :func:`lean_poses` takes them). Drawing and refinement take it from :meth:`of_pen`."""
+
+    max_lean_rad: float = MAX_LEAN_RAD
+    tip_radii_m: tuple[float, float] = (0.0, 0.0)
+
+    @classmethod
+    def of_pen(cls, spec: PenSpec, max_lean_rad: float = MAX_LEAN_RAD) -> LeanCone:
+        """The cone of a pen of ``spec``: its collision model's apex
+        (:func:`drawbot.pen_model.tip_contact_radii`)."""
+        return cls(float(max_lean_rad), tip_contact_radii(spec))
 
 
 @dataclass(frozen=True, eq=False)

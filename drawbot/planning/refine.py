@@ -23,7 +23,7 @@ from drawbot.geometry import Pose
 from drawbot.geometry.rotation import rolls_about_z
 from drawbot.grasping.reasoning import GraspVerdict, ReasoningProblem, SceneChecks
 from drawbot.planning.kinematics import SerialChain, solve_ik
-from drawbot.planning.lean import MAX_LEAN_RAD, choose_leaned_roll
+from drawbot.planning.lean import LeanCone, choose_leaned_roll
 from drawbot.planning.lines import plan_line
 from drawbot.planning.penposes import PenPoseSequence, offset_along_axis
 from drawbot.planning.task_motion import ModeChecker, MotionOptions, MotionSegment, chain_ik
@@ -81,7 +81,7 @@ def _refine_stroke(chain: SerialChain, checks: SceneChecks, seq: object, q_old: 
 
 
 def _leaned_stroke(chain: SerialChain, checks: SceneChecks, seq: PenPoseSequence, q_old: np.ndarray,
-                   T_tcp_pen: Pose, max_lean_rad: float, max_joint_step_rad: float, touch_m: float
+                   T_tcp_pen: Pose, lean: LeanCone, max_joint_step_rad: float, touch_m: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(joint path (N, 7), rolls (N,), leaned poses T_world_pen (N, 4, 4)): the stroke planned
     again leaning (:func:`~drawbot.planning.lean.choose_leaned_roll` from the planned first
@@ -94,7 +94,7 @@ def _leaned_stroke(chain: SerialChain, checks: SceneChecks, seq: PenPoseSequence
             checks.holding(q, T_tcp_pen, touch_m=touch_m) or "collision"]
 
     poses = choose_leaned_roll(seq, 0, T_pen_tcp, q_old[0], ik, ik, collisions, chain.lower, chain.upper,
-                               "held", max_lean_rad=max_lean_rad)
+                               "held", max_lean_rad=lean.max_lean_rad, tip_radii_m=lean.tip_radii_m)
     q = [poses.q_first]
     for k, T in enumerate(poses.T_world_pen[1:], start=2):
         q.append(ik(Pose.from_matrix(T) @ T_pen_tcp, q[-1]))
@@ -107,15 +107,17 @@ def _leaned_stroke(chain: SerialChain, checks: SceneChecks, seq: PenPoseSequence
 
 def refine_strokes(chain: SerialChain, checks: SceneChecks, problem: ReasoningProblem, verdict: GraspVerdict,
                    T_tcp_pen: Pose, *, max_joint_step_rad: float = 0.2, touch_m: float = 0.002,
-                   max_lean_rad: float = MAX_LEAN_RAD
+                   lean: LeanCone | None = None
                    ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], tuple[np.ndarray | None, ...]]:
     """The drawing IK re-solved for the corrected grasp ``T_tcp_pen``: (joint paths, rolls,
     leaned poses or None) per stroke. The planned rolls first; when they no longer fit, the
     whole stroke turned about the pen axis by the offsets of :data:`ROLL_OFFSETS_RAD`, then
-    leaning up to ``max_lean_rad``. PlanningFailed naming the first pose without a solution,
+    leaning within ``lean`` (:meth:`LeanCone.of_pen`, as drawing leans; by default the 30 deg
+    cone with a sharp apex). PlanningFailed naming the first pose without a solution,
     with a joint jump, or in collision at the planned rolls."""
     if not verdict.common or len(verdict.q_strokes) != len(problem.strokes):
         raise PlanningFailed(f"{verdict.describe()}: no drawing solution to refine")
+    lean = LeanCone() if lean is None else lean
     T_pen_tcp = T_tcp_pen.inverse().matrix()
     paths, out_rolls = [], []
     leaned: list[np.ndarray | None] = []
@@ -138,11 +140,10 @@ def refine_strokes(chain: SerialChain, checks: SceneChecks, problem: ReasoningPr
             assert first is not None
             why = (f"{first.reason} (and with the pen turned up to "
                    f"{np.degrees(max(ROLL_OFFSETS_RAD)):.0f} deg either way)")
-            if max_lean_rad <= 0.0:
+            if lean.max_lean_rad <= 0.0:
                 raise PlanningFailed(why)
             try:
-                q, r, T = _leaned_stroke(chain, checks, seq, q_old, T_tcp_pen, max_lean_rad, max_joint_step_rad,
-                                         touch_m)
+                q, r, T = _leaned_stroke(chain, checks, seq, q_old, T_tcp_pen, lean, max_joint_step_rad, touch_m)
             except PlanningFailed as exc:
                 raise PlanningFailed(f"{why}; {label}{exc.reason}") from exc
             paths.append(q)
@@ -153,11 +154,12 @@ def refine_strokes(chain: SerialChain, checks: SceneChecks, problem: ReasoningPr
 
 def refine_and_replan(chain: SerialChain, checks: SceneChecks, problem: ReasoningProblem,
                       verdict: GraspVerdict, T_tcp_pen: Pose, q_now: npt.ArrayLike, limits: JointLimits,
-                      options: MotionOptions = MotionOptions(), max_lean_rad: float = MAX_LEAN_RAD) -> DrawingMotion:
-    """Refine the strokes for ``T_tcp_pen``, then plan from ``q_now`` through all of them."""
+                      options: MotionOptions = MotionOptions(), cone: LeanCone | None = None) -> DrawingMotion:
+    """Refine the strokes for ``T_tcp_pen`` (leaning within ``cone`` where it must), then plan
+    from ``q_now`` through all of them."""
     t0 = time.perf_counter()
     q_strokes, roll_list, leaned = refine_strokes(chain, checks, problem, verdict, T_tcp_pen,
-                                                  touch_m=options.touch_m, max_lean_rad=max_lean_rad)
+                                                  touch_m=options.touch_m, lean=cone)
     change = max(float(np.max(np.abs(a - b))) for a, b in zip(q_strokes, verdict.q_strokes, strict=True))
     held = ModeChecker(checks, T_tcp_pen)
     touch = ModeChecker(checks, T_tcp_pen, options.touch_m)

@@ -9,11 +9,14 @@ import numpy as np
 import pytest
 from panda_dh import panda_dh_chain
 
+from drawbot.config.scene import PenSpec
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.grasping.problem import GraspVerdict, ReasoningProblem
 from drawbot.mapping.base import SurfacePath
+from drawbot.pen_model import tip_contact_radii
 from drawbot.planning.kinematics import solve_ik
+from drawbot.planning.lean import MAX_LEAN_RAD, RIM_RAMP_RAD, LeanCone
 from drawbot.planning.penposes import pen_pose_sequence
 from drawbot.planning.refine import refine_strokes
 
@@ -60,7 +63,7 @@ def _setup() -> tuple[object, WallChecks, ReasoningProblem, GraspVerdict, Pose]:
 def test_refinement_leans_the_pen_when_no_roll_offset_clears_the_wall() -> None:
     chain, checks, problem, verdict, T_tcp_pen = _setup()
     with pytest.raises(PlanningFailed, match="wall.*turned up to 30 deg"):
-        refine_strokes(chain, checks, problem, verdict, T_tcp_pen, max_lean_rad=0.0)  # type: ignore[arg-type]
+        refine_strokes(chain, checks, problem, verdict, T_tcp_pen, lean=LeanCone(0.0))  # type: ignore[arg-type]
     paths, rolls, leaned = refine_strokes(chain, checks, problem, verdict, T_tcp_pen)  # type: ignore[arg-type]
     (T,) = leaned
     assert T is not None and len(T) == len(paths[0]) == len(rolls[0]) == len(problem.strokes[0])
@@ -70,3 +73,23 @@ def test_refinement_leans_the_pen_when_no_roll_offset_clears_the_wall() -> None:
     assert np.allclose(T_fk @ T_tcp_pen.matrix(), T, atol=1e-3)
     assert all(checks.holding_ok(q, T_tcp_pen) for q in paths[0])
     assert np.max(np.abs(np.diff(paths[0], axis=0))) <= 0.2
+
+
+def test_refinement_leans_about_the_apex_of_the_pen_it_holds() -> None:
+    """Refinement leans with the same cone as drawing (LeanCone.of_pen): the rim of the
+    pen's rounded apex, not its centre, lands on each stroke point."""
+    chain, checks, problem, verdict, T_tcp_pen = _setup()
+    spec = PenSpec(name="black", tip_apex_radius=0.0015)
+    cone = LeanCone.of_pen(spec)
+    assert cone.tip_radii_m == tip_contact_radii(spec) and cone.max_lean_rad == MAX_LEAN_RAD
+    _, _, (T,) = refine_strokes(chain, checks, problem, verdict, T_tcp_pen, lean=cone)  # type: ignore[arg-type]
+    assert T is not None
+    seq, (flat, rho) = problem.strokes[0], cone.tip_radii_m
+    a, n = T[:, :3, 2], seq.T_world_pen[:, :3, 2]
+    lean = np.arccos(np.clip(np.sum(a * n, axis=1), -1.0, 1.0))
+    rim = lean > RIM_RAMP_RAD
+    assert rim.any()
+    down = -n + np.sum(n * a, axis=1, keepdims=True) * a  # the flat's direction most against the normal
+    low = T[:, :3, 3] + rho * a + flat * down / np.linalg.norm(down, axis=1, keepdims=True) - rho * n
+    assert np.allclose(low[rim], seq.T_world_pen[rim, :3, 3], atol=1e-9)
+    assert np.linalg.norm(T[rim, :3, 3] - seq.T_world_pen[rim, :3, 3], axis=1).min() > 0.5 * flat
