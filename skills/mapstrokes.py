@@ -131,6 +131,34 @@ def check_layer_pens(tree_file: Any) -> None:
                         ", ".join(layers), pen)
 
 
+@register_tree_check
+def check_reach(tree_file: Any) -> None:
+    """Every MapStrokes anchor of a tree that draws has a footprint the pen reaches: no normal
+    over it faces further below horizontal than the widest lean cone of the tree's drawing
+    skills (``max_lean``) allows (:func:`drawbot.drawing.reach.reach_problem`)."""
+    from drawbot.drawing.reach import reach_problem
+    from drawbot.planning.lean import MAX_LEAN_RAD
+    from sim.bodies import BUNNY_FILE
+
+    specs = [s for s in tree_file.root.walk() if s.kind == "skill"]
+    drawing = [s.options for s in specs if getattr(s.options, "reads_drawing", False)]
+    if not drawing:
+        return
+    lean = max((float(o.max_lean) for o in drawing if getattr(o, "max_lean", None) is not None),
+               default=MAX_LEAN_RAD)
+    for spec in specs:
+        if not isinstance(spec.options, MapStrokesParams):
+            continue
+        prm = spec.options
+        problem = reach_problem(build_artwork(prm), tree_file.scene.target, prm.height, prm.azimuth, lean,
+                                BUNNY_FILE)
+        if problem:
+            mark = spec.mark
+            raise ConfigError(f"MapStrokes: anchor {prm.height * 1e3:.0f} mm: {problem}",
+                              file=mark.file if mark else None, line=mark.line if mark else None,
+                              col=mark.col if mark else None, key_path=f"{spec.key_path}.{spec.skill}.height")
+
+
 def choose_pens(drawing: Drawing, scene: Any, pens: tuple[str, ...] | dict[str, str] | None
                 ) -> tuple[list[PenChoice], list[str]]:
     """Each layer's pen from the scene's rack (:func:`drawbot.drawing.pens.assign_pens`)."""

@@ -20,11 +20,11 @@ import numpy as np
 import yaml
 
 from drawbot.bench.corpus import ObjectCase, build_corpus, object_height
+from drawbot.bench.placement import MIN_ANCHOR_M, Placement, place_anchor
 from drawbot.bench.sweep import run_tree
+from drawbot.strokes.model import Drawing
 
 DRAW_CYCLE = Path(__file__).resolve().parents[2] / "trees" / "common" / "draw_cycle.yaml"
-#: The lowest anchor [m] above the table: near it, but not on the face the object stands on.
-MIN_ANCHOR_M = 0.012
 ROW_KEYS = ("object", "artwork", "success", "coverage_min", "mean_dev_mm", "force_in_band", "wall_s", "reason")
 
 
@@ -36,14 +36,52 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of every run (default 0)")
     parser.add_argument("--only", nargs="+", default=None, metavar="NAME", help="run these objects only")
     parser.add_argument("--check", action="store_true", help="write and validate the trees, no simulation")
+    parser.add_argument("--as-drawn", action="store_true",
+                        help="anchor every artwork at its drawn height, not moved to a reachable one")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                         help="passed to drawbot-exec: replace a value of every case's tree (repeatable)")
 
 
-def case_tree(case: ObjectCase) -> dict[str, Any]:
-    """The tree file of ``case`` (as a mapping): the draw cycle with the black pen."""
+def drawn_height(case: ObjectCase) -> float:
+    """The anchor height [m] the corpus drew for ``case``: its fraction of the object's height,
+    at least MIN_ANCHOR_M."""
+    return max(MIN_ANCHOR_M, case.artwork["height_fraction"] * object_height(case))
+
+
+def placement(case: ObjectCase) -> Placement:
+    """Where ``case``'s artwork is anchored (:mod:`drawbot.bench.placement`): on the target as
+    the tree loads it, seen from the robot's side."""
+    from drawbot.config.scene import TargetSpec
+    from drawbot.surfaces import MeshSurface
+    from drawbot.surfaces.targets import target_mesh
+
+    x, y = case.target()["position"]
+    spec = TargetSpec(shape="mesh", mesh=str(case.mesh), units=case.units, scale=case.scale,  # type: ignore[arg-type]
+                      rpy=tuple(np.radians(case.rpy_deg)), position=(x, y))
+    mesh = target_mesh(spec)
+    toward = np.array([-x, -y, 0.0]) / float(np.hypot(x, y))
+    return place_anchor(MeshSurface(mesh.vertices, mesh.faces), drawn_height(case), toward,
+                        corpus_drawing(case.artwork))
+
+
+def corpus_drawing(art: dict[str, Any]) -> Drawing:
+    """A corpus artwork fitted to its size (page frame [m]), as MapStrokes builds it."""
+    from drawbot.strokes import ops, shapes, text
+
+    size = 1e-3 * art["size_mm"]
+    if art["artwork"] == "text":
+        drawing = text.text_drawing(art["text"], cap_height_m=size, layer_per_letter=True)
+    else:
+        make = shapes.circle if art["artwork"] == "circle" else shapes.star
+        drawing = Drawing.single([make(0.5 * size)], name=art["artwork"])
+    return ops.fit(drawing, size)
+
+
+def case_tree(case: ObjectCase, height: float | None = None) -> dict[str, Any]:
+    """The tree file of ``case`` (as a mapping): the draw cycle with the black pen, the artwork
+    anchored ``height`` [m] up (by default its drawn height)."""
     art = case.artwork
-    height = max(MIN_ANCHOR_M, art["height_fraction"] * object_height(case))
+    height = drawn_height(case) if height is None else height
     layers = len(art.get("text", "x"))  # text: a layer per letter, all drawn by the one pen
     mapping: dict[str, Any] = {"artwork": art["artwork"], "size": f"{art['size_mm']}mm",
                                "height": f"{height * 1e3:.1f}mm", "pens": ["black"] * layers}
@@ -67,7 +105,10 @@ def case_tree(case: ObjectCase) -> dict[str, Any]:
     }
 
 
-def write_trees(out: Path, corpus_seed: int, only: list[str] | None = None) -> list[tuple[ObjectCase, Path]]:
+def write_trees(out: Path, corpus_seed: int, only: list[str] | None = None, as_drawn: bool = False
+                ) -> list[tuple[ObjectCase, Path]]:
+    """Write one tree per case under ``out/trees``, each artwork anchored by the placement rule
+    (or, ``as_drawn``, at its drawn height); print which anchors moved."""
     if only:
         from drawbot.bench.corpus import names
         from drawbot.errors import ConfigError
@@ -81,7 +122,13 @@ def write_trees(out: Path, corpus_seed: int, only: list[str] | None = None) -> l
     written = []
     for case in cases:
         path = trees / f"{case.name}.yaml"
-        path.write_text(yaml.safe_dump(case_tree(case), sort_keys=False))
+        height = None
+        if not as_drawn:
+            placed = placement(case)
+            height = placed.placed_m
+            if placed.moved or not placed.reachable:
+                print(f"placement: {case.name}: {placed.describe()}")
+        path.write_text(yaml.safe_dump(case_tree(case, height), sort_keys=False))
         written.append((case, path))
     return written
 
@@ -134,7 +181,7 @@ def contact_sheet(rows: list[dict[str, Any]], runs: Path, path: Path) -> Path | 
 
 
 def run(args: argparse.Namespace) -> int:
-    written = write_trees(args.out, args.corpus_seed, args.only)
+    written = write_trees(args.out, args.corpus_seed, args.only, args.as_drawn)
     if args.check:
         from drawbot.cli.exec import main as exec_main
 

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import hashlib
+import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 import trimesh
 
 from drawbot.bench.corpus import SIZE_RANGE_M, build_corpus, object_height
@@ -52,3 +54,20 @@ def test_files_are_as_awkward_as_their_notes_say(tmp_path: Path) -> None:
     assert len(seamed.vertices) == 3 * len(seamed.faces)  # every face its own vertices
     bowl = trimesh.load(cases["bowl"].mesh, force="mesh", process=False)
     assert not bowl.is_watertight  # an open shell
+
+
+def test_a_down_facing_anchor_fails_the_check_and_the_placement_moves_it(tmp_path: Path,
+                                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """The bowl's drawn anchor sits on its outside where it flares under: ``--check`` names the
+    normal and the height in one line; the corpus's placement rule moves it up to where the
+    tree passes."""
+    from drawbot.bench.objects import write_trees
+    from drawbot.cli.exec import main as exec_main
+
+    [(case, drawn)] = write_trees(tmp_path / "drawn", 0, ["bowl"], as_drawn=True)
+    assert exec_main(["--check", str(drawn)]) != 0
+    line = [ln for ln in capsys.readouterr().err.splitlines() if "pen cannot reach" in ln]
+    assert len(line) == 1 and re.search(r"normal elevation -\d+ deg at height \d+ mm", line[0]), line
+    [(_, placed)] = write_trees(tmp_path / "placed", 0, ["bowl"])
+    assert "placement: bowl: " in capsys.readouterr().out
+    assert exec_main(["--check", str(placed)]) == 0

@@ -1,0 +1,103 @@
+"""Where the corpus places each artwork: the drawn height, moved to the nearest height the pen reaches.
+
+The rule (general: one for every object, no case of its own). The corpus draws an anchor
+height (:func:`drawbot.bench.corpus._artwork`: a fraction of the object's height, at
+least :data:`MIN_ANCHOR_M`). The artwork's footprint there is its box (width x height,
+centred on the anchor) on the side facing the robot, seen as horizontal rays through its points
+(:func:`drawbot.drawing.reach.footprint_normals`). A height is **reachable** when
+
+- every hit normal of the footprint points no more than the lean cone
+  (:data:`drawbot.planning.lean.MAX_LEAN_RAD`, 30 deg) below horizontal: the pen leaned to
+  the cone's edge is then at worst horizontal, the hand not under the tip;
+- the footprint's lowest edge is at least :data:`TABLE_CLEARANCE_M` above the table and its
+  top edge no higher than the object's top.
+
+The anchor goes to the reachable height nearest the drawn one, in 1 mm steps, going up
+before going down at the same distance. With no reachable height it stays where it was
+drawn (the run then fails honestly, naming the cause).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from drawbot.drawing.reach import FootprintNormals, footprint_normals, page_points
+from drawbot.planning.lean import MAX_LEAN_RAD
+from drawbot.strokes.model import Drawing
+
+#: The lowest anchor [m] above the table: near it, but not on the face the object stands on.
+MIN_ANCHOR_M = 0.012
+#: The lowest a footprint's edge may come to the table [m]: a 12 mm circle whose lowest point
+#: is 10 mm above the table, on a vertical face, draws leaning up to 10 deg (the lean's skill test).
+TABLE_CLEARANCE_M = 0.010
+STEP_M = 0.001  # the heights tried, this far apart
+
+
+@dataclass(frozen=True)
+class Placement:
+    """The anchor height [m] drawn and the one placed (equal when the drawn one is reachable
+    or no height is), and the footprint's most down-facing normal there
+    (elevation [rad], its height [m])."""
+
+    drawn_m: float
+    placed_m: float
+    lowest: tuple[float, float]
+    reachable: bool
+
+    @property
+    def moved(self) -> bool:
+        return abs(self.placed_m - self.drawn_m) > 1e-9
+
+    def describe(self) -> str:
+        """One line: where the anchor went, and why."""
+        elevation, at = self.lowest
+        where = f"normal {np.degrees(elevation):.0f} deg at {at * 1e3:.0f} mm"
+        if not self.reachable:
+            return f"{self.drawn_m * 1e3:.1f} mm kept: no reachable height ({where})"
+        if not self.moved:
+            return f"{self.drawn_m * 1e3:.1f} mm reachable ({where})"
+        return f"{self.drawn_m * 1e3:.1f} -> {self.placed_m * 1e3:.1f} mm ({where})"
+
+
+def reachable(normals: FootprintNormals | None, height_m: float, tall_m: float, top_m: float,
+              max_lean_rad: float = MAX_LEAN_RAD) -> bool:
+    """Whether a footprint ``tall_m`` high anchored ``height_m`` up an object ``top_m`` tall,
+    with the ``normals`` under it, is reachable (module rule)."""
+    if normals is None or len(normals.elevation_rad) == 0:
+        return False
+    if height_m - 0.5 * tall_m < TABLE_CLEARANCE_M - 1e-9 or height_m + 0.5 * tall_m > top_m + 1e-9:
+        return False
+    return normals.lowest[0] >= -max_lean_rad
+
+
+def place_anchor(surface: Any, drawn_m: float, toward: np.ndarray, drawing: Drawing,
+                 max_lean_rad: float = MAX_LEAN_RAD) -> Placement:
+    """The anchor height for ``drawing`` (page frame [m], fitted to its size) drawn at ``drawn_m`` on
+    ``surface`` (a :class:`drawbot.surfaces.MeshSurface`, object frame, lowest point at z = 0),
+    seen from ``toward`` (unit, horizontal, object frame): the module's rule."""
+    lo, hi = surface.vertices_m.min(axis=0), surface.vertices_m.max(axis=0)
+    top, reach = float(hi[2]), float(np.linalg.norm(hi - lo))
+    page = page_points(drawing)
+    (_, y0), (_, y1) = drawing.bounds_m()
+    tall_m = float(y1 - y0)
+
+    def look(h: float) -> FootprintNormals | None:
+        return footprint_normals(surface, h, toward, page, reach)
+
+    first = look(drawn_m)
+    if reachable(first, drawn_m, tall_m, top, max_lean_rad):
+        assert first is not None
+        return Placement(drawn_m, drawn_m, first.lowest, True)
+    steps = int(np.ceil(top / STEP_M))
+    for k in range(1, steps + 1):
+        for h in (drawn_m + k * STEP_M, drawn_m - k * STEP_M):
+            if h < MIN_ANCHOR_M or h - 0.5 * tall_m < TABLE_CLEARANCE_M or h + 0.5 * tall_m > top:
+                continue  # the footprint off the object's side: no ray needed
+            normals = look(h)
+            if reachable(normals, h, tall_m, top, max_lean_rad):
+                assert normals is not None
+                return Placement(drawn_m, h, normals.lowest, True)
+    return Placement(drawn_m, drawn_m, first.lowest if first is not None else (0.0, 0.0), False)

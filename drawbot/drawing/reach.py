@@ -1,0 +1,123 @@
+"""Whether a pen can reach an artwork's footprint on the side of a target facing the robot.
+
+The pen's cap must stay above its tip's surface plane by no more than the lean cone allows
+(:mod:`drawbot.planning.lean`): a surface whose normal points more than ``max_lean`` below
+horizontal can only be drawn with the pen coming from below, the hand under the tip, in the
+table. The footprint is the artwork's points laid on the view from the robot's side, centred
+on the anchor: horizontal rays cast at the target the way
+:func:`drawbot.drawing.fit.facing_anchor` casts its anchor ray, each hit's normal turned to
+face the rays (an open shell is drawn on the side the robot sees).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drawbot.drawing.fit import facing_anchor
+from drawbot.strokes.model import Drawing
+
+#: Points of the artwork whose rays sample its footprint.
+FOOTPRINT_POINTS = 64
+#: How far [rad] below horizontal a leaned pen's axis may still point where the tip stands
+#: high enough above the table: a check refuses a footprint only past the cone by this much
+#: (a star whose lowest normal faced 32 deg down drew at 100 % leaning 25 deg, the pen's axis
+#: 7 deg below horizontal).
+BELOW_HORIZONTAL_RAD = np.radians(10.0)
+
+
+@dataclass(frozen=True)
+class FootprintNormals:
+    """The surface under an artwork's footprint, seen from the robot's side (object frame, z up
+    from the table [m]): ``heights`` (K,) of the rays that hit, their hits' ``elevation_rad``
+    (K,) (the normal's angle above horizontal, negative facing down) and ``rays`` (the number
+    cast)."""
+
+    heights: np.ndarray
+    elevation_rad: np.ndarray
+    rays: int
+
+    @property
+    def lowest(self) -> tuple[float, float]:
+        """(elevation [rad], height [m]) of the most down-facing hit (0, 0 without a hit)."""
+        if len(self.elevation_rad) == 0:
+            return 0.0, 0.0
+        k = int(np.argmin(self.elevation_rad))
+        return float(self.elevation_rad[k]), float(self.heights[k])
+
+
+def footprint_normals(surface: Any, height_m: float, toward: np.ndarray, page_points_m: np.ndarray,
+                      reach_m: float) -> FootprintNormals | None:
+    """The normals under an artwork's points ``page_points_m`` (K, 2) [m] (page x across, y up,
+    centred on the anchor) anchored ``height_m`` up the target's vertical axis (the origin's,
+    object frame) on the side ``toward`` (unit, horizontal) the robot; None when no anchor ray
+    hits the target at that height. Each point is a horizontal ray at the anchor's side offset
+    plus x and at its height plus y (the page laid flat on the view, not wrapped on the surface).
+
+    surface: anything with ``cast_rays`` and ``project`` (a :class:`drawbot.surfaces.MeshSurface`
+    of the target, its lowest point at z = 0); reach_m: the target's diagonal."""
+    toward = np.asarray(toward, dtype=float)
+    anchor = facing_anchor(surface, np.array([0.0, 0.0, height_m]), toward, reach_m)
+    if anchor is None:
+        return None
+    side = np.cross([0.0, 0.0, 1.0], toward)
+    side /= max(float(np.linalg.norm(side)), 1e-12)
+    page = np.asarray(page_points_m, dtype=float).reshape(-1, 2)
+    origins = (max(0.5, reach_m) * toward + (float(anchor @ side) + page[:, :1]) * side
+               + (height_m + page[:, 1:]) * np.array([0.0, 0.0, 1.0]))
+    hits = surface.cast_rays(origins, np.broadcast_to(-toward, origins.shape).copy())
+    seen = np.isfinite(hits)
+    points = origins[seen] - hits[seen, None] * toward
+    if len(points) == 0:
+        return FootprintNormals(np.zeros(0), np.zeros(0), len(origins))
+    normals = surface.project(points).normals
+    normals = normals * np.where(normals @ toward < 0.0, -1.0, 1.0)[:, None]  # facing the rays
+    elevation = np.arcsin(np.clip(normals[:, 2], -1.0, 1.0))
+    return FootprintNormals(points[:, 2], elevation, len(origins))
+
+
+def page_points(drawing: Drawing, n: int = FOOTPRINT_POINTS) -> np.ndarray:
+    """(≤ n, 2) [m] points of ``drawing`` (page frame, centred on its bounds' middle), evenly
+    taken from all its strokes."""
+    pts = np.vstack([np.asarray(s.points_m, dtype=float) for layer in drawing.layers for s in layer.strokes])
+    lo, hi = drawing.bounds_m()
+    pts = pts - 0.5 * (np.asarray(lo) + np.asarray(hi))
+    return pts[np.linspace(0, len(pts) - 1, min(n, len(pts))).astype(int)]
+
+
+def down_facing_problem(normals: FootprintNormals, max_lean_rad: float) -> str:
+    """Why no pen within the lean cone reaches the footprint (a normal pointing more than
+    ``max_lean_rad`` plus :data:`BELOW_HORIZONTAL_RAD` below horizontal), or ""."""
+    elevation, at = normals.lowest
+    if elevation >= -(max_lean_rad + BELOW_HORIZONTAL_RAD):
+        return ""
+    return (f"pen cannot reach: normal elevation {np.degrees(elevation):.0f} deg at height "
+            f"{at * 1e3:.0f} mm (the surface facing the robot points down more than "
+            f"{np.degrees(max_lean_rad + BELOW_HORIZONTAL_RAD):.0f} deg: no pen within the "
+            f"{np.degrees(max_lean_rad):.0f} deg lean cone reaches it from above)")
+
+
+def reach_problem(drawing: Drawing, target: Any, height: float, azimuth: float | None, max_lean_rad: float,
+                  bunny_file: Path | None = None) -> str:
+    """Why no pen within ``max_lean_rad`` of the normal reaches ``drawing`` anchored ``height``
+    [m] above the table on ``target`` (a scene TargetSpec) facing the robot (or ``azimuth``,
+    world yaw [rad]), or "" (also when the target's mesh cannot be read or the anchor misses
+    it: other checks name those)."""
+    from drawbot.errors import DrawbotError
+    from drawbot.surfaces import MeshSurface
+    from drawbot.surfaces.targets import target_mesh
+
+    try:
+        mesh = target_mesh(target, bunny_file)
+    except DrawbotError:
+        return ""
+    lo, hi = mesh.bounds
+    yaw = azimuth if azimuth is not None else float(np.arctan2(-target.position[1], -target.position[0]))
+    toward = np.array([np.cos(yaw - target.yaw), np.sin(yaw - target.yaw), 0.0])
+    surface = MeshSurface(np.asarray(mesh.vertices) - [0.0, 0.0, lo[2]], mesh.faces, name="target")
+    normals = footprint_normals(surface, height, toward, page_points(drawing),
+                                float(np.linalg.norm(np.asarray(hi) - lo)))
+    return "" if normals is None else down_facing_problem(normals, max_lean_rad)

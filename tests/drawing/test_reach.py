@@ -1,0 +1,70 @@
+"""Whether a pen reaches an artwork's footprint, and where the corpus places an artwork so it
+does (no simulator: meshes and rays)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from drawbot.bench.placement import TABLE_CLEARANCE_M, place_anchor
+from drawbot.drawing.reach import BELOW_HORIZONTAL_RAD, down_facing_problem, footprint_normals, page_points
+from drawbot.strokes import ops, shapes
+from drawbot.strokes.model import Drawing
+from drawbot.surfaces import MeshSurface
+
+TOWARD = np.array([-1.0, 0.0, 0.0])  # the robot's side: -x
+CONE = np.radians(30.0)
+
+
+def _circle(size_m: float) -> Drawing:
+    return ops.fit(Drawing.single([shapes.circle(0.5 * size_m)], name="circle"), size_m)
+
+
+def _lying_cylinder(radius: float = 0.02, length: float = 0.12) -> MeshSurface:
+    """A cylinder lying along y on the table (its lowest line at z = 0)."""
+    m = trimesh.creation.cylinder(radius=radius, height=length, sections=96)
+    m.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1.0, 0.0, 0.0]))
+    m.apply_translation([0.0, 0.0, radius])
+    return MeshSurface(m.vertices, m.faces, name="lying")
+
+
+def test_footprint_normals_see_the_underside_of_a_lying_cylinder() -> None:
+    surface, r = _lying_cylinder(), 0.02
+    drawing = _circle(0.02)
+    low = footprint_normals(surface, 0.012, TOWARD, page_points(drawing), 0.15)
+    assert low is not None and len(low.elevation_rad) == len(page_points(drawing))
+    elevation, at = low.lowest
+    assert at == pytest.approx(0.002, abs=1e-3)  # the circle's bottom, 2 mm above the table
+    assert np.degrees(elevation) == pytest.approx(np.degrees(np.arcsin((at - r) / r)), abs=2.0)
+    problem = down_facing_problem(low, CONE)
+    assert problem.startswith("pen cannot reach: normal elevation -") and "at height 2 mm" in problem
+    high = footprint_normals(surface, 0.028, TOWARD, page_points(drawing), 0.15)
+    assert high is not None and down_facing_problem(high, CONE) == ""
+    # past the cone by less than BELOW_HORIZONTAL_RAD (the pen a little below horizontal) is not
+    # refused, past it by more is
+    dot = page_points(_circle(0.002))
+    for past, refused in ((0.5, False), (1.5, True)):
+        elevation = CONE + past * BELOW_HORIZONTAL_RAD
+        seen = footprint_normals(surface, r * (1.0 - np.sin(elevation)) + 0.001, TOWARD, dot, 0.15)
+        assert seen is not None and bool(down_facing_problem(seen, CONE)) is refused, past
+
+
+def test_the_anchor_moves_up_to_the_nearest_reachable_height_and_stays_where_it_is_reachable() -> None:
+    lying = _lying_cylinder()
+    drawing = _circle(0.016)
+    placed = place_anchor(lying, 0.012, TOWARD, drawing, CONE)
+    assert placed.reachable and placed.moved and placed.placed_m > placed.drawn_m
+    # the first height whose footprint faces no more than 30 deg down: its bottom where sin(e) = -1/2
+    bottom = placed.placed_m - 0.008
+    assert bottom >= TABLE_CLEARANCE_M - 1e-9 and bottom >= 0.02 * (1 - np.sin(CONE)) - 0.0015
+    assert np.degrees(placed.lowest[0]) >= -30.0
+    assert place_anchor(lying, placed.placed_m - 0.001, TOWARD, drawing, CONE).placed_m == placed.placed_m
+    assert "->" in placed.describe()
+    standing = trimesh.creation.cylinder(radius=0.04, height=0.1, sections=96)
+    standing.apply_translation([0.0, 0.0, 0.05])
+    wall = MeshSurface(standing.vertices, standing.faces, name="standing")
+    kept = place_anchor(wall, 0.03, TOWARD, drawing, CONE)
+    assert kept.reachable and not kept.moved and "reachable" in kept.describe()
+    too_big = place_anchor(lying, 0.02, TOWARD, _circle(0.035), CONE)  # taller than the object
+    assert not too_big.reachable and too_big.placed_m == 0.02 and "kept" in too_big.describe()
