@@ -133,9 +133,10 @@ def check_layer_pens(tree_file: Any) -> None:
 
 @register_tree_check
 def check_reach(tree_file: Any) -> None:
-    """Every MapStrokes anchor of a tree that draws has a footprint the pen reaches: no normal
+    """Every MapStrokes anchor of a tree that draws has a footprint its pens reach: no normal
     over it faces further below horizontal than the widest lean cone of the tree's drawing
-    skills (``max_lean``) allows (:func:`drawbot.drawing.reach.reach_problem`)."""
+    skills (``max_lean``) allows, and the pens' bodies fit over it
+    (:func:`drawbot.drawing.reach.reach_problem`)."""
     from drawbot.drawing.reach import reach_problem
     from drawbot.planning.lean import MAX_LEAN_RAD
     from sim.bodies import BUNNY_FILE
@@ -150,8 +151,10 @@ def check_reach(tree_file: Any) -> None:
         if not isinstance(spec.options, MapStrokesParams):
             continue
         prm = spec.options
+        chosen = {c.pen for c in prm.pen_choices(tree_file.scene)}
+        pens = tuple(p for p in tree_file.scene.pens if p.name in chosen)
         problem = reach_problem(build_artwork(prm), tree_file.scene.target, prm.height, prm.azimuth, lean,
-                                BUNNY_FILE)
+                                BUNNY_FILE, pens)
         if problem:
             mark = spec.mark
             raise ConfigError(f"MapStrokes: anchor {prm.height * 1e3:.0f} mm: {problem}",

@@ -60,12 +60,15 @@ def placement(case: ObjectCase) -> Placement:
                       rpy=tuple(np.radians(case.rpy_deg)), position=(x, y))
     mesh = target_mesh(spec)
     toward = np.array([-x, -y, 0.0]) / float(np.hypot(x, y))
+    from drawbot.config.scene import default_pens
+
+    pen = next(p for p in default_pens() if p.name == "black")  # the pen every case draws with
     return place_anchor(MeshSurface(mesh.vertices, mesh.faces), drawn_height(case), toward,
-                        corpus_drawing(case.artwork))
+                        corpus_drawing(case.artwork), pen=pen)
 
 
 def corpus_drawing(art: dict[str, Any]) -> Drawing:
-    """A corpus artwork fitted to its size (page frame [m]), as MapStrokes builds it."""
+    """A corpus artwork fitted to its size and resampled (page frame [m]), as MapStrokes builds it."""
     from drawbot.strokes import ops, shapes, text
 
     size = 1e-3 * art["size_mm"]
@@ -74,7 +77,7 @@ def corpus_drawing(art: dict[str, Any]) -> Drawing:
     else:
         make = shapes.circle if art["artwork"] == "circle" else shapes.star
         drawing = Drawing.single([make(0.5 * size)], name=art["artwork"])
-    return ops.fit(drawing, size)
+    return ops.resample_drawing(ops.fit(drawing, size), 0.001)  # MapStrokes' default spacing
 
 
 def case_tree(case: ObjectCase, height: float | None = None) -> dict[str, Any]:

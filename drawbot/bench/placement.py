@@ -10,7 +10,11 @@ centred on the anchor) on the side facing the robot, seen as horizontal rays thr
   (:data:`drawbot.planning.lean.MAX_LEAN_RAD`, 30 deg) below horizontal: the pen leaned to
   the cone's edge is then at worst horizontal, the hand not under the tip;
 - the footprint's lowest edge is at least :data:`TABLE_CLEARANCE_M` above the table and its
-  top edge no higher than the object's top.
+  top edge no higher than the object's top;
+- the pen's body fits: at every one of a sample of the footprint's hits some pen pose along
+  the normal or leaned toward up within the cone keeps the barrel clear of the object
+  (:func:`drawbot.drawing.reach.pen_blocked`: not in a notch narrower than the pen, not under
+  an overhang).
 
 The anchor goes to the reachable height nearest the drawn one, in 1 mm steps, going up
 before going down at the same distance. With no reachable height it stays where it was
@@ -24,7 +28,14 @@ from typing import Any
 
 import numpy as np
 
-from drawbot.drawing.reach import FootprintNormals, footprint_normals, page_points
+from drawbot.config.scene import PenSpec
+from drawbot.drawing.reach import (
+    FIT_POINTS,
+    FootprintNormals,
+    footprint_normals,
+    page_points,
+    pen_blocked,
+)
 from drawbot.planning.lean import MAX_LEAN_RAD
 from drawbot.strokes.model import Drawing
 
@@ -63,21 +74,28 @@ class Placement:
 
 
 def reachable(normals: FootprintNormals | None, height_m: float, tall_m: float, top_m: float,
-              max_lean_rad: float = MAX_LEAN_RAD) -> bool:
+              max_lean_rad: float = MAX_LEAN_RAD, surface: Any = None, pen: PenSpec | None = None) -> bool:
     """Whether a footprint ``tall_m`` high anchored ``height_m`` up an object ``top_m`` tall,
-    with the ``normals`` under it, is reachable (module rule)."""
+    with the ``normals`` under it, is reachable (module rule; the pen's body checked on
+    ``surface`` when ``pen`` is given)."""
     if normals is None or len(normals.elevation_rad) == 0:
         return False
     if height_m - 0.5 * tall_m < TABLE_CLEARANCE_M - 1e-9 or height_m + 0.5 * tall_m > top_m + 1e-9:
         return False
-    return normals.lowest[0] >= -max_lean_rad
+    if normals.lowest[0] < -max_lean_rad:
+        return False
+    if pen is None or normals.points_m is None or normals.normals is None:
+        return True
+    pick = np.linspace(0, len(normals.points_m) - 1, min(FIT_POINTS, len(normals.points_m))).astype(int)
+    return not pen_blocked(surface, normals.points_m[pick], normals.normals[pick], pen, max_lean_rad).any()
 
 
 def place_anchor(surface: Any, drawn_m: float, toward: np.ndarray, drawing: Drawing,
-                 max_lean_rad: float = MAX_LEAN_RAD) -> Placement:
+                 max_lean_rad: float = MAX_LEAN_RAD, pen: PenSpec | None = None) -> Placement:
     """The anchor height for ``drawing`` (page frame [m], fitted to its size) drawn at ``drawn_m`` on
     ``surface`` (a :class:`drawbot.surfaces.MeshSurface`, object frame, lowest point at z = 0),
-    seen from ``toward`` (unit, horizontal, object frame): the module's rule."""
+    seen from ``toward`` (unit, horizontal, object frame), for ``pen`` (its body checked when
+    given): the module's rule."""
     lo, hi = surface.vertices_m.min(axis=0), surface.vertices_m.max(axis=0)
     top, reach = float(hi[2]), float(np.linalg.norm(hi - lo))
     page = page_points(drawing)
@@ -88,7 +106,7 @@ def place_anchor(surface: Any, drawn_m: float, toward: np.ndarray, drawing: Draw
         return footprint_normals(surface, h, toward, page, reach)
 
     first = look(drawn_m)
-    if reachable(first, drawn_m, tall_m, top, max_lean_rad):
+    if reachable(first, drawn_m, tall_m, top, max_lean_rad, surface, pen):
         assert first is not None
         return Placement(drawn_m, drawn_m, first.lowest, True)
     steps = int(np.ceil(top / STEP_M))
@@ -97,7 +115,7 @@ def place_anchor(surface: Any, drawn_m: float, toward: np.ndarray, drawing: Draw
             if h < MIN_ANCHOR_M or h - 0.5 * tall_m < TABLE_CLEARANCE_M or h + 0.5 * tall_m > top:
                 continue  # the footprint off the object's side: no ray needed
             normals = look(h)
-            if reachable(normals, h, tall_m, top, max_lean_rad):
+            if reachable(normals, h, tall_m, top, max_lean_rad, surface, pen):
                 assert normals is not None
                 return Placement(drawn_m, h, normals.lowest, True)
     return Placement(drawn_m, drawn_m, first.lowest if first is not None else (0.0, 0.0), False)

@@ -20,6 +20,9 @@ import numpy as np
 from drawbot.drawing.fit import facing_anchor
 from drawbot.strokes.model import Drawing
 
+#: The footprint's rays start this far [m] off the anchor's tangent plane (outside a convex
+#: surface, and inside a notch the anchor is in, not beyond its far wall).
+RAY_START_M = 0.005
 #: Points of the artwork whose rays sample its footprint.
 FOOTPRINT_POINTS = 64
 #: How far [rad] below horizontal a leaned pen's axis may still point where the tip stands
@@ -33,12 +36,14 @@ BELOW_HORIZONTAL_RAD = np.radians(10.0)
 class FootprintNormals:
     """The surface under an artwork's footprint, seen from the robot's side (object frame, z up
     from the table [m]): ``heights`` (K,) of the rays that hit, their hits' ``elevation_rad``
-    (K,) (the normal's angle above horizontal, negative facing down) and ``rays`` (the number
-    cast)."""
+    (K,) (the normal's angle above horizontal, negative facing down), ``rays`` (the number
+    cast) and the hits themselves."""
 
     heights: np.ndarray
     elevation_rad: np.ndarray
     rays: int
+    points_m: np.ndarray | None = None  # (K, 3) the hits, object frame
+    normals: np.ndarray | None = None  # (K, 3) their normals, facing the rays
 
     @property
     def lowest(self) -> tuple[float, float]:
@@ -54,8 +59,9 @@ def footprint_normals(surface: Any, height_m: float, toward: np.ndarray, page_po
     """The normals under an artwork's points ``page_points_m`` (K, 2) [m] (page x across, y up,
     centred on the anchor) anchored ``height_m`` up the target's vertical axis (the origin's,
     object frame) on the side ``toward`` (unit, horizontal) the robot; None when no anchor ray
-    hits the target at that height. Each point is a horizontal ray at the anchor's side offset
-    plus x and at its height plus y (the page laid flat on the view, not wrapped on the surface).
+    hits the target at that height. Each point is a ray against the anchor's normal, from
+    :data:`RAY_START_M` off the page laid on the anchor's tangent plane as MapStrokes lays it
+    (x along up x normal), not wrapped on the surface.
 
     surface: anything with ``cast_rays`` and ``project`` (a :class:`drawbot.surfaces.MeshSurface`
     of the target, its lowest point at z = 0); reach_m: the target's diagonal."""
@@ -63,11 +69,16 @@ def footprint_normals(surface: Any, height_m: float, toward: np.ndarray, page_po
     anchor = facing_anchor(surface, np.array([0.0, 0.0, height_m]), toward, reach_m)
     if anchor is None:
         return None
-    side = np.cross([0.0, 0.0, 1.0], toward)
-    side /= max(float(np.linalg.norm(side)), 1e-12)
+    n0 = surface.project(anchor[None]).normals[0]
+    n0 = n0 if float(n0 @ toward) >= 0.0 else -n0  # the side the robot sees
+    page_x = np.cross([0.0, 0.0, 1.0], n0)
+    if np.linalg.norm(page_x) < 1e-6:  # a horizontal face: page x across the view
+        page_x = np.cross([0.0, 0.0, 1.0], toward)
+    page_x /= np.linalg.norm(page_x)
+    page_y = np.cross(n0, page_x)
     page = np.asarray(page_points_m, dtype=float).reshape(-1, 2)
-    origins = (max(0.5, reach_m) * toward + (float(anchor @ side) + page[:, :1]) * side
-               + (height_m + page[:, 1:]) * np.array([0.0, 0.0, 1.0]))
+    origins = anchor + RAY_START_M * n0 + page[:, :1] * page_x + page[:, 1:] * page_y
+    toward = n0
     hits = surface.cast_rays(origins, np.broadcast_to(-toward, origins.shape).copy())
     seen = np.isfinite(hits)
     points = origins[seen] - hits[seen, None] * toward
@@ -76,7 +87,44 @@ def footprint_normals(surface: Any, height_m: float, toward: np.ndarray, page_po
     normals = surface.project(points).normals
     normals = normals * np.where(normals @ toward < 0.0, -1.0, 1.0)[:, None]  # facing the rays
     elevation = np.arcsin(np.clip(normals[:, 2], -1.0, 1.0))
-    return FootprintNormals(points[:, 2], elevation, len(origins))
+    return FootprintNormals(points[:, 2], elevation, len(origins), points, normals)
+
+
+#: The pen's body round its axis [m] checked clear of the target beyond the tip's cone: the
+#: barrel's radius plus this clearance.
+PEN_CLEARANCE_M = 0.002
+PEN_RING_RAYS = 8  # rays round the barrel
+FIT_POINTS = 16  # footprint hits checked for the pen's body
+LEAN_LADDER_RAD = np.radians([0.0, 10.0, 20.0, 30.0])  # leans tried (toward up), within the cone
+
+
+def pen_blocked(surface: Any, points_m: np.ndarray, normals: np.ndarray, spec: Any,
+                max_lean_rad: float) -> np.ndarray:
+    """(K,) bool: where no pen of ``spec`` (a PenSpec) stands on ``points_m`` (K, 3) with its
+    axis along ``normals`` (K, 3) or leaned toward up by up to ``max_lean_rad`` (steps of
+    :data:`LEAN_LADDER_RAD`) without its body meeting the target: rays along the axis, one
+    from the apex and a ring of the barrel's radius (plus :data:`PEN_CLEARANCE_M`) from where
+    the tip's cone ends, each the pen's length long. A point in a notch narrower than the pen,
+    or under an overhang, is blocked."""
+    up = np.array([0.0, 0.0, 1.0])
+    blocked = np.ones(len(points_m), dtype=bool)
+    radius = float(spec.barrel_radius) + PEN_CLEARANCE_M
+    angles = np.linspace(0.0, 2.0 * np.pi, PEN_RING_RAYS, endpoint=False)
+    for k, (p, n) in enumerate(zip(points_m, normals, strict=True)):
+        tilt = up - n * float(up @ n)
+        tilt = tilt / max(float(np.linalg.norm(tilt)), 1e-9)
+        for lean in LEAN_LADDER_RAD[LEAN_LADDER_RAD <= max_lean_rad + 1e-9]:
+            a = np.cos(lean) * n + np.sin(lean) * tilt
+            u = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+            u /= np.linalg.norm(u)
+            v = np.cross(a, u)
+            ring = p + spec.tip_length * a + radius * (np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * v)
+            origins = np.vstack([p + 5e-4 * a, ring])
+            hits = surface.cast_rays(origins, np.broadcast_to(a, origins.shape).copy())
+            if not np.any(hits < spec.length):
+                blocked[k] = False
+                break
+    return blocked
 
 
 def page_points(drawing: Drawing, n: int = FOOTPRINT_POINTS) -> np.ndarray:
@@ -101,11 +149,13 @@ def down_facing_problem(normals: FootprintNormals, max_lean_rad: float) -> str:
 
 
 def reach_problem(drawing: Drawing, target: Any, height: float, azimuth: float | None, max_lean_rad: float,
-                  bunny_file: Path | None = None) -> str:
+                  bunny_file: Path | None = None, pens: tuple[Any, ...] = ()) -> str:
     """Why no pen within ``max_lean_rad`` of the normal reaches ``drawing`` anchored ``height``
     [m] above the table on ``target`` (a scene TargetSpec) facing the robot (or ``azimuth``,
     world yaw [rad]), or "" (also when the target's mesh cannot be read or the anchor misses
-    it: other checks name those)."""
+    it: other checks name those): the footprint faces down too far
+    (:func:`down_facing_problem`), or the body of one of ``pens`` (PenSpecs) meets the target
+    at a footprint point at every lean (:func:`pen_blocked`)."""
     from drawbot.errors import DrawbotError
     from drawbot.surfaces import MeshSurface
     from drawbot.surfaces.targets import target_mesh
@@ -120,4 +170,17 @@ def reach_problem(drawing: Drawing, target: Any, height: float, azimuth: float |
     surface = MeshSurface(np.asarray(mesh.vertices) - [0.0, 0.0, lo[2]], mesh.faces, name="target")
     normals = footprint_normals(surface, height, toward, page_points(drawing),
                                 float(np.linalg.norm(np.asarray(hi) - lo)))
-    return "" if normals is None else down_facing_problem(normals, max_lean_rad)
+    if normals is None:
+        return ""
+    problem = down_facing_problem(normals, max_lean_rad)
+    if problem or normals.points_m is None or normals.normals is None:
+        return problem
+    pick = np.linspace(0, len(normals.points_m) - 1, min(FIT_POINTS, len(normals.points_m))).astype(int)
+    for pen in pens:
+        blocked = pen_blocked(surface, normals.points_m[pick], normals.normals[pick], pen, max_lean_rad)
+        if blocked.any():
+            at = float(normals.points_m[pick][int(np.argmax(blocked))][2])
+            return (f"pen cannot reach: pen '{pen.name}' meets the target at height {at * 1e3:.0f} mm with "
+                    f"its axis along the normal and leaned up to {np.degrees(max_lean_rad):.0f} deg (the "
+                    f"artwork is in a notch or under an overhang)")
+    return ""

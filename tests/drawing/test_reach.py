@@ -8,7 +8,13 @@ import pytest
 import trimesh
 
 from drawbot.bench.placement import TABLE_CLEARANCE_M, place_anchor
-from drawbot.drawing.reach import BELOW_HORIZONTAL_RAD, down_facing_problem, footprint_normals, page_points
+from drawbot.drawing.reach import (
+    BELOW_HORIZONTAL_RAD,
+    down_facing_problem,
+    footprint_normals,
+    page_points,
+    pen_blocked,
+)
 from drawbot.strokes import ops, shapes
 from drawbot.strokes.model import Drawing
 from drawbot.surfaces import MeshSurface
@@ -35,10 +41,10 @@ def test_footprint_normals_see_the_underside_of_a_lying_cylinder() -> None:
     low = footprint_normals(surface, 0.012, TOWARD, page_points(drawing), 0.15)
     assert low is not None and len(low.elevation_rad) == len(page_points(drawing))
     elevation, at = low.lowest
-    assert at == pytest.approx(0.002, abs=1e-3)  # the circle's bottom, 2 mm above the table
+    assert 0.001 < at < 0.005  # near the circle's bottom, 2 mm above the table (the page laid on the tangent plane)
     assert np.degrees(elevation) == pytest.approx(np.degrees(np.arcsin((at - r) / r)), abs=2.0)
     problem = down_facing_problem(low, CONE)
-    assert problem.startswith("pen cannot reach: normal elevation -") and "at height 2 mm" in problem
+    assert problem.startswith("pen cannot reach: normal elevation -") and f"at height {at * 1e3:.0f} mm" in problem
     high = footprint_normals(surface, 0.028, TOWARD, page_points(drawing), 0.15)
     assert high is not None and down_facing_problem(high, CONE) == ""
     # past the cone by less than BELOW_HORIZONTAL_RAD (the pen a little below horizontal) is not
@@ -68,3 +74,24 @@ def test_the_anchor_moves_up_to_the_nearest_reachable_height_and_stays_where_it_
     assert kept.reachable and not kept.moved and "reachable" in kept.describe()
     too_big = place_anchor(lying, 0.02, TOWARD, _circle(0.035), CONE)  # taller than the object
     assert not too_big.reachable and too_big.placed_m == 0.02 and "kept" in too_big.describe()
+
+
+def test_a_pen_does_not_fit_in_a_notch_under_an_overhang() -> None:
+    """A wall facing -x with a ledge 8 mm above a point and 40 mm out: no pen along the
+    normal or leaned up to 30 deg stands there; below the ledge's reach, and on the open
+    wall above it, one does."""
+    from drawbot.config.scene import PenSpec
+
+    wall = trimesh.creation.box(extents=(0.04, 0.1, 0.1), transform=trimesh.transformations.translation_matrix(
+        (0.02, 0.0, 0.05)))
+    ledge = trimesh.creation.box(extents=(0.04, 0.1, 0.01), transform=trimesh.transformations.translation_matrix(
+        (-0.02, 0.0, 0.035)))
+    m = trimesh.util.concatenate([wall, ledge])
+    surface = MeshSurface(m.vertices, m.faces, name="ledge")
+    pen = PenSpec(name="black")
+    points = np.array([[0.0, 0.0, 0.022], [0.0, 0.0, 0.06], [0.0, 0.0, 0.005]])
+    normals = np.tile([-1.0, 0.0, 0.0], (3, 1))
+    blocked = pen_blocked(surface, points, normals, pen, CONE)
+    assert blocked.tolist() == [True, False, False]
+    # without the cone (the pen along the normal only), the point 25 mm under the ledge is blocked too
+    assert pen_blocked(surface, points[2:], normals[2:], pen, 0.0).tolist() == [False]
