@@ -3,10 +3,13 @@
 The pen's cap must stay above its tip's surface plane by no more than the lean cone allows
 (:mod:`drawbot.planning.lean`): a surface whose normal points more than ``max_lean`` below
 horizontal can only be drawn with the pen coming from below, the hand under the tip, in the
-table. The footprint is the artwork's points laid on the view from the robot's side, centred
-on the anchor: horizontal rays cast at the target the way
-:func:`drawbot.drawing.fit.facing_anchor` casts its anchor ray, each hit's normal turned to
-face the rays (an open shell is drawn on the side the robot sees).
+table. And the pen's body must fit over each point, along the normal or leaned within the
+cone: not in a notch narrower than the pen, not under an overhang (:func:`pen_blocked`).
+
+The footprint: the anchor is where :func:`drawbot.drawing.fit.facing_anchor` puts it (the
+ray from the robot's side); the artwork's points, laid on the anchor's tangent plane as
+MapStrokes lays the page, are cast as rays against the anchor's normal, each hit's normal
+turned to face the rays (an open shell is drawn on the side the robot sees).
 """
 
 from __future__ import annotations
