@@ -20,7 +20,6 @@ import numpy as np
 import py_trees
 
 from drawbot.bt.registry import pen_name, quantity, register_skill
-from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.control.drawing import DrawingController, Wrist
 from drawbot.control.drawing_config import DrawingConfig
 from drawbot.control.events import (
@@ -32,6 +31,7 @@ from drawbot.control.events import (
     ProbeFailed,
     Relocating,
     SampleDue,
+    TargetAway,
     Touched,
 )
 from drawbot.control.touch import TouchConfig, TouchEstimate
@@ -46,13 +46,21 @@ from skills.base import Skill, SkillRun
 from skills.draw_poses import stroke_poses
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
-from skills.progress import PLANNING, grip_key, lift_along_axis, read_progress, store_progress
+from skills.progress import (
+    PLANNING,
+    grip_key,
+    grip_measured,
+    lift_along_axis,
+    read_progress,
+    store_progress,
+)
 
 log = logging.getLogger(__name__)
 
 CONTROL = DrawingConfig()  # the controller's defaults, the skill's too
 TARE_READINGS = 24  # wrist readings averaged for the tare above the first point
 TARE_HOLD_S = 0.15  # still above the first point before taring
+PROBE_SPARES = 2  # probe points beyond probe_points, for those the pen cannot be brought above
 
 
 @dataclass(frozen=True)
@@ -120,7 +128,9 @@ class DrawWithImpedance(Skill):
     ``/grasp_choice[pen]`` (the refined rolls and joint path of the chosen grasp; without
     them, the roll with the most joint-limit margin is chosen per stroke, and where no roll
     works along the normal the pen leans off it, up to ``max_lean``: :mod:`skills.draw_poses`,
-    logged per stroke as a ``stroke_lean`` event); writes
+    logged per stroke as a ``stroke_lean`` event) and ``/in_hand`` (whether the grip was
+    measured: then a first contact far past the belief that touch can explain is the target's,
+    a ``target_away`` event, not the pen moved in the hand); writes
     ``/draw_progress`` (stroke, index, done, reason, kind) and ``/touch``. RUNNING while
     drawing; SUCCESS when every stroke is drawn; FAILURE with the reason and the index
     reached on force loss, excess force, TCP deviation or a force never reached — the index
@@ -133,10 +143,11 @@ class DrawWithImpedance(Skill):
         self.bb.register_key(keys.DRAWING, access=py_trees.common.Access.READ)
         self.bb.register_key(keys.DRAW_PROGRESS, access=py_trees.common.Access.WRITE)
         self.bb.register_key(keys.TOUCH, access=py_trees.common.Access.WRITE)
-        for key in (keys.REFINE, keys.GRASP_CHOICE):
+        for key in (keys.REFINE, keys.GRASP_CHOICE, keys.IN_HAND):
             self.bb.register_key(key, access=py_trees.common.Access.READ)
         self._touch: TouchEstimate | None = None
         self._loop_start = (0.0, 0.0)  # sim time and wall time [s] at the start of a stroke's control loop
+        self._probing = False
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -155,7 +166,7 @@ class DrawWithImpedance(Skill):
             raise PlanningFailed(progress["reason"])  # the same grip, the same verdict: not re-planned
         progress.update(reason="", kind="")
         store_progress(self.bb, prm.pen, progress)
-        self._touch = None
+        self._touch, self._probing = None, False
         if prm.localize and prm.impedance:
             data = self.bb.get(keys.TOUCH) if self.bb.exists(keys.TOUCH) else None
             self._touch = TouchEstimate.from_dict(data, TouchConfig())
@@ -186,36 +197,41 @@ class DrawWithImpedance(Skill):
     def _probe(self, plan: LayerPlan, progress: dict[str, Any]) -> SkillRun:
         """Touch the target at the probe points (no drawing: the progress is kept as it was).
 
-        A probe that finds the surface far past the belief fails the drawing as its first
-        contact would (the pen has moved in the hand: re-estimate it), at the point drawing
-        was to start; any other failure lifts the pen and drawing goes on without the probes."""
+        A point the pen cannot be brought above (no IK, a collision) gives way to the next
+        candidate (PROBE_SPARES of them). A probe that finds the surface far past the belief
+        with the grip measured reads it as the target's offset (the controller's TargetAway);
+        without, it is no verdict on the pen: a probe point may lie on another face, across an
+        edge, where the belief's surface is known less well than at the drawing's start. Any
+        failure lifts the pen and drawing goes on without the probes; its first contact is then
+        judged at the point drawing starts (far past the belief: the pen has moved in the hand)."""
         prm = self.params
         kept = dict(progress)
         si0 = progress["stroke"]
         strokes = plan.strokes[si0:]
         points = probe_points([np.asarray(st.poses.rolled(0.0)) for st in strokes], [st.points_m for st in strokes],
-                              progress["index"], prm.probe_points, prm.probe_min_angle, prm.edge_turn, prm.edge_span)
+                              progress["index"], prm.probe_points + PROBE_SPARES, prm.probe_min_angle)
+        touched = 0
         for si, k in ((si0 + i, k) for i, k in points):
+            if touched >= prm.probe_points:
+                break
             self.feedback_message = f"touching the target at stroke {si} point {k} to find it"
+            self._probing = True
             try:
                 yield from self._draw_stroke(si, plan.strokes[si], k, progress, probe=True)
-            except PlanningFailed as exc:  # this point cannot be touched: draw without the probes
+                touched += 1
+            except PlanningFailed as exc:  # this point cannot be touched (nothing moved): the next one
                 progress.clear()
                 progress.update(kept)
                 self.ctx.log_event("probe_failed", pen=prm.pen, stroke=si, index=k, reason=str(exc))
-                break
             except ExecutionError as exc:
-                failure = dict(progress)
                 progress.clear()
                 progress.update(kept)
-                if failure.get("kind") == MOVED_IN_HAND:
-                    progress.update(reason=failure["reason"], kind=MOVED_IN_HAND)
-                    store_progress(self.bb, prm.pen, progress)
-                    raise
                 store_progress(self.bb, prm.pen, progress)
                 self.ctx.log_event("probe_failed", pen=prm.pen, stroke=si, index=k, reason=str(exc))
+                self._probing = False
                 yield from lift_along_axis(self.ctx, prm.pen, prm.approach)
                 break
+            self._probing = False
         if points:
             self._store_touch(kept["stroke"], "probe")
 
@@ -243,7 +259,8 @@ class DrawWithImpedance(Skill):
         wrist = Wrist(tare, R_hand_tare, T_tcp_hand, axis_hand, robot.wrench_noise_sigma_n)
         controller = DrawingController(prm.control(), track, start, si, T_pen_tcp, q_pre, wrist, robot.dt,
                                        belief.ik_track_pose, belief.fk, touch=self._touch, source=prm.pen,
-                                       shift_m=shift, probe=probe, normals=poses.normals if poses.leans else None)
+                                       shift_m=shift, probe=probe, normals=poses.normals if poses.leans else None,
+                                       grip_measured=grip_measured(ctx, self.bb))
         yield from self._control_loop(controller, si, progress)
         if not probe:
             self._store_touch(si)
@@ -278,6 +295,10 @@ class DrawWithImpedance(Skill):
                               offset_mm=[round(float(v) * 1e3, 3) for v in goal], across_mm=round(across * 1e3, 3))
                 self.feedback_message = (f"stroke {si}: the target is {np.linalg.norm(goal) * 1e3:.1f} mm "
                                          f"from the belief; moving the drawing")
+            case TargetAway(index=k, depth_m=depth):
+                ctx.log_event("target_away", pen=pen, stroke=si, index=k, depth_mm=round(depth * 1e3, 2))
+                self.feedback_message = (f"stroke {si}: the surface is {depth * 1e3:.1f} mm past the belief "
+                                         "with the pen where its in-hand estimate has it: the target moved")
             case EdgeAhead(index=k):
                 self.feedback_message = f"stroke {si}: over the edge at point {k}"
             case ContactEnded():
@@ -311,7 +332,9 @@ class DrawWithImpedance(Skill):
         progress.update(stroke=si, index=failure.next_index, reason=failure.reason, kind=failure.kind)
         store_progress(self.bb, self.params.pen, progress)
         self._store_touch(si)
-        self.ctx.log_event("draw_error", pen=self.params.pen, stroke=si, index=failure.index, reason=failure.reason)
+        if not self._probing:  # a probe's failure is its caller's probe_failed
+            self.ctx.log_event("draw_error", pen=self.params.pen, stroke=si, index=failure.index,
+                               reason=failure.reason)
         raise ExecutionError(failure.reason)
 
     def _store_touch(self, si: int, after: str = "stroke") -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from drawbot.geometry import Pose
 from skills import keys
 from skills.base import SkillRun, read_table, set_entry
@@ -31,6 +33,20 @@ def grip_key(ctx: SkillContext) -> list[float]:
         return []
     T = att.T_tcp_pen
     return [round(float(v), 6) for v in (*T.position, *T.quaternion)]
+
+
+def grip_measured(ctx: SkillContext, bb: Any) -> bool:
+    """Whether the held pen's believed grip is the one its last in-hand estimate measured and
+    applied (``/in_hand``): the pen is where the belief has it in the hand, to the estimate's
+    accuracy, until it is picked again (a pick sets the nominal grasp) or estimated anew."""
+    att = ctx.belief.attachment
+    if att is None:
+        return False
+    entry = read_table(bb, keys.IN_HAND).get(att.pen)
+    if not entry or not entry.get("applied"):
+        return False
+    measured = Pose(*(np.asarray(v, dtype=float) for v in entry["T_tcp_pen"]))
+    return measured.distance_to(att.T_tcp_pen) < 1e-6 and measured.angle_to(att.T_tcp_pen) < 1e-6
 
 
 def read_progress(bb: Any, pen: str) -> dict[str, Any]:

@@ -59,6 +59,7 @@ from drawbot.control.events import (
     ProbeFailed,
     Relocating,
     SampleDue,
+    TargetAway,
     Touched,
     TouchReading,
 )
@@ -115,13 +116,20 @@ class DrawingController:
     target's offset readings go into (None: no touch localisation), ``source`` (the pen)
     names them; ``shift_m`` (3,) [m, world] the offset the drawing is shifted by at the start.
     ``probe``: hold at the first point for one reading, then lift (no drawing). ``normals``:
-    (M, 3) the outward surface normal at each pose of ``track`` (None: the pen axis, no lean)."""
+    (M, 3) the outward surface normal at each pose of ``track`` (None: the pen axis, no lean).
+    ``grip_measured``: the pen's in-hand pose was measured for this grip (an in-hand estimate
+    since the pick), so a first contact further past the believed surface than
+    ``max_contact_depth_m`` that the touch estimate can explain as a rigid offset of the target
+    is the target's (a :class:`TargetAway` event, then read like any contact), not the pen
+    moved in the hand; without it, or with a reading the estimate rules out (earlier pens have
+    pinned the target down), it is the pen's."""
 
     def __init__(self, config: DrawingConfig, track: PoseTrack, start: int, stroke: int, T_pen_tcp: Pose,
                  q_start: np.ndarray, wrist: Wrist, plant_dt_s: float, ik_track: TrackIk, fk: Fk,
                  touch: TouchEstimate | None = None, source: str = "", shift_m: np.ndarray | None = None,
-                 probe: bool = False, normals: np.ndarray | None = None) -> None:
+                 probe: bool = False, normals: np.ndarray | None = None, grip_measured: bool = False) -> None:
         cfg = self.config = config
+        self.grip_measured = grip_measured
         self.normals = None if normals is None else np.asarray(normals, dtype=float)
         self.track, self.start, self.stroke, self.probe = track, start, stroke, probe
         self.T_pen_tcp = T_pen_tcp
@@ -231,7 +239,9 @@ class DrawingController:
             # Touching this far past the believed surface means the pen is not where the
             # belief has it in the hand: skipping points will not help, re-estimate.
             reason = self.detector.contact_too_deep(k, adm.depth)
-            if reason is not None:
+            if reason is not None and self._target_explains(T_meas, T_nom):
+                self._events.append(TargetAway(k, adm.depth))
+            elif reason is not None:
                 raise _StrokeFailedError(Failed(reason, k, MOVED_IN_HAND))
         if pressing and self.touch is not None and not self.relocated:
             # The first touch of this approach: where is the surface? If the estimate now
@@ -359,13 +369,26 @@ class DrawingController:
             adm.depth += float(n @ normal)
             self.shift = goal if np.allclose(moved, goal, rtol=0.0, atol=1e-9) else moved
 
+    def _reading(self, T_meas: Pose, T_nom: Pose) -> tuple[np.ndarray, float, np.ndarray]:
+        """(the normal n (3,), the measured tip past the planned one along n [m], the pen axis (3,))."""
+        T_tip = T_meas @ self.T_tcp_pen
+        n = self.normal_at(self.s, T_nom)
+        return n, float(n @ (T_tip.position - T_nom.position)), T_tip.R[:, 2]
+
+    def _target_explains(self, T_meas: Pose, T_nom: Pose) -> bool:
+        """Whether a contact here is the target's offset rather than the pen's: the grip was
+        measured and the touch estimate admits the reading (see the class)."""
+        if not self.grip_measured or self.touch is None:
+            return False
+        n, reading, _ = self._reading(T_meas, T_nom)
+        self.touch.forget_unless(self.source, self._hand_key)  # as the reading's add would
+        return self.touch.explains(n, reading)
+
     def _read(self, k: int, T_meas: Pose, T_nom: Pose) -> bool:
         """One contact reading into the estimate: the measured tip past the planned one, along n."""
         assert self.touch is not None
-        T_tip = T_meas @ self.T_tcp_pen
-        n = self.normal_at(self.s, T_nom)
-        reading = float(n @ (T_tip.position - T_nom.position))
-        accepted = self.touch.add(self.source, self._hand_key, n, reading, T_tip.R[:, 2])
+        n, reading, axis = self._reading(T_meas, T_nom)
+        accepted = self.touch.add(self.source, self._hand_key, n, reading, axis)
         self._events.append(TouchReading(k, n, reading, accepted))
         return accepted
 

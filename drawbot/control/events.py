@@ -97,6 +97,17 @@ class TouchReading:
 
 
 @dataclass(frozen=True)
+class TargetAway:
+    """The approach met the surface at point ``index`` ``depth_m`` [m] past the believed one
+    (negative: short of it), further than a pen that moved in the hand is told by, and the
+    contact is read as the target's offset instead: the pen's in-hand pose was measured for
+    this grip and the touch estimate can explain the reading."""
+
+    index: int
+    depth_m: float
+
+
+@dataclass(frozen=True)
 class ProbeFailed:
     """A probe at point ``index`` read nothing: ``reason`` says why."""
 
@@ -136,7 +147,8 @@ class Failed:
         return self.next_index - 1
 
 
-Event = Touched | Relocating | EdgeAhead | ContactEnded | TouchReading | ProbeFailed | SampleDue | Failed
+Event = (Touched | Relocating | EdgeAhead | ContactEnded | TouchReading | TargetAway | ProbeFailed | SampleDue
+         | Failed)
 
 
 @dataclass(frozen=True)

@@ -166,6 +166,17 @@ class TouchEstimate:
         own share, c, is not in it)."""
         return float(np.asarray(normal, dtype=float) @ self._solve()[0])
 
+    def explains(self, normal: npt.ArrayLike, reading_m: float) -> bool:
+        """Whether a reading ``reading_m`` [m] along the unit ``normal`` (3,) can be a rigid
+        offset of the target as the estimate has it: within ``gate`` plus three standard
+        deviations of what it predicts (the offset's spread along the normal and the pen's
+        ``hand_sigma``). Before any reading the spread is the priors' (near and far mixed,
+        about 2.3 mm), so a first contact up to about 9 mm off the belief is the target's."""
+        cfg = self.config
+        n = np.asarray(normal, dtype=float)
+        spread = float(np.sqrt(n @ self._solve()[1] @ n + cfg.hand_sigma ** 2))
+        return abs(reading_m - self.predict(n)) <= cfg.gate + 3.0 * spread
+
     def forget_unless(self, source: str, key: Any) -> None:
         """Drop ``source``'s readings if they were taken with another ``key`` (in-hand pose)."""
         src = self.sources.get(source)
@@ -183,9 +194,7 @@ class TouchEstimate:
         n = n / np.linalg.norm(n)
         a = n if pen_axis is None else np.asarray(pen_axis, dtype=float) / np.linalg.norm(pen_axis)
         self.forget_unless(source, key)
-        cov_t = self._solve()[1]
-        spread = float(np.sqrt(n @ cov_t @ n + cfg.hand_sigma ** 2))
-        if abs(reading_m - self.predict(n)) > cfg.gate + 3.0 * spread:
+        if not self.explains(n, reading_m):
             self.rejected += 1
             return False
         src = self.sources.setdefault(source, _Source(key))

@@ -15,8 +15,6 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from drawbot.geometry.track import PoseTrack
-
 PROBE_FLAT_SPAN_M = 0.005  # probes go where the normal is steady this far either way ...
 PROBE_FLAT_TURN_RAD = math.radians(20.0)  # ... within this angle (not at an edge or a fold)
 NEAR_BEST_RAD = math.radians(2.0)  # of the points this close to the widest angle, the one furthest from an edge
@@ -47,19 +45,18 @@ def flat_points(points_m: npt.ArrayLike, axes: np.ndarray) -> tuple[list[int], l
 
 
 def probe_points(T_world_pen: Sequence[np.ndarray], points_m: Sequence[npt.ArrayLike], first_index: int,
-                 count: int, min_angle_rad: float, edge_turn_rad: float, edge_span_m: float
-                 ) -> list[tuple[int, int]]:
+                 count: int, min_angle_rad: float) -> list[tuple[int, int]]:
     """(stroke, index) of up to ``count`` points to probe, strokes numbered as given.
 
     ``T_world_pen``: each stroke's pen poses (N_i, 4, 4) [m]; ``points_m``: its points (N_i, 3)
     [m]; drawing starts at point ``first_index`` of the first. Greedily, the point whose pen
     axis makes the largest smallest angle with the first point's and those already chosen,
-    while that angle is at least ``min_angle_rad``; none on a drawing with sharp edges
-    (:meth:`PoseTrack.swings` with ``edge_turn_rad``, ``edge_span_m``)."""
+    while that angle is at least ``min_angle_rad``. Only flat points (:func:`flat_points`) are
+    candidates, so a drawing over sharp edges or creases is probed on its faces, at least
+    PROBE_FLAT_SPAN_M from where the pen turns: there a reading is a plane's, and on another
+    face its normal differs most."""
     if not T_world_pen:
         return []
-    if any(PoseTrack(T).swings(edge_turn_rad, edge_span_m) for T in T_world_pen):
-        return []  # sharp edges: a contact reading there is no plane's, and edges hide among the points
     stroke_axes = [pen_axes(T) for T in T_world_pen]
     chosen = [stroke_axes[0][min(first_index, len(stroke_axes[0]) - 1)]]
     cands: list[tuple[int, int]] = []

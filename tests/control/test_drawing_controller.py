@@ -28,6 +28,7 @@ from drawbot.control.events import (
     Measurement,
     Phase,
     SampleDue,
+    TargetAway,
     Touched,
     TouchReading,
 )
@@ -167,7 +168,7 @@ class Run:
 
 def _draw(world: ContactWorld, T_pens: np.ndarray, config: DrawingConfig = CONFIG, start: int = 0,
           touch: TouchEstimate | None = None, probe: bool = False, ik: TrackIk = _ik_exact,
-          max_s: float = 30.0, normals: np.ndarray | None = None) -> Run:
+          max_s: float = 30.0, normals: np.ndarray | None = None, grip_measured: bool = False) -> Run:
     """The controller stepped against ``world`` from ``approach`` above the first pose (along
     its axis); ``normals`` (N, 3) the surface's where the pen leans off it."""
     track = PoseTrack(T_pens)
@@ -178,7 +179,7 @@ def _draw(world: ContactWorld, T_pens: np.ndarray, config: DrawingConfig = CONFI
     tare = world.wrench(noisy=False)
     wrist = Wrist(tare, T0.R, Pose(), np.array([0.0, 0.0, 1.0]), world.sigma_n)
     ctl = DrawingController(config, track, start, 0, Pose(), q_pre, wrist, PLANT_DT_S, ik, _fk, touch=touch,
-                            source="pen", probe=probe, normals=normals)
+                            source="pen", probe=probe, normals=normals, grip_measured=grip_measured)
     run = Run()
     while world.t_s < max_s:
         command = ctl.step(world.measure())
@@ -238,6 +239,36 @@ def test_contact_this_far_past_the_believed_surface_says_the_pen_has_moved_in_th
     depth_mm = float(failure.reason.split("contact ")[1].split(" mm")[0])
     assert 8.0 <= depth_mm <= 9.0  # the plane's 8 mm, the springs' give at 1.8 N and the filter's lag
     assert not run.of(ContactEnded)
+
+
+def test_with_the_grip_measured_a_first_contact_that_far_past_is_the_target_moved() -> None:
+    """The same plane 8 mm below, but the pen's in-hand pose was measured for this grip and
+    nothing has touched the target yet: the contact is the target's offset (TargetAway), read
+    into the estimate, and the line is drawn from point 7 without a failure."""
+    touch = TouchEstimate()
+    run = _draw(ContactWorld(_plane(-0.008), sigma_n=0.0), _line(0.02), start=7, touch=touch, grip_measured=True)
+    assert run.done and run.failure is None
+    (away,) = run.of(TargetAway)
+    assert away.index == 7 and 0.008 <= away.depth_m <= 0.009
+    first = run.of(TouchReading)[0]
+    assert first.accepted and abs(first.reading_m - (-0.008 - 1.8 / 5000.0)) < 5e-5, first.reading_m
+    assert Phase.TRACE in run.phases and touch.readings >= 2
+    assert abs(touch.offset[2] + 0.008) < 0.001  # the plane's offset along its normal, found
+    (contact,) = run.of(ContactEnded)
+    assert contact.start_index == 7 and contact.end_index == 27  # the track's 21 points, numbered from 7
+
+
+def test_a_contact_the_estimate_rules_out_is_the_pen_even_with_the_grip_measured() -> None:
+    """Earlier readings pinned the target where the belief has it (a tilted set of normals,
+    0 mm each): a contact 8 mm past it cannot be the target's, so the pen has moved in the
+    hand although its grip was measured."""
+    touch = TouchEstimate()
+    for n in ([0.0, 0.0, 1.0], [0.3, 0.0, 0.954], [0.0, 0.3, 0.954], [-0.3, 0.0, 0.954]) * 3:
+        touch.add("earlier", [0.0] * 7, n, 0.0)
+    run = _draw(ContactWorld(_plane(-0.008)), _line(0.02), start=7, touch=touch, grip_measured=True)
+    failure = run.failure
+    assert failure is not None and failure.kind == MOVED_IN_HAND and failure.next_index == 7
+    assert not run.of(TargetAway)
 
 
 def test_a_tip_held_back_fails_on_deviation_and_resumes_after_the_failed_point() -> None:
