@@ -19,8 +19,10 @@ from skills import keys
 from skills.base import read_table
 from skills.context import SkillContext
 
-#: A leaned drawing pose's held pen may touch the target this deep [m], and keeps its clearance
-#: from the table (:mod:`sim.collision`), as grasp reasoning checks the poses along the normal.
+#: A drawing pose's held pen may touch the target this deep [m], and keeps its clearance from
+#: the table (:mod:`sim.collision`), as grasp reasoning checks the poses along the normal: a roll
+#: along the normal as a leaned one (ignoring the held pen let a roll chosen from a new arm pose
+#: put its back end through the table under an overhang).
 TOUCH_M = MotionOptions().touch_m
 
 
@@ -55,7 +57,7 @@ def stroke_poses(ctx: SkillContext, bb: Any, params: Any, si: int, stroke: Strok
         poses = DrawingPoses.of(T_pens, q, stroke.poses.axes[start:])
     else:
         poses = choose_leaned_roll(stroke.poses, start, T_pen_tcp, ctx.robot.joint_positions(), belief.ik,
-                                   belief.ik_local, lambda q: belief.collisions(q, ignore_pens=(pen,)),
+                                   belief.ik_local, lambda q: belief.collisions(q, penetration_m=TOUCH_M),
                                    belief.panda.lower, belief.panda.upper, pen, max_lean_rad=params.max_lean,
                                    tip_radii_m=tip_contact_radii(belief.pen_specs[pen]),
                                    lean_collisions=lambda q: belief.collisions(q, penetration_m=TOUCH_M),
