@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 from drawbot.errors import DrawbotError, PerceptionError
 from drawbot.geometry.pose import Pose
 from drawbot.perception.pens import RegistrationConfig
-from drawbot.perception.register import axis_angle_between
+from drawbot.perception.register import axis_angle_between, roll_about_z
 from drawbot.perception.templates import TEMPLATE_MODES
 
 _log = logging.getLogger(__name__)
@@ -60,16 +60,27 @@ class Samples:
 
     pos_m: list[float] = field(default_factory=list)
     axis_rad: list[float] = field(default_factory=list)
+    roll_rad: list[float] = field(default_factory=list)
     time_s: list[float] = field(default_factory=list)
     cpu_s: list[float] = field(default_factory=list)
     before_m: list[float] = field(default_factory=list)
     failures: list[str] = field(default_factory=list)
 
     def add(
-        self, pos: float, axis: float, t: float, cpu: float, before: float | None = None
+        self,
+        pos: float,
+        axis: float,
+        t: float,
+        cpu: float,
+        before: float | None = None,
+        roll: float | None = None,
     ) -> None:
+        """One estimate's errors: position [m], axis [rad], wall and CPU time [s], the error
+        before correction [m] and |roll error| [rad] when the roll was reported as measured."""
         self.pos_m.append(pos)
         self.axis_rad.append(axis)
+        if roll is not None:
+            self.roll_rad.append(roll)
         self.time_s.append(t)
         self.cpu_s.append(cpu)
         if before is not None:
@@ -96,8 +107,12 @@ def summarise(case: str, template: str, s: Samples) -> dict[str, Any]:
         "axis_err_deg_p50": _pct(s.axis_rad, 50, 180 / math.pi),
         "axis_err_deg_p95": _pct(s.axis_rad, 95, 180 / math.pi),
         "axis_err_deg_max": _pct(s.axis_rad, 100, 180 / math.pi),
+        "roll_measured": len(s.roll_rad),
+        "roll_err_deg_p50": _pct(s.roll_rad, 50, 180 / math.pi),
+        "roll_err_deg_p95": _pct(s.roll_rad, 95, 180 / math.pi),
         "time_s_p50": _pct(s.time_s, 50, 1.0),
         "cpu_s_p50": _pct(s.cpu_s, 50, 1.0),
+        "cpu_s_p95": _pct(s.cpu_s, 95, 1.0),
         "failures": len(s.failures),
     }
     if s.before_m:
@@ -109,6 +124,11 @@ def summarise(case: str, template: str, s: Samples) -> dict[str, Any]:
             }
         )
     return row
+
+
+def _roll_error(observable: bool, T_true: Pose, T_est: Pose) -> float | None:
+    """|roll error| [rad] about the true pen axis, None when the estimate did not measure it."""
+    return abs(roll_about_z(T_true, T_est)) if observable else None
 
 
 def _tilt_about(
@@ -166,6 +186,7 @@ def run_rack(
                     axis_angle_between(d.T_world_pen, T_true),
                     d.time_s,
                     cpu,
+                    roll=_roll_error(d.registration.roll_observable, T_true, d.T_world_pen),
                 )
         _log.info("rack case %d done", case)
     for i, spec in enumerate(layout.pens):
@@ -243,6 +264,7 @@ def run_in_hand(
                 est.time_s,
                 time.process_time() - cpu0,
                 before,
+                _roll_error(est.registration.roll_observable, T_true, T_est),
             )
         plant.set_pen_pose(spec.name, T_slot)
         _log.info("in-hand case %d done", case)
@@ -258,7 +280,8 @@ def print_table(rows: list[dict[str, Any]]) -> None:
     head = (
         f"{'case':10s} {'template':8s} {'n':>4s} {'success':>8s} {'fail':>4s} "
         f"{'pos p50':>8s} {'p95':>6s} {'max':>6s} {'axis p50':>8s} {'p95':>6s} {'max':>6s} "
-        f"{'time p50':>8s} {'cpu p50':>7s} {'before p50':>10s} {'p95':>6s} {'max':>6s}"
+        f"{'roll n':>6s} {'p50':>5s} {'p95':>5s} "
+        f"{'time p50':>8s} {'cpu p50':>7s} {'p95':>6s} {'before p50':>10s} {'p95':>6s} {'max':>6s}"
     )
     print(head)
     print("-" * len(head))
@@ -269,13 +292,16 @@ def print_table(rows: list[dict[str, Any]]) -> None:
             f"{r['failures']:4d} {_fmt(r['pos_err_mm_p50']):>8s} {_fmt(r['pos_err_mm_p95']):>6s} "
             f"{_fmt(r['pos_err_mm_max']):>6s} {_fmt(r['axis_err_deg_p50']):>8s} "
             f"{_fmt(r['axis_err_deg_p95']):>6s} {_fmt(r['axis_err_deg_max']):>6s} "
-            f"{_fmt(r['time_s_p50'], 3):>8s} {_fmt(r['cpu_s_p50'], 3):>7s} "
+            f"{r['roll_measured']:6d} {_fmt(r['roll_err_deg_p50'], 1):>5s} "
+            f"{_fmt(r['roll_err_deg_p95'], 1):>5s} "
+            f"{_fmt(r['time_s_p50'], 3):>8s} {_fmt(r['cpu_s_p50'], 3):>7s} {_fmt(r['cpu_s_p95'], 3):>6s} "
             f"{_fmt(r.get('before_pos_err_mm_p50')):>10s} "
             f"{_fmt(r.get('before_pos_err_mm_p95')):>6s} {_fmt(r.get('before_pos_err_mm_max')):>6s}"
         )
     print(
         "position [mm] (rack: apex; in hand: tip after correction, 'before' = uncorrected), "
-        "axis [deg], wall and CPU time [s] per estimate; success = pos <= 1 mm (in hand 0.5 mm) "
+        "axis [deg], roll [deg] over the estimates that report it measured, wall and CPU time [s] "
+        "per estimate; success = pos <= 1 mm (in hand 0.5 mm) "
         "and axis <= 1 deg"
     )
 
