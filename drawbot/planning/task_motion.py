@@ -104,14 +104,9 @@ class ModeChecker:
         n = max(2, int(np.ceil(np.max(np.abs(q1 - q0)) / CHECK_STEP_RAD)) + 1)
         S = np.linspace(0.0, 1.0, n)
         Q = q0 + S[:, None] * (q1 - q0)
-        if self.T_tcp_pen is None:
-            ok = self.checks.free_hand_ok_batch(Q, stop_at_collision=True)
-        else:
-            ok = self.checks.holding_ok_batch(Q, self.T_tcp_pen, touch_m=self.touch_m, stop_at_collision=True)
-        bad = np.flatnonzero(~ok)
-        if len(bad) == 0:
+        k = self.first_invalid(Q)
+        if k < 0:
             return None
-        k = int(bad[0])
         return f"at s={S[k]:.2f}: {self.reason(Q[k]) or 'collision'}"
 
 
