@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 
 import py_trees
 
+from drawbot.bt.spec import under_inverter
 from drawbot.errors import DrawbotError
 from skills.context import SkillContext
 
@@ -29,8 +30,9 @@ class Skill(py_trees.behaviour.Behaviour):
     """Base of every registered skill: parameters in ``__init__``, the context in ``setup``.
 
     A FAILURE is logged as a ``skill_failed`` event (what InvalidateGrasp and GiveUpPen name
-    as the cause) unless the skill is a question whose "no" only picks a branch
-    (``failure_is_cause`` False)."""
+    as the cause) unless it only answers a question that picks a branch: the skill says so
+    (``failure_is_cause`` False), or the tree asked for the "no" (the skill is under an
+    inverter, ``inverter(HoldingPen)``)."""
 
     failure_is_cause: ClassVar[bool] = True
 
@@ -75,7 +77,7 @@ class Skill(py_trees.behaviour.Behaviour):
             self._run = None
             self.feedback_message = str(exc)
             log.info("%s failed: %s", self.name, exc)
-            if self._ctx is not None and self.failure_is_cause:
+            if self._ctx is not None and self.failure_is_cause and not under_inverter(self):
                 self._ctx.log_event("skill_failed", skill=self.name, pen=getattr(self.params, "pen", None),
                                     reason=str(exc))
             return py_trees.common.Status.FAILURE

@@ -183,3 +183,14 @@ def build_behaviour(spec: NodeSpec) -> py_trees.behaviour.Behaviour:
     if entry.params is None:
         return entry.cls(name=spec.name)
     return entry.cls(name=spec.name, params=spec.options)
+
+
+def under_inverter(node: py_trees.behaviour.Behaviour) -> bool:
+    """Whether ``node`` sits under an inverter: its FAILURE is the answer the tree asked for
+    (``inverter(HoldingPen)``: "put it back if held"), which picks a branch, not a cause."""
+    parent = node.parent
+    while parent is not None:
+        if isinstance(parent, py_trees.decorators.Inverter):
+            return True
+        parent = parent.parent
+    return False

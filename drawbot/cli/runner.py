@@ -15,6 +15,7 @@ import py_trees
 
 from drawbot.bt.loader import TreeFile, build_tree
 from drawbot.bt.snapshots import SnapshotRecorder
+from drawbot.bt.spec import under_inverter
 from drawbot.cli.phases import PhaseClock
 from drawbot.report.counts import run_counts
 
@@ -454,7 +455,7 @@ def _failure_reason(root: py_trees.behaviour.Behaviour) -> str:
     reason = ""
     for node in root.iterate():
         if node.status == py_trees.common.Status.FAILURE and not node.children and node.feedback_message \
-                and not _under_inverter(node):
+                and not under_inverter(node):
             reason = f"{node.name}: {node.feedback_message}"
     return reason
 
@@ -468,16 +469,6 @@ def _last_skill_failure(events: list[dict[str, Any]]) -> str:
 def _draws(root: py_trees.behaviour.Behaviour) -> bool:
     """Whether the tree means to draw: it holds a MapStrokes skill."""
     return any(type(node).__name__ == "MapStrokes" for node in root.iterate())
-
-
-def _under_inverter(node: py_trees.behaviour.Behaviour) -> bool:
-    """A condition under an inverter fails on purpose (``inverter(HoldingPen)``)."""
-    parent = node.parent
-    while parent is not None:
-        if isinstance(parent, py_trees.decorators.Inverter):
-            return True
-        parent = parent.parent
-    return False
 
 
 def _timing(timing: dict[str, dict[str, float]], wall: float) -> dict[str, Any]:

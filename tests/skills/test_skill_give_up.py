@@ -93,3 +93,30 @@ def test_within_budget_until_the_pens_sim_time_is_spent() -> None:
         assert progress["kind"] == "budget"
         assert progress["reason"].startswith("the budget of 0.5 s sim for 'red' is spent ("), progress["reason"]
         assert later.feedback_message == progress["reason"]
+
+
+def test_giving_up_names_the_pick_not_the_question_that_found_the_hand_empty() -> None:
+    """A pick that cannot be planned leaves the hand empty; "put it back if held" then asks
+    HoldingPen, whose "no" (under an inverter) is the answer the tree wanted, not a cause:
+    the pen is given up with the pick's reason."""
+    pen = DrawErrorParams(pen="black")
+    give_up = Seq("give up", memory=True, children=[
+        Sel("put back if held", memory=True, children=[
+            D.Inverter("not held", HoldingPen("held?", HoldingPenParams(pen="black"))),
+            PlacePen("put back", PlacePenParams(pen="black"))]),
+        GiveUpPen("give up black", pen)])
+    root = Sel("pick, or give up", memory=True, children=[
+        Pick("pick", PickParams(pen="black", grasp=9999)), give_up])
+    with make_session(seed=1) as session:
+        ctx = context(session)
+        history = tick_tree(root, ctx)
+        assert history[0]["pick"] == Status.FAILURE
+        assert history[-1]["held?"] == Status.FAILURE and history[-1]["not held"] == Status.SUCCESS
+        assert history[-1]["put back"] == Status.INVALID
+        assert history[-1]["give up black"] == Status.SUCCESS and history[-1]["pick, or give up"] == Status.SUCCESS
+        reason = blackboard(keys.GIVEN_UP)["black"]  # type: ignore[index]
+        assert reason.startswith("pick: grasp 9999 does not exist"), reason
+        failed = [e["skill"] for e in ctx.events if e["kind"] == "skill_failed"]
+        assert failed == ["pick"], failed
+        row = next(r for r in pen_placement(session.plant) if r["pen"] == "black")
+        assert not row["held"] and row["slot_pos_err_mm"] < 5.0, row
