@@ -8,9 +8,11 @@ takes an explicit pybullet client id. Lengths in m, masses in kg.
 
 from __future__ import annotations
 
+import atexit
 import functools
 import hashlib
 import logging
+import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -87,10 +89,18 @@ def spawn_table(client: int) -> int:
     )
 
 
+def scratch_dir(prefix: str) -> Path:
+    """A new temporary directory that is removed when the process exits (the simulator reads
+    the mesh files it holds while loading bodies, never later)."""
+    path = Path(tempfile.mkdtemp(prefix=prefix))
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    return path
+
+
 def _cache_dir() -> Path:
     global _MESH_DIR
     if _MESH_DIR is None:
-        _MESH_DIR = Path(tempfile.mkdtemp(prefix="drawbot-meshes-"))
+        _MESH_DIR = scratch_dir("drawbot-meshes-")
     return _MESH_DIR
 
 

@@ -9,7 +9,6 @@ point cloud (reconstructed into a mesh for the belief's collision checks).
 from __future__ import annotations
 
 import dataclasses
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +25,7 @@ from drawbot.surfaces.base import Surface
 from drawbot.surfaces.cloud import PointCloudSurface
 from drawbot.surfaces.mesh import MeshSurface
 from sim.belief import Belief
+from sim.bodies import scratch_dir
 
 TASKS = ("a", "b", "c", "d")
 TASK_NAMES = {"a": "cylinder mesh", "b": "bunny mesh", "c": "cylinder cloud", "d": "helmet cloud"}
@@ -151,7 +151,7 @@ def _helmet() -> tuple[PointCloudSurface, Pose, Path]:
                                    o3d.utility.Vector3iVector(np.asarray(mesh.faces, dtype=np.int32)))
     # A collision mesh of a few thousand faces: contacts against 80k faces cost ~20 ms a check.
     o3 = o3.simplify_quadric_decimation(target_number_of_triangles=HELMET_COLLISION_FACES)
-    path = Path(tempfile.mkdtemp(prefix="drawbot-helmet-")) / "helmet.obj"
+    path = scratch_dir("drawbot-helmet-") / "helmet.obj"
     lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(o3.vertices)]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(o3.triangles)]
     path.write_text("\n".join(lines) + "\n")
