@@ -32,6 +32,7 @@ REPORT_NAME = "report.html"
 #: Embedded snapshot SVGs (gzipped, base64) stop at about this many bytes; past it
 #: every k-th snapshot's drawing is embedded and the others are named by file.
 GRAPH_BUDGET_BYTES = 2_000_000
+GRAPH_SAMPLE_STEP = 8  # every 8th graph is compressed to estimate the embedded size
 _SVG_START = re.compile(r"<svg\b")
 _SVG_COMMENT = re.compile(r"<!--.*?-->", re.S)
 _SVG_XMLNS = re.compile(r'\s+xmlns(:xlink)?="[^"]*"')
@@ -49,24 +50,42 @@ def _json_script(element_id: str, value: Any) -> str:
 
 def _inline_svg(text: str) -> str:
     """A Graphviz SVG file reduced to the ``<svg>`` element an HTML page can hold inline
-    (no XML prolog, doctype, comments or namespace declarations)."""
+    (no XML prolog, doctype, comments or namespace declarations). Graphviz declares its
+    namespaces on the ``<svg>`` tag only, so only that tag is searched for them: the pattern
+    over a whole 300 kB graph cost 10 ms, half the report's time on its graphs."""
     match = _SVG_START.search(text)
     body = text[match.start():] if match else text
-    return _SVG_XMLNS.sub("", _SVG_COMMENT.sub("", body))
+    end = body.find(">") + 1
+    return _SVG_COMMENT.sub("", _SVG_XMLNS.sub("", body[:end]) + body[end:])
 
 
 def _graphs(run: RunFolder, count: int) -> tuple[list[str | None], str]:
-    """Per snapshot the gzipped, base64 SVG (``None`` where not embedded), and a note on what is left out."""
-    encoded: dict[int, str] = {}
+    """Per snapshot the gzipped, base64 SVG (``None`` where not embedded), and a note on what is left out.
+
+    Every ``step``-th snapshot is embedded, ``step`` chosen so the embedded total stays within
+    ``GRAPH_BUDGET_BYTES``. The total is estimated from every ``GRAPH_SAMPLE_STEP``-th graph's
+    compression ratio (snapshots of one tree compress alike), so only the graphs embedded and
+    the sample are compressed: multi_pen's 86 graphs (26 MB of SVG) took 1.6 s to compress, of
+    which two thirds were then left out."""
+    svgs: dict[int, bytes] = {}
     for index, path in sorted(run.graphs.items()):
         try:
-            svg = _inline_svg(path.read_text(encoding="utf-8"))
+            svgs[index] = _inline_svg(path.read_text(encoding="utf-8")).encode("utf-8")
         except (OSError, UnicodeDecodeError):
             continue
-        encoded[index] = base64.b64encode(gzip.compress(svg.encode("utf-8"), mtime=0)).decode("ascii")
-    total = sum(len(v) for v in encoded.values())
+    order = sorted(svgs)
+    encoded: dict[int, str] = {}
+
+    def encode(index: int) -> str:
+        if index not in encoded:
+            encoded[index] = base64.b64encode(gzip.compress(svgs[index], mtime=0)).decode("ascii")
+        return encoded[index]
+
+    sample = order[::GRAPH_SAMPLE_STEP]
+    ratio = sum(len(encode(i)) for i in sample) / max(1, sum(len(svgs[i]) for i in sample))
+    total = ratio * sum(len(v) for v in svgs.values())
     step = max(1, math.ceil(total / GRAPH_BUDGET_BYTES))
-    kept = {i: v for n, (i, v) in enumerate(sorted(encoded.items())) if n % step == 0}
+    kept = {i: encode(i) for n, i in enumerate(order) if n % step == 0}
     note = "" if len(kept) == count else (
         f"{len(kept)} of {count} snapshot drawings embedded; the others are in snapshots/.")
     return [kept.get(i) for i in range(count)], note
