@@ -24,6 +24,7 @@ import trimesh
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
+from drawbot.config.layout import TABLE_CENTRE_X_M, TABLE_SIZE_M
 from drawbot.config.scene import PenSpec, TargetSpec
 from drawbot.errors import ConfigError
 from drawbot.geometry.pose import Pose
@@ -39,8 +40,8 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 #: Table top size (x, y) [m] and the x of its centre: the robot base sits 0.25 m from the -x edge.
-TABLE_SIZE = (1.5, 1.0)
-TABLE_CENTRE_X = 0.5
+TABLE_SIZE = TABLE_SIZE_M
+TABLE_CENTRE_X = TABLE_CENTRE_X_M
 _TABLE_URDF_TOP = 0.625  # top of table/table.urdf above its base frame
 
 #: pybullet_data's folder (the Panda, the table, meshes), and its Stanford bunny (``shape: bunny``).

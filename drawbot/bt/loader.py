@@ -147,11 +147,14 @@ def load_tree_file(path: str | Path, overrides: tuple[Override, ...] = ()) -> Tr
         _apply(content, override, display)
     if content.tree is None:
         raise ConfigError("missing 'tree' (the root node of the tree)", file=display, line=1, col=1)
-    built = {
-        key: build_fields(_SECTIONS[key], node, where)
-        for key, (node, where) in content.sections.items()
-    }
+    # The scene first: the other sections are checked against it (a fault that moves the
+    # target off the table).
+    built = {key: build_fields(_SECTIONS[key], node, where)
+             for key, (node, where) in content.sections.items() if key == "scene"}
     scene = built.get("scene", SceneConfig())
+    with validating_in(SceneContext(pens=tuple(p.name for p in scene.pens), scene=scene)):
+        built |= {key: build_fields(_SECTIONS[key], node, where)
+                  for key, (node, where) in content.sections.items() if key != "scene"}
     parser = NodeParser(content.subtrees)
     tree_node, tree_where = content.tree
     # Skill parameters are checked against the scene: pen names, and artwork that must fit.

@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 
 from drawbot.bt.registry import ParamError, file_path, quantity
+from drawbot.config.layout import box_corners, box_gap, off_table, on_robot_base
 from drawbot.errors import ConfigError
 
 RGBA = tuple[float, float, float, float]
@@ -254,28 +255,49 @@ class SceneConfig:
     plant: PlantSpec = field(default_factory=PlantSpec)
 
     def validate(self, context: object = None) -> None:
-        """ParamError on ``target`` when it certainly stands on the rack: the circle its footprint
-        certainly covers (a cylinder's or sphere's radius, half a box's or a file's shorter side
-        about ``position``) meets the rack's base plate."""
+        """ParamError on ``target`` when its footprint certainly overhangs the table, meets the
+        robot's base or the pen rack's base plate; on ``rack`` when the rack's plate overhangs
+        the table (:mod:`drawbot.config.layout`)."""
+        problem = self.target_problem(self.target.position)
+        if problem:
+            raise ParamError("target", problem + ": move it (scene.target.position)")
+        n = len(self.pens)
+        for corner in box_corners(self.rack.position, self.rack.plate_half_extents(n), self.rack.yaw):
+            why = off_table(corner, 0.0)
+            if why:
+                raise ParamError("rack", f"the pen rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m "
+                                         f"{why}: move it (scene.rack.position)")
+
+    def covered_radius(self) -> float:
+        """The radius [m] of a circle about the target's position that its footprint certainly
+        covers: a standing cylinder's or sphere's radius, half a box's or a file's shorter side."""
         t = self.target
         if t.shape == "bunny":
-            return
+            return 0.0
         if t.shape in ("cylinder", "sphere") and not t.lying:
-            covered = t.radius
-        elif t.shape == "mesh":
+            return t.radius
+        if t.shape == "mesh":
             from drawbot.surfaces.targets import target_facts
 
-            covered = 0.5 * float(min(target_facts(t).extents_m[:2]))
-        else:
-            covered = 0.5 * float(min(t.size[:2])) if t.shape != "cylinder" else min(t.radius, t.height / 2)
-        c, s_ = np.cos(self.rack.yaw), np.sin(self.rack.yaw)
-        d = np.subtract(t.position, self.rack.position)
-        local = np.abs([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1]])  # the target's centre, rack frame
-        gap = float(np.linalg.norm(np.maximum(local - self.rack.plate_half_extents(len(self.pens)), 0.0)))
+            return 0.5 * float(min(target_facts(t).extents_m[:2]))
+        return 0.5 * float(min(t.size[:2])) if t.shape != "cylinder" else min(t.radius, t.height / 2)
+
+    def target_problem(self, position: tuple[float, float]) -> str:
+        """Why the target cannot stand at ``position`` (x, y) [m] ("" when it can): the circle
+        its footprint certainly covers overhangs the table, meets the robot's base, or meets
+        the rack's base plate."""
+        covered = self.covered_radius()
+        at = f"the target at ({position[0]:.3f}, {position[1]:.3f}) m"
+        why = off_table(position, covered)
+        if why:
+            return f"{at} {why}"
+        if on_robot_base(position, covered):
+            return f"{at} stands on the robot's base (the arm stands at the origin)"
+        gap = box_gap(position, self.rack.position, self.rack.plate_half_extents(len(self.pens)), self.rack.yaw)
         if gap < covered:
-            raise ParamError("target", f"the target at ({t.position[0]:.3f}, {t.position[1]:.3f}) m stands on the pen "
-                             f"rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m: move it "
-                             "(scene.target.position) or the rack (scene.rack.position)")
+            return (f"{at} stands on the pen rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m "
+                    "(scene.rack.position)")
+        return ""
 
 
 @dataclass(frozen=True)
@@ -286,8 +308,8 @@ class GraspFault:
     is uniform in [0, tilt] about a random axis perpendicular to the pen axis.
     """
 
-    axial: float = quantity("length", 0.002)
-    tilt: float = quantity("angle", 0.035)
+    axial: float = quantity("length", 0.002, low=0.0, what="a grasp fault's axial range")
+    tilt: float = quantity("angle", 0.035, low=0.0, what="a grasp fault's tilt range")
 
 
 @dataclass(frozen=True)
@@ -302,6 +324,20 @@ class TargetFault:
     offset: tuple[float, float, float] = quantity("length", (0.0, 0.0, 0.0))
     yaw: float = quantity("angle", 0.0)
     when: Literal["start", "first_grasp"] = "first_grasp"
+
+    def validate(self, context: object = None) -> None:
+        """ParamError on ``offset`` when it lifts or sinks the target (the object rests on the
+        table) or moves it where it cannot stand (:meth:`SceneConfig.target_problem`: off the
+        table, on the robot's base or on the rack), checked against the loader's scene."""
+        if self.offset[2] != 0.0:
+            raise ParamError("offset", f"a target fault moves the object on the table: its z must be 0, got "
+                                       f"{self.offset[2] * 1e3:g} mm")
+        scene = getattr(context, "scene", None)
+        if isinstance(scene, SceneConfig):
+            x, y = scene.target.position
+            problem = scene.target_problem((x + self.offset[0], y + self.offset[1]))
+            if problem:
+                raise ParamError("offset", f"the fault moves the target where it cannot stand: {problem}")
 
 
 @dataclass(frozen=True)

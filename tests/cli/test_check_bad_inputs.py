@@ -220,3 +220,27 @@ def test_a_target_standing_on_the_pen_rack_is_refused(tmp_path: Path, capsys: py
     assert match["reason"].startswith("the target at (0.450, 0.250) m stands on the pen rack at (0.420, 0.300) m")
     status, _, err = check(tmp_path, capsys, TREE.replace("position: [0.55, -0.12]", "position: [0.5, 0.15]"))
     assert status == 0, err  # beside the rack, not on it
+
+
+@pytest.mark.parametrize(("old", "new", "key", "reason"), [
+    ("position: [0.55, -0.12]", "position: [0.4, 0.8]", "scene.target",
+     "the target at (0.400, 0.800) m overhangs the table's +y edge by 340 mm"),
+    ("position: [0.55, -0.12]", "position: [0.1, 0.0]", "scene.target",
+     "the target at (0.100, 0.000) m stands on the robot's base"),
+    ("name: check_case\nscene:\n", "name: check_case\nscene:\n  rack: {position: [0.42, 0.7]}\n", "scene.rack",
+     "the pen rack at (0.420, 0.700) m overhangs the table's +y edge by"),
+    ("scene:\n", "faults: {target: {offset: [80cm, 0mm, 0mm]}}\nscene:\n", "faults.target.offset",
+     "the fault moves the target where it cannot stand: the target at (1.350, -0.120) m overhangs the table's +x "
+     "edge by 140 mm"),
+    ("scene:\n", "faults: {target: {offset: [0mm, 0mm, 5cm]}}\nscene:\n", "faults.target.offset",
+     "a target fault moves the object on the table: its z must be 0, got 50 mm"),
+    ("scene:\n", "faults: {grasp: {axial: -2mm}}\nscene:\n", "faults.grasp.axial",
+     "-2 mm is under the limit of 0 m for a grasp fault's axial range"),
+])
+def test_a_scene_or_fault_that_puts_an_object_where_it_cannot_stand(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str, key: str, reason: str) -> None:
+    """Off the table, on the robot's base, or moved there by a fault (and a fault that would
+    lift the object off the table, or a negative fault range): one line at the key."""
+    match, _ = one_error(tmp_path, capsys, old, new)
+    assert match["path"] == key, match[0]
+    assert match["reason"].startswith(reason), match["reason"]
