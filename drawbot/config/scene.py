@@ -52,6 +52,10 @@ class PenSpec:
     mass: float = quantity("mass", 0.015)
     lateral_friction: float = 0.9
 
+    def validate(self, context: object = None) -> None:
+        """ParamError on a colour outside 0..1 or a negative friction."""
+        check_surface(self.colour, self.lateral_friction)
+
 
 def default_pens() -> tuple[PenSpec, ...]:
     """The four pens of the paper's multi-colour tasks: red, green, blue, black."""
@@ -78,6 +82,13 @@ class RackSpec:
     wall: float = quantity("length", 0.004)
     depth: float = quantity("length", 0.050)
     base_thickness: float = quantity("length", 0.008)
+
+    def validate(self, context: object = None) -> None:
+        """ParamError on ``slot_spacing`` when neighbouring sleeves overlap."""
+        outer = self.slot_inner + 2 * self.wall
+        if self.slot_spacing < outer:
+            raise ParamError("slot_spacing", f"the sleeves overlap: {self.slot_spacing * 1e3:g} mm is under a sleeve's "
+                                             f"outside width ({outer * 1e3:g} mm: slot_inner + 2 wall)")
 
     def plate_half_extents(self, n_slots: int) -> tuple[float, float]:
         """Half extents (x, y) [m] of the base plate of a rack of ``n_slots`` sleeves, in the
@@ -140,7 +151,9 @@ class TargetSpec:
         """A target the robot can hold a pen to: a positive scale, a mesh file for ``shape:
         mesh`` that loads and can be repaired, and every side between :data:`MIN_TARGET_M` and
         :data:`MAX_TARGET_M`; a mesh file's object is also at least :data:`MIN_MESH_M` across
-        (measured after ``units``, ``scale`` and ``rpy``). Raises ParamError."""
+        (measured after ``units``, ``scale`` and ``rpy``); a colour in 0..1 and a friction of
+        at least 0. Raises ParamError."""
+        check_surface(self.colour, self.lateral_friction)
         if not self.scale > 0:
             raise ParamError("scale", f"scale must be positive, got {self.scale}")
         if self.shape != "mesh":
@@ -189,6 +202,14 @@ class TargetSpec:
             raise ParamError("position", f"the target's nearest side is {near:.2f} m from the robot base, beyond "
                              f"what the arm reaches with a pen ({REACH_WITH_PEN_M:g} m): put it within about "
                              "0.4-0.7 m of the base (the world's origin)")
+
+
+def check_surface(colour: tuple[float, ...], friction: float) -> None:
+    """ParamError on ``colour`` (RGBA) outside 0..1 or a negative ``lateral_friction``."""
+    if len(colour) != 4 or not all(0.0 <= c <= 1.0 for c in colour):
+        raise ParamError("colour", f"a colour is 4 values (RGBA) from 0 to 1, got {list(colour)}")
+    if friction < 0.0:
+        raise ParamError("lateral_friction", f"a friction coefficient is at least 0, got {friction:g}")
 
 
 def _sides(extents_m: np.ndarray) -> str:
@@ -261,12 +282,25 @@ class SceneConfig:
         problem = self.target_problem(self.target.position)
         if problem:
             raise ParamError("target", problem + ": move it (scene.target.position)")
+        self._check_sleeves()
         n = len(self.pens)
         for corner in box_corners(self.rack.position, self.rack.plate_half_extents(n), self.rack.yaw):
             why = off_table(corner, 0.0)
             if why:
                 raise ParamError("rack", f"the pen rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m "
                                          f"{why}: move it (scene.rack.position)")
+
+    def _check_sleeves(self) -> None:
+        """ParamError on ``rack`` when a pen's barrel does not fit in its sleeve, or a sleeve is so deep that none of a pen's barrel stands out of it to grasp."""
+        r = self.rack
+        for pen in self.pens:
+            if 2 * pen.barrel_radius >= r.slot_inner:
+                raise ParamError("rack", f"pen '{pen.name}' ({2 * pen.barrel_radius * 1e3:g} mm across) does not fit "
+                                         f"in a sleeve of slot_inner {r.slot_inner * 1e3:g} mm")
+            if r.depth >= pen.length - pen.cap_length:
+                raise ParamError("rack", f"a sleeve {r.depth * 1e3:g} mm deep hides the barrel of pen '{pen.name}' "
+                                         f"(it ends {(pen.length - pen.cap_length) * 1e3:g} mm above the tip): no grasp "
+                                         "is left above the sleeve")
 
     def covered_radius(self) -> float:
         """The radius [m] of a circle about the target's position that its footprint certainly
@@ -363,6 +397,14 @@ class ContactFault:
     hold_force: float = quantity("force", 50.0)
     target_stiffness: float = quantity("stiffness", 0.0)
     target_damping: float = 0.0
+
+    def validate(self, context: object = None) -> None:
+        """ParamError on a negative friction, stiffness or damping, or a grip that holds nothing."""
+        for key in ("tip_friction", "target_stiffness", "target_damping"):
+            if getattr(self, key) < 0.0:
+                raise ParamError(key, f"{key} must be at least 0, got {getattr(self, key):g}")
+        if not self.hold_force > 0.0:
+            raise ParamError("hold_force", f"the grip must hold with a positive force, got {self.hold_force:g} N")
 
 
 @dataclass(frozen=True)

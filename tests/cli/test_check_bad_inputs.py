@@ -244,3 +244,28 @@ def test_a_scene_or_fault_that_puts_an_object_where_it_cannot_stand(
     match, _ = one_error(tmp_path, capsys, old, new)
     assert match["path"] == key, match[0]
     assert match["reason"].startswith(reason), match["reason"]
+
+
+@pytest.mark.parametrize(("old", "new", "key", "reason"), [
+    ("name: check_case\nscene:\n", "name: check_case\nscene:\n  rack: {slot_spacing: 10mm}\n", "scene.rack.slot_spacing",
+     "the sleeves overlap: 10 mm is under a sleeve's outside width (23 mm"),
+    ("name: check_case\nscene:\n", "name: check_case\nscene:\n  rack: {slot_inner: 5mm}\n", "scene.rack",
+     "pen 'red' (12 mm across) does not fit in a sleeve of slot_inner 5 mm"),
+    ("name: check_case\nscene:\n", "name: check_case\nscene:\n  rack: {depth: 200mm}\n", "scene.rack",
+     "a sleeve 200 mm deep hides the barrel of pen 'red'"),
+    ("scene:\n", "faults: {contact: {tip_friction: -1}}\nscene:\n", "faults.contact.tip_friction",
+     "tip_friction must be at least 0"),
+    ("scene:\n", "faults: {contact: {hold_force: 0N}}\nscene:\n", "faults.contact.hold_force",
+     "the grip must hold with a positive force"),
+    ("position: [0.55, -0.12]}", "position: [0.55, -0.12], colour: [2, 0, 0, 1]}", "scene.target.colour",
+     "a colour is 4 values (RGBA) from 0 to 1"),
+    ("position: [0.55, -0.12]}", "position: [0.55, -0.12], lateral_friction: -0.5}", "scene.target.lateral_friction",
+     "a friction coefficient is at least 0"),
+])
+def test_a_rack_or_contact_no_pen_could_use(tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str,
+                                            key: str, reason: str) -> None:
+    """Overlapping sleeves, a sleeve too narrow or too deep for the pens, negative friction, a
+    grip without force, a colour outside 0..1: one line at the key."""
+    match, _ = one_error(tmp_path, capsys, old, new)
+    assert match["path"] == key, match[0]
+    assert match["reason"].startswith(reason), match["reason"]
