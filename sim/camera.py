@@ -32,7 +32,7 @@ import pybullet as p
 from drawbot.config.scene import CameraSpec
 from drawbot.errors import ConfigError
 from drawbot.geometry.pose import Pose
-from drawbot.perception.camera import Intrinsics
+from drawbot.perception.camera import Intrinsics, look_at_matrix
 from drawbot.perception.cloud import PointCloud
 
 log = logging.getLogger(__name__)
@@ -107,20 +107,7 @@ def gl_projection(k: Intrinsics, near: float, far: float) -> np.ndarray:
 
 def camera_pose(spec: CameraSpec) -> Pose:
     """T_world_camera (optical frame) looking from ``position`` at ``look_at`` with ``up``."""
-    eye = np.asarray(spec.position, dtype=float)
-    z = np.asarray(spec.look_at, dtype=float) - eye
-    if np.linalg.norm(z) < 1e-9:
-        raise ConfigError("camera position and look_at must differ")
-    z /= np.linalg.norm(z)
-    x = np.cross(z, np.asarray(spec.up, dtype=float))
-    if np.linalg.norm(x) < 1e-9:
-        raise ConfigError("camera up must not be parallel to the viewing direction")
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y, z])
-    T[:3, 3] = eye
-    return Pose.from_matrix(T)
+    return Pose.from_matrix(look_at_matrix(spec.position, spec.look_at, spec.up))
 
 
 class DepthCamera:

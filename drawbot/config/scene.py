@@ -212,6 +212,11 @@ def check_surface(colour: tuple[float, ...], friction: float) -> None:
         raise ParamError("lateral_friction", f"a friction coefficient is at least 0, got {friction:g}")
 
 
+def _metres(xyz: tuple[float, ...]) -> str:
+    """(0.500, 0.050, 1.000) m."""
+    return "(" + ", ".join(f"{v:.3f}" for v in xyz) + ") m"
+
+
 def _sides(extents_m: np.ndarray) -> str:
     """Extents as "100 x 100 x 100 m" (from 1 m) or "40 x 80 x 0.1 mm"."""
     if float(extents_m.max()) >= 1.0:
@@ -289,6 +294,7 @@ class SceneConfig:
             if why:
                 raise ParamError("rack", f"the pen rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m "
                                          f"{why}: move it (scene.rack.position)")
+        self._check_camera()
 
     def _check_sleeves(self) -> None:
         """ParamError on ``rack`` when a pen's barrel does not fit in its sleeve, or a sleeve is so deep that none of a pen's barrel stands out of it to grasp."""
@@ -301,6 +307,21 @@ class SceneConfig:
                 raise ParamError("rack", f"a sleeve {r.depth * 1e3:g} mm deep hides the barrel of pen '{pen.name}' "
                                          f"(it ends {(pen.length - pen.cap_length) * 1e3:g} mm above the tip): no grasp "
                                          "is left above the sleeve")
+
+    def _check_camera(self) -> None:
+        """ParamError on ``camera`` when it cannot see where the target or the rack stands on the
+        table (behind it, outside near..far, or outside the image)."""
+        from drawbot.perception.camera import unseen
+
+        try:
+            for what, (x, y) in (("the target", self.target.position), ("the pen rack", self.rack.position)):
+                why = unseen(self.camera, (x, y, 0.0))
+                if why:
+                    raise ParamError("camera", f"the camera at {_metres(self.camera.position)} looking at "
+                                               f"{_metres(self.camera.look_at)} does not see {what} at "
+                                               f"{_metres((x, y))}: {why}")
+        except ConfigError as exc:
+            raise ParamError("camera", exc.reason) from exc
 
     def covered_radius(self) -> float:
         """The radius [m] of a circle about the target's position that its footprint certainly

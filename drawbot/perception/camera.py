@@ -35,3 +35,39 @@ class Intrinsics:
         cx = spec.cx or 0.5 * (spec.width - 1)
         cy = spec.cy or 0.5 * (spec.height - 1)
         return Intrinsics(float(fx), float(fy), float(cx), float(cy), spec.width, spec.height)
+
+
+def look_at_matrix(position: tuple[float, float, float], look_at: tuple[float, float, float],
+                   up: tuple[float, float, float]) -> np.ndarray:
+    """T_world_camera (4, 4), optical frame (x right, y down, z along the view), looking from
+    ``position`` at ``look_at`` [m] with ``up`` (world) as the camera spec gives them; ConfigError
+    when the view direction is undefined or parallel to ``up``."""
+    eye = np.asarray(position, dtype=float)
+    z = np.asarray(look_at, dtype=float) - eye
+    if np.linalg.norm(z) < 1e-9:
+        raise ConfigError("camera position and look_at must differ")
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up, dtype=float))
+    if np.linalg.norm(x) < 1e-9:
+        raise ConfigError("camera up must not be parallel to the viewing direction")
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = eye
+    return T
+
+
+def unseen(spec: CameraSpec, point: tuple[float, float, float]) -> str:
+    """Why ``spec``'s camera cannot see the world ``point`` [m] ("" when it projects into the
+    image between the near and far planes)."""
+    T = look_at_matrix(spec.position, spec.look_at, spec.up)
+    p = T[:3, :3].T @ (np.asarray(point, dtype=float) - T[:3, 3])
+    if p[2] <= 0.0:
+        return "it is behind the camera"
+    if not spec.near <= p[2] <= spec.far:
+        return f"it is {p[2]:.2f} m from the camera, outside near..far ({spec.near:g}..{spec.far:g} m)"
+    k = Intrinsics.from_spec(spec)
+    u, v = k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy
+    if not (-0.5 <= u <= k.width - 0.5 and -0.5 <= v <= k.height - 0.5):
+        return f"it projects to pixel ({u:.0f}, {v:.0f}), outside the {k.width} x {k.height} image"
+    return ""

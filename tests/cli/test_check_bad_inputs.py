@@ -269,3 +269,17 @@ def test_a_rack_or_contact_no_pen_could_use(tmp_path: Path, capsys: pytest.Captu
     match, _ = one_error(tmp_path, capsys, old, new)
     assert match["path"] == key, match[0]
     assert match["reason"].startswith(reason), match["reason"]
+
+
+@pytest.mark.parametrize(("camera", "reason"), [
+    ("{position: [0.5, 0.05, 0.05]}", "the camera at (0.500, 0.050, 0.050) m looking at (0.500, 0.050, 0.000) m does "
+                                      "not see the target at (0.550, -0.120) m: it is 0.05 m from the camera"),
+    ("{fov_y: 5deg}", "the camera at (0.500, 0.050, 1.000) m looking at (0.500, 0.050, 0.000) m does not see the "
+                      "target at (0.550, -0.120) m: it projects to pixel"),
+    ("{look_at: [0.5, 0.05, 1.0]}", "camera position and look_at must differ"),
+])
+def test_a_camera_that_cannot_see_the_target_or_rack(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                     camera: str, reason: str) -> None:
+    match, _ = one_error(tmp_path, capsys, "name: check_case\nscene:\n", f"name: check_case\nscene:\n  camera: {camera}\n")
+    assert match["path"] == "scene.camera", match[0]
+    assert match["reason"].startswith(reason), match["reason"]
