@@ -11,6 +11,7 @@ from skills import (  # noqa: F401
     draw,
     grasping,
     inhand,
+    map_check,
     mapstrokes,
     motion,
     pick,

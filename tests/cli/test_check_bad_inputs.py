@@ -283,3 +283,15 @@ def test_a_camera_that_cannot_see_the_target_or_rack(tmp_path: Path, capsys: pyt
     match, _ = one_error(tmp_path, capsys, "name: check_case\nscene:\n", f"name: check_case\nscene:\n  camera: {camera}\n")
     assert match["path"] == "scene.camera", match[0]
     assert match["reason"].startswith(reason), match["reason"]
+
+
+def test_an_artwork_that_runs_onto_the_face_the_target_stands_on(tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """A 30 mm circle anchored 8 mm up the cylinder maps round its bottom edge: MapStrokes
+    would fail when the robot got there; --check maps it on the modelled target and says so."""
+    match, text = one_error(tmp_path, capsys, "size: 30mm, height: 50mm", "size: 30mm, height: 8mm")
+    assert match["path"].endswith(".MapStrokes") and int(match["line"]) == line_of(text, "height: 8mm")
+    assert match["reason"].startswith("MapStrokes cannot map the artwork on the target: the mapped drawing runs "
+                                      "onto the face the target stands on"), match["reason"]
+    status, _, err = check(tmp_path, capsys, TREE.replace("height: 50mm", "height: 20mm"))
+    assert status == 0, err
