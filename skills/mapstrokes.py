@@ -91,8 +91,9 @@ class MapStrokesParams:
         from sim.bodies import BUNNY_FILE
 
         problem = artwork_fit_problem(drawing, context.scene.target, self.height, self.azimuth, BUNNY_FILE)
-        if problem:
-            raise ParamError("size", problem)
+        if problem:  # the anchor's own problems at ``height``, the artwork's at ``size``
+            raise ParamError("height" if problem.startswith("anchor height") or "at the anchor height" in problem
+                             else "size", problem)
 
 
     def pen_choices(self, scene: Any) -> list[PenChoice]:

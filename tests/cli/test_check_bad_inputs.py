@@ -167,6 +167,7 @@ def test_an_artwork_larger_than_the_target_can_hold(tmp_path: Path, capsys: pyte
     # Half the girth of a 40 mm cylinder is pi * 40 = 126 mm.
     assert "the artwork is 600 x 600 mm" in match["reason"] and "at most 126 mm across" in match["reason"]
     match, _ = one_error(tmp_path, capsys, "height: 50mm", "height: 150mm")
+    assert match["path"].endswith("MapStrokes.height")
     assert "anchor height 150 mm is outside the target (100 mm tall)" in match["reason"]
 
 
