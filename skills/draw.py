@@ -61,6 +61,8 @@ CONTROL = DrawingConfig()  # the controller's defaults, the skill's too
 TARE_READINGS = 24  # wrist readings averaged for the tare above the first point
 TARE_HOLD_S = 0.15  # still above the first point before taring
 PROBE_SPARES = 2  # probe points beyond probe_points, for those the pen cannot be brought above
+MIN_SPEED_MPS = 0.0005  # slower than 0.5 mm/s a stroke is not drawing (the bunny draws at 5 mm/s)
+MIN_FORCE_N = 0.1  # under 0.1 N the pen does not press (the trees draw at 1-3 N)
 
 
 @dataclass(frozen=True)
@@ -69,13 +71,15 @@ class DrawParams:
 
     reads_drawing: ClassVar[bool] = True  # works on /drawing[pen]: MapStrokes must give the pen a layer
     pen: str = pen_name()
-    speed: float = quantity("speed", CONTROL.speed_mps)  # tip speed along the stroke
-    force: float = quantity("force", CONTROL.force_n)  # target contact force, along the normal (leaning too)
+    # Tip speed along the stroke, and the target contact force along the normal (leaning too):
+    # a drawing that never moves or never presses is refused at load.
+    speed: float = quantity("speed", CONTROL.speed_mps, low=MIN_SPEED_MPS, what="the drawing speed")
+    force: float = quantity("force", CONTROL.force_n, low=MIN_FORCE_N, what="the drawing force")
     band: float = quantity("force", CONTROL.band_n)  # ± band counted as "in band"
     gain: float = CONTROL.gain  # admittance gain [m/(N s)]
     approach: float = quantity("length", CONTROL.approach_m)  # approach starts this far above the surface
-    approach_speed: float = quantity("speed", CONTROL.approach_speed_mps)
-    lift_speed: float = quantity("speed", CONTROL.lift_speed_mps)
+    approach_speed: float = quantity("speed", CONTROL.approach_speed_mps, low=MIN_SPEED_MPS, what="the approach speed")
+    lift_speed: float = quantity("speed", CONTROL.lift_speed_mps, low=MIN_SPEED_MPS, what="the lift speed")
     impedance: bool = CONTROL.impedance  # False: pure position control onto the believed surface
     detect_errors: bool = CONTROL.detect_errors
     max_deviation: float = quantity("length", CONTROL.max_deviation_m)  # commanded vs measured tip, tangential

@@ -21,7 +21,7 @@ from skills.grasping import belief_chain, belief_checks
 @dataclass(frozen=True)
 class RefineReplanParams:
     pen: str = pen_name()
-    tip_speed: float = quantity("speed", 0.02)
+    tip_speed: float = quantity("speed", 0.02, low=0.0005, what="the drawing speed")
     # Where no roll along the normal fits the corrected grasp, the pen may lean this far off it.
     max_lean: float = quantity("angle", MAX_LEAN_RAD, low=0.0, high=np.radians(60.0), what="the pen's lean")
 

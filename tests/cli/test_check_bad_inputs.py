@@ -113,9 +113,12 @@ def test_paths_resolve_against_the_tree_file_not_the_working_directory(
     ("radius: 40mm", "radius: 40", "scene.target.radius",
      "40 m is over the limit of 500 mm for a target's radius"),
     ("height: 100mm", "height: 1.5", "scene.target.height", "1.5 m is over the limit of 1 m"),
-    ("force: 3N", "force: 60N", "DrawWithImpedance.force", "60 N is over the limit of 50 N for a force"),
+    ("force: 3N", "force: 60N", "DrawWithImpedance.force", "60 N is over the limit of 50 N for the drawing force"),
     ("speed: 20mm/s", "speed: 0.5", "DrawWithImpedance.speed", "500 mm/s is over the limit of 200 mm/s"),
-    ("force: 3N", "force: -1N", "DrawWithImpedance.force", "-1 N is under the limit of 0 N"),
+    ("force: 3N", "force: -1N", "DrawWithImpedance.force", "-1 N is under the limit of 0.1 N for the drawing force"),
+    ("force: 3N", "force: 0N", "DrawWithImpedance.force", "0 N is under the limit of 0.1 N for the drawing force"),
+    ("speed: 20mm/s", "speed: 0mm/s", "DrawWithImpedance.speed",
+     "0 m/s is under the limit of 0.5 mm/s for the drawing speed"),
 ])
 def test_implausible_quantities_state_the_limit_and_the_unit(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str, key: str, reason: str) -> None:
