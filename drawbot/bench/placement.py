@@ -11,10 +11,17 @@ centred on the anchor) on the side facing the robot, seen as horizontal rays thr
   the cone's edge is then at worst horizontal, the hand not under the tip;
 - the footprint's lowest edge is at least :data:`TABLE_CLEARANCE_M` above the table and its
   top edge no higher than the object's top;
-- the pen's body fits: at every one of a sample of the footprint's hits some pen pose along
-  the normal or leaned toward up within the cone keeps the barrel clear of the object
-  (:func:`drawbot.drawing.reach.pen_blocked`: not in a notch narrower than the pen, not under
-  an overhang).
+- the footprint lies on the surface the anchor is on: every one of its rays hits (no part of
+  the artwork beyond an edge, over a recess or under an overhang), and the anchor ray meets
+  the surface no more than :data:`MAX_INCIDENCE_RAD` (60 deg) from its normal (not a face
+  side-on to the robot, whose footprint wraps round toward the far side);
+- the pen's body and the hand fit: at every one of a sample of the footprint's hits some pen
+  pose along the normal or leaned toward up within the cone keeps the barrel clear of the
+  object (:func:`drawbot.drawing.reach.pen_blocked`: not in a notch narrower than the pen, not
+  under an overhang), and with it some roll of the hand, holding the pen at one of its grasp
+  heights (:func:`drawbot.grasping.annotate.candidate_heights`), keeps the fingers and palm
+  (:data:`drawbot.grasping.gripper.PANDA_GRIPPER`'s boxes) 3 mm above the table and out of the
+  object (:func:`drawbot.drawing.reach.hand_clear`; the arm beyond the hand is not modelled).
 
 The anchor goes to the reachable height nearest the drawn one, in 1 mm steps, going up
 before going down at the same distance. With no reachable height it stays where it was
@@ -36,6 +43,7 @@ from drawbot.drawing.reach import (
     page_points,
     pen_blocked,
 )
+from drawbot.grasping.annotate import AnnotationPlan, candidate_heights
 from drawbot.planning.lean import MAX_LEAN_RAD
 from drawbot.strokes.model import Drawing
 
@@ -44,6 +52,9 @@ MIN_ANCHOR_M = 0.012
 #: The lowest a footprint's edge may come to the table [m]: a 12 mm circle whose lowest point
 #: is 10 mm above the table, on a vertical face, draws leaning up to 10 deg (the lean's skill test).
 TABLE_CLEARANCE_M = 0.010
+#: The largest angle [rad] between the anchor ray and the anchor's normal: past it the face is
+#: side-on to the robot (a ray grazing it), and the artwork laid there faces away.
+MAX_INCIDENCE_RAD = np.radians(60.0)
 STEP_M = 0.001  # the heights tried, this far apart
 
 
@@ -84,10 +95,14 @@ def reachable(normals: FootprintNormals | None, height_m: float, tall_m: float, 
         return False
     if normals.lowest[0] < -max_lean_rad:
         return False
+    if not normals.complete or normals.incidence_rad > MAX_INCIDENCE_RAD:
+        return False
     if pen is None or normals.points_m is None or normals.normals is None:
         return True
     pick = np.linspace(0, len(normals.points_m) - 1, min(FIT_POINTS, len(normals.points_m))).astype(int)
-    return not pen_blocked(surface, normals.points_m[pick], normals.normals[pick], pen, max_lean_rad).any()
+    heights = tuple(h for h, _ in candidate_heights(pen, AnnotationPlan()))
+    return not pen_blocked(surface, normals.points_m[pick], normals.normals[pick], pen, max_lean_rad,
+                           heights).any()
 
 
 def place_anchor(surface: Any, drawn_m: float, toward: np.ndarray, drawing: Drawing,

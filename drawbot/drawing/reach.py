@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from drawbot.drawing.fit import facing_anchor
+from drawbot.grasping.gripper import PANDA_GRIPPER, GripperBoxes
 from drawbot.strokes.model import Drawing
 
 #: The footprint's rays start this far [m] off the anchor's tangent plane (outside a convex
@@ -47,6 +48,12 @@ class FootprintNormals:
     rays: int
     points_m: np.ndarray | None = None  # (K, 3) the hits, object frame
     normals: np.ndarray | None = None  # (K, 3) their normals, facing the rays
+    incidence_rad: float = 0.0  # the anchor ray's angle to the anchor's normal
+
+    @property
+    def complete(self) -> bool:
+        """Whether every ray hit: the footprint lies on the surface the anchor is on."""
+        return len(self.elevation_rad) == self.rays
 
     @property
     def lowest(self) -> tuple[float, float]:
@@ -74,6 +81,7 @@ def footprint_normals(surface: Any, height_m: float, toward: np.ndarray, page_po
         return None
     n0 = surface.project(anchor[None]).normals[0]
     n0 = n0 if float(n0 @ toward) >= 0.0 else -n0  # the side the robot sees
+    incidence = float(np.arccos(np.clip(n0 @ toward, -1.0, 1.0)))
     page_x = np.cross([0.0, 0.0, 1.0], n0)
     if np.linalg.norm(page_x) < 1e-6:  # a horizontal face: page x across the view
         page_x = np.cross([0.0, 0.0, 1.0], toward)
@@ -86,11 +94,11 @@ def footprint_normals(surface: Any, height_m: float, toward: np.ndarray, page_po
     seen = np.isfinite(hits)
     points = origins[seen] - hits[seen, None] * toward
     if len(points) == 0:
-        return FootprintNormals(np.zeros(0), np.zeros(0), len(origins))
+        return FootprintNormals(np.zeros(0), np.zeros(0), len(origins), incidence_rad=incidence)
     normals = surface.project(points).normals
     normals = normals * np.where(normals @ toward < 0.0, -1.0, 1.0)[:, None]  # facing the rays
     elevation = np.arcsin(np.clip(normals[:, 2], -1.0, 1.0))
-    return FootprintNormals(points[:, 2], elevation, len(origins), points, normals)
+    return FootprintNormals(points[:, 2], elevation, len(origins), points, normals, incidence)
 
 
 #: The pen's body round its axis [m] checked clear of the target beyond the tip's cone: the
@@ -102,13 +110,15 @@ LEAN_LADDER_RAD = np.radians([0.0, 10.0, 20.0, 30.0])  # leans tried (toward up)
 
 
 def pen_blocked(surface: Any, points_m: np.ndarray, normals: np.ndarray, spec: Any,
-                max_lean_rad: float) -> np.ndarray:
+                max_lean_rad: float, grasp_heights_m: tuple[float, ...] = ()) -> np.ndarray:
     """(K,) bool: where no pen of ``spec`` (a PenSpec) stands on ``points_m`` (K, 3) with its
     axis along ``normals`` (K, 3) or leaned toward up by up to ``max_lean_rad`` (steps of
     :data:`LEAN_LADDER_RAD`) without its body meeting the target: rays along the axis, one
     from the apex and a ring of the barrel's radius (plus :data:`PEN_CLEARANCE_M`) from where
     the tip's cone ends, each the pen's length long. A point in a notch narrower than the pen,
-    or under an overhang, is blocked."""
+    or under an overhang, is blocked. With ``grasp_heights_m`` [m] a pose also needs a hand
+    holding the pen at one of those heights clear of the table and the target
+    (:func:`hand_clear`; the table at z = 0 of ``points_m``'s frame)."""
     up = np.array([0.0, 0.0, 1.0])
     blocked = np.ones(len(points_m), dtype=bool)
     radius = float(spec.barrel_radius) + PEN_CLEARANCE_M
@@ -124,10 +134,63 @@ def pen_blocked(surface: Any, points_m: np.ndarray, normals: np.ndarray, spec: A
             ring = p + spec.tip_length * a + radius * (np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * v)
             origins = np.vstack([p + 5e-4 * a, ring])
             hits = surface.cast_rays(origins, np.broadcast_to(a, origins.shape).copy())
-            if not np.any(hits < spec.length):
-                blocked[k] = False
-                break
+            if np.any(hits < spec.length):
+                continue
+            if grasp_heights_m and not any(hand_clear(surface, p, a, h) for h in grasp_heights_m):
+                continue
+            blocked[k] = False
+            break
     return blocked
+
+
+#: The hand's and fingers' lowest point keeps this far [m] above the table (the plant tracks
+#: the plan to about a millimetre; the exact check counts any contact).
+HAND_TABLE_CLEARANCE_M = 0.003
+HAND_ROLLS = 24  # rolls of the hand about the pen's axis tried
+HAND_GRID_M = 0.005  # spacing of the rays across each box's section
+
+
+def hand_boxes(a: np.ndarray, palm: np.ndarray, height_m: float, gripper: GripperBoxes = PANDA_GRIPPER
+               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """The finger and palm boxes of ``gripper`` (closed on the barrel: open by its 6 mm) for a
+    pen of axis ``a`` (unit, apex to cap) held ``height_m`` above the apex with the palm toward
+    ``palm`` (unit, normal to ``a``): per box (lower (3,), upper (3,)) in the TCP frame of
+    :mod:`drawbot.grasping.grasp` (x along the axis, z toward it: ``-palm``), the TCP's
+    origin relative to the apex (3,) and its axes as columns (3, 3)."""
+    R = np.stack([a, np.cross(-palm, a), -palm], axis=1)
+    return [(lo, hi, height_m * a, R) for _, lo, hi in gripper.boxes(0.006)]
+
+
+def hand_clear(surface: Any, p: np.ndarray, a: np.ndarray, height_m: float) -> bool:
+    """Whether some roll of a hand holding the pen ``height_m`` above its apex (on ``p``, the
+    object frame with the table at z = 0 [m], axis ``a``) keeps the fingers and palm
+    :data:`HAND_TABLE_CLEARANCE_M` above the table and out of the target: rays along ``a``
+    through a :data:`HAND_GRID_M` grid of each box's section, from its near end, none meeting
+    the target before its far end. A conservative model of the draw poses' exact check (the
+    boxes bound the Panda's collision meshes; the arm beyond the hand is not modelled)."""
+    u = np.cross(a, [0.0, 0.0, 1.0])
+    if np.linalg.norm(u) < 1e-6:
+        u = np.cross(a, [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(a, u)
+    for phi in sorted(np.linspace(0.0, 2.0 * np.pi, HAND_ROLLS, endpoint=False),
+                      key=lambda f: -float((np.cos(f) * u + np.sin(f) * v)[2])):  # palm up first
+        boxes = hand_boxes(a, np.cos(phi) * u + np.sin(phi) * v, height_m)
+        low = min(float(o[2] + np.sum(np.abs(R[2]) * np.where(R[2] >= 0.0, lo, -hi))) for lo, hi, o, R in boxes)
+        if p[2] + low < HAND_TABLE_CLEARANCE_M:
+            continue
+        origins, lengths = [], []
+        for lo, hi, o, R in boxes:
+            ys = np.linspace(lo[1], hi[1], max(2, int(np.ceil((hi[1] - lo[1]) / HAND_GRID_M)) + 1))
+            zs = np.linspace(lo[2], hi[2], max(2, int(np.ceil((hi[2] - lo[2]) / HAND_GRID_M)) + 1))
+            Y, Z = (g.ravel() for g in np.meshgrid(ys, zs))
+            origins.append(p + o + lo[0] * a + Y[:, None] * R[:, 1] + Z[:, None] * R[:, 2])
+            lengths.append(np.full(len(Y), hi[0] - lo[0]))
+        starts = np.vstack(origins)
+        hits = surface.cast_rays(starts, np.broadcast_to(a, starts.shape).copy())
+        if not np.any(hits < np.concatenate(lengths)):
+            return True
+    return False
 
 
 def page_points(drawing: Drawing, n: int = FOOTPRINT_POINTS) -> np.ndarray:

@@ -95,3 +95,52 @@ def test_a_pen_does_not_fit_in_a_notch_under_an_overhang() -> None:
     assert blocked.tolist() == [True, False, False]
     # without the cone (the pen along the normal only), the point 25 mm under the ledge is blocked too
     assert pen_blocked(surface, points[2:], normals[2:], pen, 0.0).tolist() == [False]
+
+
+def test_the_hand_holding_the_pen_keeps_clear_of_the_table_and_the_object() -> None:
+    """A pen along the normal of a wall facing -x: a hand holding it 45 mm up (palm up, its
+    fingers 7.2 mm under the axis) clears the table from a point 11 mm up, not from 8 mm; leaned
+    30 deg up it clears from 8 mm too, held 80 mm up (held 45 mm up, the palm tilted toward
+    the wall meets it). Under a ledge 40 mm out a hand holding the pen 45 mm up meets
+    the ledge; one holding it at the cap (118 mm) reaches beyond it."""
+    from drawbot.drawing.reach import HAND_TABLE_CLEARANCE_M, hand_clear
+
+    wall = trimesh.creation.box(extents=(0.04, 0.1, 0.1), transform=trimesh.transformations.translation_matrix(
+        (0.02, 0.0, 0.05)))
+    surface = MeshSurface(wall.vertices, wall.faces, name="wall")
+    a, up = np.array([-1.0, 0.0, 0.0]), np.radians(30.0)
+    assert 0.0072 + HAND_TABLE_CLEARANCE_M < 0.011
+    assert hand_clear(surface, np.array([0.0, 0.0, 0.011]), a, 0.045)
+    assert not hand_clear(surface, np.array([0.0, 0.0, 0.008]), a, 0.045)
+    leaned = np.array([-np.cos(up), 0.0, np.sin(up)])
+    assert hand_clear(surface, np.array([0.0, 0.0, 0.008]), leaned, 0.08)
+    assert not hand_clear(surface, np.array([0.0, 0.0, 0.008]), leaned, 0.045)  # palm up, it meets the wall
+    ledge = trimesh.creation.box(extents=(0.04, 0.1, 0.01), transform=trimesh.transformations.translation_matrix(
+        (-0.02, 0.0, 0.075)))
+    m = trimesh.util.concatenate([wall, ledge])
+    shelf = MeshSurface(m.vertices, m.faces, name="shelf")
+    assert not hand_clear(shelf, np.array([0.0, 0.0, 0.055]), a, 0.045)  # the palm reaches 64 mm up
+    assert hand_clear(shelf, np.array([0.0, 0.0, 0.055]), a, 0.118)  # held at the cap, beyond the ledge
+
+
+def test_a_footprint_off_the_face_or_on_a_side_on_face_is_not_reachable() -> None:
+    """A plate turned 20 deg off the anchor ray is met side-on (70 deg from its normal), and a
+    circle wider than a face facing the robot runs off it: neither is reachable."""
+    from drawbot.bench.placement import MAX_INCIDENCE_RAD, reachable
+
+    block = trimesh.creation.box(extents=(0.04, 0.02, 0.1), transform=trimesh.transformations.translation_matrix(
+        (0.0, 0.0, 0.05)))
+    surface = MeshSurface(block.vertices, block.faces, name="block")
+    small, wide = _circle(0.012), _circle(0.03)
+    head_on = footprint_normals(surface, 0.05, TOWARD, page_points(small), 0.12)
+    assert head_on is not None and head_on.complete and head_on.incidence_rad < 1e-6
+    assert reachable(head_on, 0.05, 0.012, 0.1, CONE)
+    off = footprint_normals(surface, 0.05, TOWARD, page_points(wide), 0.12)
+    assert off is not None and not off.complete and not reachable(off, 0.05, 0.03, 0.1, CONE)
+    slant = trimesh.creation.box(extents=(0.06, 0.004, 0.1))  # a plate 20 deg off the ray: hit side-on
+    slant.apply_transform(trimesh.transformations.rotation_matrix(np.radians(20.0), [0.0, 0.0, 1.0]))
+    slant.apply_translation([0.0, 0.0, 0.05])
+    grazed = MeshSurface(slant.vertices, slant.faces, name="slant")
+    side = footprint_normals(grazed, 0.05, TOWARD, page_points(small), 0.12)
+    assert side is not None and side.incidence_rad > MAX_INCIDENCE_RAD
+    assert not reachable(side, 0.05, 0.012, 0.1, CONE)
