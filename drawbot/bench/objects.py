@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from drawbot.bench.corpus import ObjectCase, build_corpus, object_height
-from drawbot.bench.placement import MIN_ANCHOR_M, Placement, place_anchor
+from drawbot.bench.placement import AZIMUTH_LADDER_RAD, MIN_ANCHOR_M, Placement, place_anchor
 from drawbot.bench.sweep import run_tree
 from drawbot.strokes.model import Drawing
 
@@ -64,7 +64,7 @@ def placement(case: ObjectCase) -> Placement:
 
     pen = next(p for p in default_pens() if p.name == "black")  # the pen every case draws with
     return place_anchor(MeshSurface(mesh.vertices, mesh.faces), drawn_height(case), toward,
-                        corpus_drawing(case.artwork), pen=pen)
+                        corpus_drawing(case.artwork), pen=pen, azimuths_rad=AZIMUTH_LADDER_RAD)
 
 
 def corpus_drawing(art: dict[str, Any]) -> Drawing:
@@ -80,14 +80,18 @@ def corpus_drawing(art: dict[str, Any]) -> Drawing:
     return ops.resample_drawing(ops.fit(drawing, size), 0.001)  # MapStrokes' default spacing
 
 
-def case_tree(case: ObjectCase, height: float | None = None) -> dict[str, Any]:
+def case_tree(case: ObjectCase, height: float | None = None, azimuth_rad: float = 0.0) -> dict[str, Any]:
     """The tree file of ``case`` (as a mapping): the draw cycle with the black pen, the artwork
-    anchored ``height`` [m] up (by default its drawn height)."""
+    anchored ``height`` [m] up (by default its drawn height) on the side facing the robot, or
+    ``azimuth_rad`` off it (about the vertical)."""
     art = case.artwork
     height = drawn_height(case) if height is None else height
     layers = len(art.get("text", "x"))  # text: a layer per letter, all drawn by the one pen
     mapping: dict[str, Any] = {"artwork": art["artwork"], "size": f"{art['size_mm']}mm",
                                "height": f"{height * 1e3:.1f}mm", "pens": ["black"] * layers}
+    if abs(azimuth_rad) > 1e-9:
+        x, y = case.target()["position"]
+        mapping["azimuth"] = f"{np.degrees(np.arctan2(-y, -x) + azimuth_rad):.2f}deg"
     if "text" in art:
         mapping["text"] = art["text"]
     return {
@@ -125,13 +129,13 @@ def write_trees(out: Path, corpus_seed: int, only: list[str] | None = None, as_d
     written = []
     for case in cases:
         path = trees / f"{case.name}.yaml"
-        height = None
+        height, azimuth = None, 0.0
         if not as_drawn:
             placed = placement(case)
-            height = placed.placed_m
+            height, azimuth = placed.placed_m, placed.azimuth_rad
             if placed.moved or not placed.reachable:
                 print(f"placement: {case.name}: {placed.describe()}")
-        path.write_text(yaml.safe_dump(case_tree(case, height), sort_keys=False))
+        path.write_text(yaml.safe_dump(case_tree(case, height, azimuth), sort_keys=False))
         written.append((case, path))
     return written
 

@@ -24,8 +24,10 @@ centred on the anchor) on the side facing the robot, seen as horizontal rays thr
   object (:func:`drawbot.drawing.reach.hand_clear`; the arm beyond the hand is not modelled).
 
 The anchor goes to the reachable height nearest the drawn one, in 1 mm steps, going up
-before going down at the same distance. With no reachable height it stays where it was
-drawn (the run then fails honestly, naming the cause).
+before going down at the same distance. With no reachable height on the side facing the
+robot, the sides :data:`AZIMUTH_LADDER_RAD` off it are tried in turn (15, 30, 45 deg, each way;
+the tree's ``azimuth``). With no reachable height on any, it stays where it was drawn,
+facing the robot (the run then fails honestly, naming the cause).
 """
 
 from __future__ import annotations
@@ -56,6 +58,8 @@ TABLE_CLEARANCE_M = 0.010
 #: side-on to the robot (a ray grazing it), and the artwork laid there faces away.
 MAX_INCIDENCE_RAD = np.radians(60.0)
 STEP_M = 0.001  # the heights tried, this far apart
+#: The sides tried, off the one facing the robot [rad] (about the vertical, in this order).
+AZIMUTH_LADDER_RAD = tuple(np.radians([0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0]))
 
 
 @dataclass(frozen=True)
@@ -68,15 +72,18 @@ class Placement:
     placed_m: float
     lowest: tuple[float, float]
     reachable: bool
+    azimuth_rad: float = 0.0  # the side drawn on, off the one facing the robot (about z)
 
     @property
     def moved(self) -> bool:
-        return abs(self.placed_m - self.drawn_m) > 1e-9
+        return abs(self.placed_m - self.drawn_m) > 1e-9 or abs(self.azimuth_rad) > 1e-9
 
     def describe(self) -> str:
         """One line: where the anchor went, and why."""
         elevation, at = self.lowest
         where = f"normal {np.degrees(elevation):.0f} deg at {at * 1e3:.0f} mm"
+        if abs(self.azimuth_rad) > 1e-9:
+            where += f", the side {np.degrees(self.azimuth_rad):+.0f} deg off the robot's"
         if not self.reachable:
             return f"{self.drawn_m * 1e3:.1f} mm kept: no reachable height ({where})"
         if not self.moved:
@@ -106,11 +113,27 @@ def reachable(normals: FootprintNormals | None, height_m: float, tall_m: float, 
 
 
 def place_anchor(surface: Any, drawn_m: float, toward: np.ndarray, drawing: Drawing,
-                 max_lean_rad: float = MAX_LEAN_RAD, pen: PenSpec | None = None) -> Placement:
+                 max_lean_rad: float = MAX_LEAN_RAD, pen: PenSpec | None = None,
+                 azimuths_rad: tuple[float, ...] = (0.0,)) -> Placement:
     """The anchor height for ``drawing`` (page frame [m], fitted to its size) drawn at ``drawn_m`` on
     ``surface`` (a :class:`drawbot.surfaces.MeshSurface`, object frame, lowest point at z = 0),
-    seen from ``toward`` (unit, horizontal, object frame), for ``pen`` (its body checked when
-    given): the module's rule."""
+    seen from ``toward`` (unit, horizontal, object frame) turned by each of ``azimuths_rad``
+    in turn (about z), for ``pen`` (its body and hand checked when given): the module's rule."""
+    first: Placement | None = None
+    for azimuth in azimuths_rad:
+        c, s = np.cos(azimuth), np.sin(azimuth)
+        side = np.array([c * toward[0] - s * toward[1], s * toward[0] + c * toward[1], 0.0])
+        placed = _place_height(surface, drawn_m, side, drawing, max_lean_rad, pen)
+        if placed.reachable:
+            return Placement(placed.drawn_m, placed.placed_m, placed.lowest, True, float(azimuth))
+        first = placed if first is None else first
+    assert first is not None, "no azimuth to try"
+    return first
+
+
+def _place_height(surface: Any, drawn_m: float, toward: np.ndarray, drawing: Drawing,
+                  max_lean_rad: float, pen: PenSpec | None) -> Placement:
+    """The nearest reachable height on the side ``toward`` (arguments as :func:`place_anchor`)."""
     lo, hi = surface.vertices_m.min(axis=0), surface.vertices_m.max(axis=0)
     top, reach = float(hi[2]), float(np.linalg.norm(hi - lo))
     page = page_points(drawing)

@@ -144,3 +144,18 @@ def test_a_footprint_off_the_face_or_on_a_side_on_face_is_not_reachable() -> Non
     side = footprint_normals(grazed, 0.05, TOWARD, page_points(small), 0.12)
     assert side is not None and side.incidence_rad > MAX_INCIDENCE_RAD
     assert not reachable(side, 0.05, 0.012, 0.1, CONE)
+
+
+def test_an_anchor_with_no_reachable_height_facing_the_robot_turns_to_a_side_that_has_one() -> None:
+    """The plate 20 deg off the anchor ray is side-on at every height from the robot's side;
+    turned 15 deg the other way its face is met 55 deg from its normal: reachable there."""
+    from drawbot.bench.placement import AZIMUTH_LADDER_RAD
+
+    slant = trimesh.creation.box(extents=(0.06, 0.004, 0.1))
+    slant.apply_transform(trimesh.transformations.rotation_matrix(np.radians(20.0), [0.0, 0.0, 1.0]))
+    slant.apply_translation([0.0, 0.0, 0.05])
+    plate, small = MeshSurface(slant.vertices, slant.faces, name="slant"), _circle(0.012)
+    assert not place_anchor(plate, 0.05, TOWARD, small, CONE).reachable
+    turned = place_anchor(plate, 0.05, TOWARD, small, CONE, azimuths_rad=AZIMUTH_LADDER_RAD)
+    assert turned.reachable and np.degrees(turned.azimuth_rad) == pytest.approx(-15.0)
+    assert turned.moved and "-15 deg off the robot's" in turned.describe()
