@@ -57,7 +57,11 @@ class PoseTrack:
         """Arc-length intervals (s_a, s_b) [m] where the pen's axis tilts by at least
         ``min_turn_rad`` at more than ``min_turn_rad / span_m`` per metre of tip travel: sharp edges.
 
-        Only the axis counts: a roll about the pen's own axis (the hand unwinding on a
+        Runs of such steps less than ``span_m`` apart are one interval, and an interval is an
+        edge only when the axis after it is at least ``min_turn_rad`` from the axis before it: a
+        groove or a ridge narrower than ``span_m`` (a seam between a ball's panels, 0.7 mm deep,
+        whose normals turn 47 deg one way and 31 deg back within 0.7 mm) is no edge to swing
+        round. Only the axis counts: a roll about the pen's own axis (the hand unwinding on a
         closed curve) turns the pen in place, with the tip where it is."""
         if min_turn_rad <= 0 or len(self.quat) < 2:
             return []
@@ -65,7 +69,7 @@ class PoseTrack:
         turn = np.arccos(np.clip(np.sum(axis[:-1] * axis[1:], axis=1), -1.0, 1.0))
         travel = np.diff(self.arc)
         sharp = turn > (min_turn_rad / span_m) * travel + 1e-9
-        out: list[tuple[float, float]] = []
+        runs: list[list[int]] = []  # [first step, last step] of each run, merged across short gaps
         i = 0
         while i < len(sharp):
             if not sharp[i]:
@@ -74,9 +78,16 @@ class PoseTrack:
             j = i
             while j + 1 < len(sharp) and sharp[j + 1]:
                 j += 1
-            if float(turn[i:j + 1].sum()) >= min_turn_rad:
-                out.append((float(self.arc[i]), float(self.arc[j + 1])))
+            if runs and self.arc[i] - self.arc[runs[-1][1] + 1] < span_m:
+                runs[-1][1] = j
+            else:
+                runs.append([i, j])
             i = j + 1
+        out: list[tuple[float, float]] = []
+        for i, j in runs:
+            net = float(np.arccos(np.clip(axis[i] @ axis[j + 1], -1.0, 1.0)))
+            if float(turn[i:j + 1].sum()) >= min_turn_rad and net >= min_turn_rad:
+                out.append((float(self.arc[i]), float(self.arc[j + 1])))
         return out
 
     def index(self, s: float) -> int:

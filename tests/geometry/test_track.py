@@ -57,3 +57,22 @@ def test_the_advance_is_shortened_where_the_pen_turns_fast() -> None:
     assert np.degrees(track.start.angle_to(track.at(s))) <= 6.0 + 1e-9
     assert abs(s - 1e-3 / 16) < 1e-12
     assert track.advance(1e-3, 0.5e-3, np.radians(6.0)) == 1.5e-3
+
+
+def test_a_groove_narrower_than_the_span_is_no_edge_but_two_close_edges_are_one() -> None:
+    """A seam: the axis turns 47 deg one way over 0.1 mm, holds 0.7 mm, turns back 40 deg over
+    0.1 mm (the axis after it 7 deg from before): no swing. A step 1 mm wide whose two 90 deg
+    edges both turn the same way (a ledge's rim, the axis after it 180 deg round): one swing."""
+    groove = np.concatenate([np.zeros(10), [47.0], np.full(7, 47.0), [7.0], np.full(10, 7.0)])
+    steps = np.concatenate([np.full(9, 1e-3), [1e-4], np.full(7, 1e-4), [1e-4], np.full(10, 1e-3)])
+    T = np.tile(np.eye(4), (len(groove), 1, 1))
+    T[:, :3, :3] = Rotation.from_euler("y", groove[:, None], degrees=True).as_matrix()
+    T[:, 0, 3] = np.concatenate([[0.0], np.cumsum(steps)])
+    assert PoseTrack(T).swings(np.radians(25.0), 0.002) == []
+    rim = np.concatenate([np.zeros(10), [90.0], np.full(10, 90.0), [180.0], np.full(10, 180.0)])
+    steps = np.concatenate([np.full(9, 1e-3), [1e-5], np.full(10, 1e-4), [1e-5], np.full(10, 1e-3)])
+    T = np.tile(np.eye(4), (len(rim), 1, 1))
+    T[:, :3, :3] = Rotation.from_euler("y", rim[:, None], degrees=True).as_matrix()
+    T[:, 0, 3] = np.concatenate([[0.0], np.cumsum(steps)])
+    (s_a, s_b), = PoseTrack(T).swings(np.radians(25.0), 0.002)
+    assert abs(s_a - 9e-3) < 1e-6 and abs(s_b - (9e-3 + 2e-5 + 1e-3)) < 1e-6
