@@ -71,3 +71,23 @@ def test_a_down_facing_anchor_fails_the_check_and_the_placement_moves_it(tmp_pat
     [(_, placed)] = write_trees(tmp_path / "placed", 0, ["bowl"])
     assert "placement: bowl: " in capsys.readouterr().out
     assert exec_main(["--check", str(placed)]) == 0
+
+
+def test_an_object_side_on_to_the_robot_is_drawn_on_a_side_turned_toward_it(tmp_path: Path,
+                                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """The teddy meets the anchor ray side-on at every height from the robot's side: the
+    placement turns to a side off it, writes that side as MapStrokes' ``azimuth``, and the
+    tree passes ``--check``."""
+    import yaml
+
+    from drawbot.bench.objects import write_trees
+    from drawbot.cli.exec import main as exec_main
+
+    [(case, path)] = write_trees(tmp_path, 0, ["teddy"])
+    assert re.search(r"placement: teddy: .* deg off the robot's", capsys.readouterr().out)
+    tree = yaml.safe_load(path.read_text())
+    mapping = next(c["MapStrokes"] for c in tree["tree"]["sequence"]["children"] if "MapStrokes" in c)
+    x, y = case.target()["position"]
+    turned = float(mapping["azimuth"].removesuffix("deg")) - np.degrees(np.arctan2(-y, -x))
+    assert 14.0 < abs(turned) < 46.0
+    assert exec_main(["--check", str(path)]) == 0
