@@ -38,6 +38,20 @@ def camera_pose_error(plant: Plant, T_world_camera: Pose) -> dict[str, float]:
             "error_deg": float(np.degrees(T_true.angle_to(T_world_camera)))}
 
 
+def in_hand_error(plant: Plant, pen: str, T_tcp_pen: Pose) -> dict[str, float] | None:
+    """How far ``T_tcp_pen`` (the belief's grasp of ``pen``) is from the pen's true pose in the
+    hand: the tip apex [mm] (and its part along the pen axis), the axis [deg]; None when the
+    plant does not hold ``pen``."""
+    T_true = plant.true_T_tcp_pen()
+    if T_true is None or plant.true_held_pen() != pen:
+        return None
+    d = np.asarray(T_tcp_pen.position) - np.asarray(T_true.position)
+    z_true, z_est = T_true.rotation.apply([0.0, 0.0, 1.0]), T_tcp_pen.rotation.apply([0.0, 0.0, 1.0])
+    return {"tip_mm": round(float(np.linalg.norm(d)) * 1e3, 3),
+            "axial_mm": round(float(d @ z_true) * 1e3, 3),
+            "axis_deg": round(float(np.degrees(np.arccos(np.clip(z_true @ z_est, -1.0, 1.0)))), 3)}
+
+
 def grip_log(plant: Plant) -> list[dict[str, Any]]:
     """Every grip the plant made, with the in-hand displacement it injected."""
     return [dict(entry) for entry in plant.grip_log]

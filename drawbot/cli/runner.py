@@ -85,7 +85,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
     """Run ``tree_file`` on a fresh plant and belief; write the run folder ``out``. With ``stop``,
     a signal it notes ends the tick loop at the next tick (the run is then "interrupted"); with
     ``rerun``, a Rerun recording of the run to that file (:mod:`drawbot.cli.rerun_log`)."""
-    from sim.evaluate import grip_log, pen_placement
+    from sim.evaluate import grip_log, in_hand_error, pen_placement
     from sim.session import Session
     from skills import keys
     from skills.context import SkillContext
@@ -117,6 +117,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
         stop_reason = ""
         tick = 0
         seen_events = 0
+        in_hand_truth: list[dict[str, Any]] = []  # the evaluator: each applied in-hand estimate vs truth
         interrupted_by = ""  # the signal that stopped the run, if one did
         clock.add("set-up", time.perf_counter() - wall0 - clock.wall_s["renders"],  # the start renders apart
                   time.process_time() - cpu0 - clock.cpu_s["renders"])
@@ -132,6 +133,11 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
                 if watcher is not None:
                     watcher.on_tick(tick)
                 for event in ctx.events[seen_events:]:
+                    att = session.belief.attachment
+                    if event["kind"] == "in_hand_estimate" and event.get("applied") and att is not None:
+                        err = in_hand_error(session.plant, att.pen, att.T_tcp_pen)
+                        if err is not None:
+                            in_hand_truth.append({"pen": att.pen, "sim_time": event.get("sim_time"), **err})
                     if event["kind"] == "placed" and _blackboard(keys.DRAWING):
                         with clock.phase("renders"):
                                 images += _render_views(session.plant.client, out, f"after_{event['pen']}",
@@ -212,7 +218,7 @@ def execute(tree_file: TreeFile, out: Path, *, seed: int = 0, gui: bool = False,
             "target": {**_target_row(tree_file.scene.target), **_target_estimate_error(session)},
             "calibration": _calibration_summary(session),
             "checks": checks,
-            "pens": _pen_rows(placement, grip_log(session.plant), ctx.events),
+            "pens": _pen_rows(placement, grip_log(session.plant), ctx.events, in_hand_truth),
             "timing": {**_timing(ctx.timing, wall), "phases": clock.as_dict(),
                        "by_skill": _skill_timing(ctx.skill_timing)},
             "events": ctx.events,
@@ -495,9 +501,10 @@ def _skill_timing(per_skill: dict[str, dict[str, float]]) -> dict[str, dict[str,
 
 
 def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],
-              events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+              events: list[dict[str, Any]], in_hand_truth: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per pen, from ground truth and events (deterministic per seed: wall times are in
-    ``metrics["timing"]``)."""
+    ``metrics["timing"]``). ``in_hand_errors``: after each applied in-hand estimate, how far the
+    belief's grasp was from the pen's true pose in the hand (:func:`sim.evaluate.in_hand_error`)."""
     rows = []
     for row in placement:
         pen = row["pen"]
@@ -515,6 +522,7 @@ def _pen_rows(placement: list[dict[str, Any]], grips: list[dict[str, Any]],
             "grip_displacements": [{"axial_mm": g["axial_mm"], "tilt_deg": g["tilt_deg"]}
                                    for g in grips if g["pen"] == pen],
             "invalidated_grasps": sum(1 for e in events if e["kind"] == "grasp_invalidated" and e["pen"] == pen),
+            "in_hand_errors": [{k: v for k, v in e.items() if k != "pen"} for e in in_hand_truth if e["pen"] == pen],
         })
     return rows
 

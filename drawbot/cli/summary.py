@@ -135,8 +135,8 @@ def loop_note(metrics: dict[str, Any]) -> str:
 
 
 def estimates_note(metrics: dict[str, Any]) -> str:
-    """One line of how far the camera calibration and the target estimate ended from the truth
-    (the evaluator's numbers), or "" when the run has neither."""
+    """One line of how far the camera calibration, the target estimate and the pens' last in-hand
+    estimates ended from the truth (the evaluator's numbers), or "" when the run has none."""
     parts = []
     cal = metrics.get("calibration") or {}
     if cal.get("error_mm") is not None and cal.get("error_deg") is not None:
@@ -145,4 +145,9 @@ def estimates_note(metrics: dict[str, Any]) -> str:
     err = target.get("estimate_error_mm")
     if err is not None and target.get("estimate_error_deg") is not None:
         parts.append(f"target {float(np.linalg.norm(err)):.2f} mm, {target['estimate_error_deg']:.2f} deg")
+    last = [(row["pen"], row["in_hand_errors"][-1]) for row in metrics.get("pens") or [] if row.get("in_hand_errors")]
+    if last:
+        pen, worst = max(last, key=lambda pe: pe[1]["tip_mm"])
+        parts.append(f"in-hand tip {worst['tip_mm']:.2f} mm ({worst['axial_mm']:+.2f} along the axis), axis "
+                     f"{worst['axis_deg']:.2f} deg ('{pen}', the worst of the pens' last estimates)")
     return "estimates vs truth: " + "; ".join(parts) if parts else ""

@@ -44,5 +44,11 @@ def test_the_summary_names_the_loops_counts_the_lean_and_the_estimates_errors() 
     assert loop_note(m) == ("loop: camera calibrations 1, pick misses 2, re-scans 1, lost pens 0, "
                             "pens put back unfinished 1, pen lean max 22 deg (blue)")
     assert estimates_note(m) == "estimates vs truth: camera 0.03 mm, 0.005 deg; target 0.50 mm, 0.12 deg"
+    m["pens"] = [{"pen": "red", "in_hand_errors": [{"tip_mm": 1.8, "axial_mm": -1.5, "axis_deg": 0.5},
+                                                   {"tip_mm": 0.21, "axial_mm": -0.18, "axis_deg": 0.04}]},
+                 {"pen": "blue", "in_hand_errors": [{"tip_mm": 0.35, "axial_mm": 0.3, "axis_deg": 0.1}]},
+                 {"pen": "black", "in_hand_errors": []}]
+    assert estimates_note(m).endswith("; in-hand tip 0.35 mm (+0.30 along the axis), axis 0.10 deg "
+                                      "('blue', the worst of the pens' last estimates)")
     assert loop_note({"layers": [{"pen": "red", "max_lean_deg": 0.0}]}) == "loop: no pen lean"
     assert loop_note({}) == "" and estimates_note({}) == ""
