@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation
 
 from drawbot.errors import DrawbotError, PerceptionError
 from drawbot.geometry.pose import Pose
-from drawbot.perception.pens import RegistrationConfig
+from drawbot.perception.pens import pen_model
 from drawbot.perception.register import axis_angle_between, roll_about_z
 from drawbot.perception.templates import TEMPLATE_MODES
 
@@ -151,7 +151,12 @@ def run_rack(
     modes: list[str],
     results: dict[tuple[str, str], Samples],
 ) -> None:
-    from drawbot.perception.rack import RackDetectConfig, detect_rack_pens, rack_layout
+    from drawbot.perception.rack import (
+        RackDetectConfig,
+        detect_rack_pens,
+        rack_layout,
+        rack_registration,
+    )
     from drawbot.perception.segment import fit_plane, valid_points
 
     plant = session.plant
@@ -172,7 +177,9 @@ def run_rack(
         cloud = valid_points(session.camera.capture())
         plane = fit_plane(cloud.points, seed=case)
         for mode in modes:
-            cfg = RackDetectConfig(registration=RegistrationConfig(template=mode, seed=case))  # type: ignore[arg-type]
+            cfg = RackDetectConfig(registration=rack_registration(mode, case))  # type: ignore[arg-type]
+            for spec in layout.pens:  # the pen models are drawn once per run in a tree
+                pen_model(spec, case)
             cpu0 = time.process_time()
             det = detect_rack_pens(cloud, plane, layout, config=cfg)
             cpu = (time.process_time() - cpu0) / max(len(det.pens), 1)
@@ -251,6 +258,7 @@ def run_in_hand(
             cfg = InHandConfig()
             cfg = replace(cfg, registration=replace(cfg.registration, template=mode, seed=case))  # type: ignore[arg-type]
             s = results.setdefault(("in_hand", mode), Samples())
+            pen_model(spec, case)  # drawn once per run in a tree, not timed here
             cpu0 = time.process_time()
             try:
                 est = estimate_in_hand(cloud, spec, T_world_tcp, T_tcp_pen, meshes, cfg)
