@@ -56,19 +56,23 @@ class TriangleMesh:
         tri = self.vertices[self.faces]
         return tri[:, 0], tri[:, 1], tri[:, 2]
 
-    @property
+    @cached_property
     def face_normals(self) -> np.ndarray:
-        """(M, 3) unit normals (zero for degenerate faces)."""
+        """(M, 3) unit normals (zero for degenerate faces); computed once, read-only."""
         a, b, c = self._corners()
         n = np.cross(b - a, c - a)
         norm = np.linalg.norm(n, axis=1, keepdims=True)
-        return np.divide(n, norm, out=np.zeros_like(n), where=norm > 0)
+        out = np.divide(n, norm, out=np.zeros_like(n), where=norm > 0)
+        out.setflags(write=False)
+        return out
 
-    @property
+    @cached_property
     def face_areas(self) -> np.ndarray:
-        """(M,) triangle areas [m²]."""
+        """(M,) triangle areas [m²]; computed once, read-only."""
         a, b, c = self._corners()
-        return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+        out = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+        out.setflags(write=False)
+        return out
 
     @property
     def area(self) -> float:

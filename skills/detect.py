@@ -13,13 +13,13 @@ from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import MappingError, PerceptionError
 from drawbot.interfaces import Camera
 from drawbot.perception.cloud import PointCloud
-from drawbot.perception.pens import RegistrationConfig
 from drawbot.perception.rack import (
     RackDetectConfig,
     RackLayout,
     detect_rack_pens,
     out_of_slot,
     rack_layout,
+    rack_registration,
 )
 from drawbot.perception.segment import Plane, Segment, fit_plane, valid_points
 from drawbot.perception.target import (
@@ -136,7 +136,7 @@ def rack_scan(ctx: Any, cloud: PointCloud, pens: tuple[str, ...], template: Lite
     ``pens`` in their slots (:func:`drawbot.perception.rack.detect_rack_pens`)."""
     plane = fit_plane(cloud.points, seed=ctx.seed)
     layout = rack_layout(ctx.belief.rack, ctx.belief.scene.pens)
-    cfg = RackDetectConfig(registration=RegistrationConfig(template=template, seed=ctx.seed), min_score=min_score)
+    cfg = RackDetectConfig(registration=rack_registration(template, ctx.seed), min_score=min_score)
     return plane, layout, detect_rack_pens(cloud, plane, layout, pens, cfg)
 
 

@@ -46,6 +46,9 @@ class RobotGeometry:
 
         self._o3d: Any = o3d
         self.empty = len(meshes) == 0
+        #: Each mesh's world box (K, 2, 3) [m]: a point outside all of them is at least its
+        #: distance outside from every surface.
+        self._boxes = np.array([[m.vertices.min(axis=0), m.vertices.max(axis=0)] for m in meshes])
         self._scene = o3d.t.geometry.RaycastingScene()
         tensor = self._o3d.core.Tensor
         for m in meshes:
@@ -60,6 +63,19 @@ class RobotGeometry:
             return np.full(len(pts), np.inf)
         t = self._o3d.core.Tensor(pts.astype(np.float32))
         return self._scene.compute_distance(t).numpy().astype(float)
+
+    def within(self, points: npt.ArrayLike, margin_m: float) -> np.ndarray:
+        """Mask (N,): the points closer than ``margin_m`` [m] to a surface, as
+        ``distance(points) < margin_m``; only the points inside a mesh's box grown by the
+        margin are measured (a camera crop has thousands, the hand's boxes hold a few)."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        out = np.zeros(len(pts), dtype=bool)
+        if self.empty or len(pts) == 0:
+            return out
+        lo, hi = self._boxes[:, 0] - margin_m, self._boxes[:, 1] + margin_m
+        near = np.flatnonzero(np.any(np.all((pts[:, None] > lo) & (pts[:, None] < hi), axis=2), axis=1))
+        out[near] = self.distance(pts[near]) < margin_m
+        return out
 
     def closest(self, points: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For each point (N, 3) [m]: the closest surface point (N, 3) [m], that triangle's unit
@@ -94,9 +110,18 @@ def distance_to_meshes(points: npt.ArrayLike, meshes: Sequence[TriangleMesh]) ->
 class InHandConfig:
     """Settings of :func:`estimate_in_hand`; lengths [m], angles [rad]."""
 
+    #: Coarse ICP from the prior's roll at three axial offsets, then 16 turns of each scored on
+    #: the coarse subsample (instead of 8 rolls x 3 offsets each refined); the fine ICP on 1500
+    #: scene points polished on all of them; the roll profile on 1000 points.
     registration: RegistrationConfig = field(
         default_factory=lambda: RegistrationConfig(
-            roll_hypotheses=8, axial_offsets_m=(-0.004, 0.0, 0.004), global_search=False
+            roll_hypotheses=8,
+            axial_offsets_m=(-0.004, 0.0, 0.004),
+            global_search=False,
+            roll_scan=16,
+            fine_points=1500,
+            polish_iterations=4,
+            roll_points=1000,
         )
     )
     crop_radius_m: float = 0.02
@@ -171,7 +196,7 @@ def estimate_in_hand(
     T_sim = T_world_tcp @ T_tcp_pen_assumed
     near = crop_near_pen(cloud, spec, T_sim, config.crop_radius_m, config.crop_margin_m)
     geometry = RobotGeometry(robot_meshes)
-    robot = geometry.distance(near.points) < config.robot_margin_m
+    robot = geometry.within(near.points, config.robot_margin_m)
     pts = near.points[~robot]
     n_robot = int(robot.sum())
     if len(pts) < config.min_points:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import functools
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +40,7 @@ from drawbot.perception.register import (
     ransac_hypothesis,
     roll_about_z,
     roll_profile,
+    truncated_cost,
     with_roll_of,
 )
 from drawbot.perception.templates import Template, TemplateMode, view_template
@@ -87,6 +88,14 @@ class RegistrationConfig:
     global_gate_rad: float = float(np.radians(20.0))
     seed: int = 0
     upright: bool = False  # move only on the table: x, y, the turn about z (a resting target)
+    coarse_template_points: int = 0  # coarse ICP's template size (0: template_points)
+    fine_iterations: int = 8  # per stage of fine_schedule_m
+    fine_stop: tuple[float, float] = (1e-6, 1e-7)  # a fine stage ends below this step (rad, m)
+    fine_points: int = 0  # fine ICP on at most this many scene points (0: all) ...
+    polish_iterations: int = 0  # ... then this many at the last gate on all of them
+    roll_points: int = 0  # the roll profile on at most this many scene points (0: all)
+    roll_scan: int = 0  # >0: coarse from the prior's roll, then this many turns scored
+    global_above_cost: float = 0.0  # >0: RANSAC only when the best prior-based cost is above
 
 
 def register_pen(
@@ -153,24 +162,14 @@ def register_model(
         position_prior,
         visible,
     )
-    first, rest = config.coarse_schedule_m[:1], config.coarse_schedule_m[1:]
-    coarse = sorted(
-        (search.coarse(T, source, first) for T, source in search.starts(T_prior)),
-        key=lambda c: c[0].cost,
-    )
-    n_starts = len(coarse)
-    if rest:
-        coarse = sorted(
-            (search.coarse(T, source, rest) for _, T, source in coarse[: config.prune_to]),
-            key=lambda c: c[0].cost,
-        )
-    log.debug("%s: coarse costs %s", what, [round(c[0].cost, 3) for c in coarse])
+    coarse, n_starts = search.coarse_search(T_prior)
+    log.debug("%s: coarse costs %s", what, [round(c[0], 3) for c in coarse])
     fine = sorted(
         (search.fine(T, source) for _, T, source in coarse[: config.keep_best]),
         key=lambda f: f[0].cost,
     )
     fit, T_best, source = fine[0]
-    profile = roll_profile(search.scene, model, T_best, config.inlier_m)
+    profile = roll_profile(search.roll_scene, model, T_best, config.inlier_m)
     observable = profile.spread_rad <= ROLL_OBSERVABLE_RAD
     if not observable:
         T_best = _resolve_roll(search, profile, T_best, T_prior)
@@ -216,45 +215,98 @@ class _Search:
         self.prior, self.visible = prior, visible
         self.scene = SceneCloud.build(pts, eye)
         self.rng = np.random.default_rng(config.seed)
-        if len(pts) > config.coarse_points:
-            sub = np.sort(self.rng.choice(len(pts), config.coarse_points, replace=False))
-            self.coarse_scene = SceneCloud(
-                self.scene.points[sub], self.scene.normals[sub], cKDTree(self.scene.points[sub])
-            )
-        else:
-            self.coarse_scene = self.scene
+        self.coarse_scene = _subsample(self.scene, config.coarse_points, self.rng)
+        # The other subsamples draw from their own stream: the templates' stays as it was.
+        sub_rng = np.random.default_rng([config.seed, 1])
+        self.fine_scene = _subsample(self.scene, config.fine_points, sub_rng)
+        self.roll_scene = _subsample(self.scene, config.roll_points, sub_rng)
         self.n_template = int(np.clip(len(pts), 300, config.template_points))
-
-    def template(self, T: Pose) -> Template:
-        return view_template(
-            self.mesh, T, self.eye, self.n_template, self.rng, self.config.template, self.visible
+        self.n_coarse_template = (
+            min(self.n_template, config.coarse_template_points)
+            if config.coarse_template_points > 0
+            else self.n_template
         )
 
-    def starts(self, T_prior: Pose) -> list[tuple[Pose, str]]:
-        """The prior turned about and shifted along its z axis, and the gated RANSAC estimate."""
+    def template(self, T: Pose, n: int | None = None) -> Template:
+        return view_template(
+            self.mesh, T, self.eye, n or self.n_template, self.rng, self.config.template,
+            self.visible,
+        )
+
+    def coarse_search(self, T_prior: Pose) -> tuple[list[tuple[float, Pose, str]], int]:
+        """Coarse poses (cost, T_world_obj, source), best first, and how many were scored.
+
+        Every start gets the first coarse stage; with ``roll_scan`` the starts keep the
+        prior's roll and each result is then scored turned about its axis instead. The
+        ``prune_to`` best go on to the later stages. With ``global_above_cost`` the RANSAC
+        start joins only when the best prior-based pose costs more than that.
+        """
         cfg = self.config
-        n = max(1, cfg.roll_hypotheses)
+        fallback = cfg.global_search and cfg.global_above_cost > 0
+        found, n = self._coarse_from(self.starts(T_prior, cfg.global_search and not fallback))
+        if fallback and found[0][0] > cfg.global_above_cost:
+            more, m = self._coarse_from(self.global_start(T_prior))
+            found, n = _ranked(found + more), n + m
+        return found, n
+
+    def _coarse_from(
+        self, starts: list[tuple[Pose, str]]
+    ) -> tuple[list[tuple[float, Pose, str]], int]:
+        """The coarse stages from ``starts`` (see :meth:`coarse_search`), ranked."""
+        cfg = self.config
+        if not starts:
+            return [], 0
+        first, rest = cfg.coarse_schedule_m[:1], cfg.coarse_schedule_m[1:]
+        found = _ranked(self.coarse(T, source, first) for T, source in starts)
+        if cfg.roll_scan > 0:
+            found = _ranked(t for _, T, source in found for t in self.turns(T, source))
+        n_scored = len(found)
+        if rest:
+            found = _ranked(self.coarse(T, source, rest) for _, T, source in found[: cfg.prune_to])
+        return found, n_scored
+
+    def turns(self, T: Pose, source: str) -> list[tuple[float, Pose, str]]:
+        """``T`` turned about its own z axis by ``roll_scan`` even steps, each with its truncated
+        scene cost on the coarse subsample at the last coarse gate."""
+        n, tau = self.config.roll_scan, self.config.coarse_schedule_m[-1]
+        out = []
+        for k in range(n):
+            Tk = T @ Pose((0.0, 0.0, 0.0), quat_about_z(2 * np.pi * k / n))
+            R, t = Tk.R, np.array(Tk.position)
+            dist = self.model.tree.query((self.coarse_scene.points - t) @ R, distance_upper_bound=tau)[0]
+            out.append((float(np.mean(truncated_cost(dist, tau))), Tk, source))
+        return out
+
+    def starts(self, T_prior: Pose, with_global: bool) -> list[tuple[Pose, str]]:
+        """The prior turned about and shifted along its z axis (with ``roll_scan``, the prior's
+        roll only), and when ``with_global`` the gated RANSAC estimate."""
+        cfg = self.config
+        n = 1 if cfg.roll_scan > 0 else max(1, cfg.roll_hypotheses)
         starts = [
             (T_prior @ Pose((0.0, 0.0, dz), quat_about_z(2 * np.pi * k / n)), "prior")
             for dz in cfg.axial_offsets_m
             for k in range(n)
         ]
-        if cfg.global_search:
-            T_g = ransac_hypothesis(
-                self.template(T_prior), self.scene, iterations=cfg.ransac_iterations, seed=cfg.seed
-            )
-            if T_g is not None and (
-                T_g.distance_to(T_prior) < cfg.global_gate_m
-                and axis_angle_between(T_g, T_prior) < cfg.global_gate_rad
-            ):
-                starts.append((T_g, "ransac"))
-        return starts
+        return starts + (self.global_start(T_prior) if with_global else [])
+
+    def global_start(self, T_prior: Pose) -> list[tuple[Pose, str]]:
+        """The FPFH + RANSAC estimate when it lands within the gates of the prior, else none."""
+        cfg = self.config
+        T_g = ransac_hypothesis(
+            self.template(T_prior), self.scene, iterations=cfg.ransac_iterations, seed=cfg.seed
+        )
+        if T_g is not None and (
+            T_g.distance_to(T_prior) < cfg.global_gate_m
+            and axis_angle_between(T_g, T_prior) < cfg.global_gate_rad
+        ):
+            return [(T_g, "ransac")]
+        return []
 
     def coarse(
         self, T_start: Pose, source: str, schedule_m: tuple[float, ...]
-    ) -> tuple[Fit, Pose, str]:
+    ) -> tuple[float, Pose, str]:
         cfg = self.config
-        tpl = self.template(T_start)
+        tpl = self.template(T_start, self.n_coarse_template)
         T = icp(
             self.coarse_scene,
             self.model,
@@ -267,23 +319,47 @@ class _Search:
             cfg.noise_sigma_m,
             cfg.upright,
         )
-        return evaluate_fit(self.coarse_scene, self.model, tpl, T, cfg.inlier_m), T, source
+        return evaluate_fit(self.coarse_scene, self.model, tpl, T, cfg.inlier_m).cost, T, source
 
     def fine(self, T_coarse: Pose, source: str) -> tuple[Fit, Pose, str]:
+        """Fine ICP from ``T_coarse`` (on the fine subsample, then polished on every point)."""
         cfg = self.config
-        T = icp(
-            self.scene,
+        tpl = self.template(T_coarse)
+        T = self._fine_icp(self.fine_scene, tpl, T_coarse, cfg.fine_schedule_m, cfg.fine_iterations)
+        if self.fine_scene is not self.scene and cfg.polish_iterations > 0:
+            T = self._fine_icp(self.scene, tpl, T, cfg.fine_schedule_m[-1:], cfg.polish_iterations)
+        return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
+
+    def _fine_icp(
+        self, scene: SceneCloud, tpl: Template, T0: Pose, schedule_m: tuple[float, ...], n: int
+    ) -> Pose:
+        cfg = self.config
+        return icp(
+            scene,
             self.model,
-            self.template(T_coarse),
-            T_coarse,
-            cfg.fine_schedule_m,
-            8,
+            tpl,
+            T0,
+            schedule_m,
+            n,
             self.prior,
             cfg.template_weight,
             cfg.noise_sigma_m,
             cfg.upright,
+            cfg.fine_stop,
         )
-        return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
+
+
+def _ranked(items: Iterable[tuple[float, Pose, str]]) -> list[tuple[float, Pose, str]]:
+    """(cost, pose, source) items, lowest cost first (stable)."""
+    return sorted(items, key=lambda c: c[0])
+
+
+def _subsample(scene: SceneCloud, n: int, rng: np.random.Generator) -> SceneCloud:
+    """At most ``n`` of the scene's points (all of them when ``n`` is 0 or not fewer), in order."""
+    if n <= 0 or len(scene.points) <= n:
+        return scene
+    sub = np.sort(rng.choice(len(scene.points), n, replace=False))
+    return SceneCloud(scene.points[sub], scene.normals[sub], cKDTree(scene.points[sub]))
 
 
 def _resolve_roll(search: _Search, profile: RollProfile, T_best: Pose, T_prior: Pose) -> Pose:

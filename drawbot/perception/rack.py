@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -25,6 +25,7 @@ from drawbot.perception.cloud import PointCloud
 from drawbot.perception.pens import RegistrationConfig, register_pen
 from drawbot.perception.register import PositionPrior, Registration
 from drawbot.perception.segment import Plane, Segment, clusters
+from drawbot.perception.templates import TemplateMode
 
 log = logging.getLogger(__name__)
 
@@ -124,9 +125,31 @@ class RackDetection:
     failures: dict[str, str] = field(default_factory=dict)
 
 
+#: A seated pen's registration: the coarse ICP from the slot's roll, then 16 turns scored on the
+#: coarse subsample; RANSAC only when that fits poorly (cost above 0.15; seated pens cost
+#: 0.05-0.10); the fine ICP on 1500 scene points polished on all of them, from the 2 best; the
+#: roll profile on 1000 points. Measured against the full search (every roll from RANSAC and
+#: 12 turns, fine from 3 on all points) on 100 rack pens: the same success and apex p95,
+#: a third of the CPU.
+RACK_REGISTRATION = RegistrationConfig(
+    roll_scan=16,
+    global_above_cost=0.15,
+    keep_best=2,
+    prune_to=3,
+    fine_points=1500,
+    polish_iterations=4,
+    roll_points=1000,
+)
+
+
+def rack_registration(template: TemplateMode, seed: int) -> RegistrationConfig:
+    """:data:`RACK_REGISTRATION` with the run's ``template`` mode and ``seed``."""
+    return replace(RACK_REGISTRATION, template=template, seed=seed)
+
+
 @dataclass(frozen=True)
 class RackDetectConfig:
-    registration: RegistrationConfig = RegistrationConfig()
+    registration: RegistrationConfig = RACK_REGISTRATION
     min_points: int = 80
     min_score: float = 0.6
     max_rmse_m: float = 0.0012

@@ -117,8 +117,14 @@ class _Pairs:
     def jacobian(self, centre: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Point-to-plane residuals (K,) and their Jacobian (K, 6) for a twist (omega, v)
         rotating about ``centre`` (default the world origin)."""
-        arm = self.p if centre is None else self.p - centre
-        J = np.hstack([np.cross(arm, self.n), self.n])
+        a = self.p if centre is None else self.p - centre
+        n = self.n
+        J = np.empty((len(a), 6))
+        # a × n written out (np.cross's own operations, without its axis handling)
+        J[:, 0] = a[:, 1] * n[:, 2] - a[:, 2] * n[:, 1]
+        J[:, 1] = a[:, 2] * n[:, 0] - a[:, 0] * n[:, 2]
+        J[:, 2] = a[:, 0] * n[:, 1] - a[:, 1] * n[:, 0]
+        J[:, 3:] = n
         r = np.einsum("ij,ij->i", self.n, self.p - self.q)
         return J, r
 
@@ -185,6 +191,7 @@ def icp(
     template_weight: float = 1.0,
     noise_sigma_m: float = 0.0005,
     upright: bool = False,
+    stop: tuple[float, float] = (1e-6, 1e-7),
 ) -> Pose:
     """Gauss-Newton point-to-plane ICP from ``T0``; returns the refined T_world_obj.
 
@@ -195,6 +202,7 @@ def icp(
     the position ``prior`` with its own sigma. ``upright``: the pose moves only on the
     table (x, y and the turn about world z; an object resting on a face keeps its tilt and
     height, which noise on a scan's curved sides would otherwise turn by up to a degree).
+    ``stop`` = (rad, m): a stage ends early once a step turns and moves less than these.
     """
     R, t = _as_rt(T0)
     free = np.array([2, 3, 4]) if upright else np.arange(6)
@@ -238,7 +246,7 @@ def icp(
                 xi *= MAX_STEP_RAD / turn
             dR = _rodrigues(xi[:3])
             R, t = dR @ R, dR @ (t - c) + c + xi[3:]
-            if np.linalg.norm(xi[:3]) < 1e-6 and np.linalg.norm(xi[3:]) < 1e-7:
+            if np.linalg.norm(xi[:3]) < stop[0] and np.linalg.norm(xi[3:]) < stop[1]:
                 break
     return _from_rt(R, t)
 
