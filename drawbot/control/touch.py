@@ -21,9 +21,13 @@ between the normals)). The model decides it the way the priors say:
 - t is, most likely (``near_weight``), as small as perception's error
   (``near_sigma``); otherwise it can be anything up to ``far_sigma``.
 
-For each of those two priors on t the posterior of (t, c...) is Gaussian (a
-linear-Gaussian model in information form); the two are weighted by how well
-each explains the readings (their marginal likelihoods). A reading of 0.6 mm
+For each of those two priors on t the posterior is Gaussian (a linear-Gaussian
+model in information form, the c's integrated out); the two are weighted by
+how well each explains the readings (their marginal likelihoods). A direction
+no contact observes (across one flat face's normal) keeps the prior, the pose
+perception saw; a weakly observed one moves the drawing only as far as its
+evidence outweighs that prior, smoothly as readings come (no cut that makes the
+estimate jump when a direction becomes known). A reading of 0.6 mm
 is then the pen's, or perception's error, which the force loop absorbs along
 the normal and which cannot be told apart: the estimate moves the drawing by
 the 'far' explanation only, weighted by how likely it is. A reading of 3 mm is
@@ -47,7 +51,7 @@ import numpy.typing as npt
 @dataclass(frozen=True)
 class TouchConfig:
     """Priors [m] (see the module), the noise of one contact reading [m], the least tip travel
-    between readings [m], the gate [m] and the significance.
+    between readings [m] and the gate [m].
 
     The noise of a reading is mostly the belief's own surface error (a mesh fitted to a
     point cloud is off by a few tenths of a millimetre, differently from place to place),
@@ -56,8 +60,7 @@ class TouchConfig:
     3.8 mm, fitted to the surface's bumps, won over the 'near' one). A reading further than
     ``gate`` (plus three standard deviations of the prediction) from what the estimate
     predicts is not a rigid offset (an edge, a fold, a pen that slid) and is left out. Of
-    the 'far' offset only the directions known to ``significance`` standard deviations
-    move the drawing."""
+    the pen's share c, ``hand_sigma`` is the in-hand estimate's axial accuracy."""
 
     near_sigma: float = 0.0003
     near_weight: float = 0.8
@@ -66,7 +69,6 @@ class TouchConfig:
     reading_sigma: float = 0.0003
     spacing: float = 0.003
     gate: float = 0.002
-    significance: float = 2.0
 
 
 @dataclass
@@ -114,36 +116,54 @@ class TouchEstimate:
             b[j] = src.bc
         return H, b
 
+    def _marginal(self) -> tuple[np.ndarray, np.ndarray]:
+        """The readings' information matrix A (3, 3) and vector a (3,) about t alone, each
+        pen's share c integrated out under its prior (``hand_sigma``)."""
+        H, b = self._system()
+        if len(b) == 3:
+            return H, b
+        Hcc = H[3:, 3:] + np.eye(len(b) - 3) * self.config.hand_sigma ** -2
+        Htc = H[:3, 3:]
+        return H[:3, :3] - Htc @ np.linalg.solve(Hcc, Htc.T), b[:3] - Htc @ np.linalg.solve(Hcc, b[3:])
+
     def _solve(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """(posterior mean of t, its covariance, weight of the 'near' prior)."""
+        """(the offset that moves the drawing (3,), the posterior covariance of t (3, 3), the
+        weight of the 'near' prior) [m, m², 1].
+
+        For each prior on t (isotropic, ``near_sigma`` or ``far_sigma``) the posterior is
+        Gaussian, from the readings' information about t (:meth:`_marginal`); the two are
+        weighed by their marginal likelihoods, and their mixture's covariance is what a next
+        reading is judged by (:meth:`explains`). The drawing moves by the 'far' explanation
+        only, times its weight (under 'near' how the readings split between perception's
+        error and the pen's cannot be told, and the force loop absorbs both), and of that,
+        only along the directions the contacts observe: its mean is taken under the prior
+        ``near_sigma² I + far_sigma² G``, ``G = H (H + near_sigma⁻² I)⁻¹`` with H the
+        contacts' information about t (as if the pens' shares were known), the share of what
+        is known along a direction that the contacts, not perception, know. A direction no
+        contact observes keeps perception's prior (no offset along it), one they observe
+        better than perception takes the move's, and between the two the offset moves
+        smoothly as readings come (no cut that makes it jump)."""
         if self._cache is None:
             cfg = self.config
-            H, b = self._system()
-            dim = len(b)
+            A, a = self._marginal()
+            eye = np.eye(3)
             fits = []
             for sigma_t, prior_w in ((cfg.near_sigma, cfg.near_weight), (cfg.far_sigma, 1.0 - cfg.near_weight)):
-                prior = [sigma_t ** -2] * 3 + [cfg.hand_sigma ** -2] * (dim - 3)
-                info = H + np.diag(prior)
-                cov = np.linalg.inv(info)
-                mean = cov @ b
-                # log marginal likelihood, up to the terms both priors share
-                _, logdet_info = np.linalg.slogdet(info)
-                log_ml = 0.5 * float(b @ mean) - 0.5 * logdet_info + 0.5 * sum(math.log(v) for v in prior)
-                fits.append((math.log(prior_w) + log_ml, mean[:3], cov[:3, :3]))
+                info = A + eye * sigma_t ** -2
+                mean = np.linalg.solve(info, a)
+                _, logdet = np.linalg.slogdet(info * sigma_t ** 2)  # log marginal likelihood, up to shared terms
+                fits.append((math.log(prior_w) + 0.5 * float(a @ mean) - 0.5 * logdet, mean, np.linalg.inv(info)))
             top = max(f[0] for f in fits)
-            w = [math.exp(f[0] - top) for f in fits]
-            w = [wk / sum(w) for wk in w]
-            # Under the 'near' prior the target is where perception saw it, within perception's
-            # error, and how the readings split between that error and the pen's cannot be told:
-            # the force loop absorbs both, so only the 'far' explanation moves the drawing.
-            # ... and of that, only the directions the readings pin down.
-            lam, vec = np.linalg.eigh(fits[1][2])
-            along = vec.T @ fits[1][1]
-            along[np.abs(along) < cfg.significance * np.sqrt(np.maximum(lam, 0.0))] = 0.0
-            mean_t = w[1] * (vec @ along)
-            mixed = sum((wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits, strict=True)),
-                        np.zeros((3, 3)))
-            self._cache = (mean_t, mixed, float(w[0]))
+            w = np.array([math.exp(f[0] - top) for f in fits])
+            w /= w.sum()
+            mean_t = w[0] * fits[0][1] + w[1] * fits[1][1]
+            cov = sum((wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits, strict=True)),
+                      np.zeros((3, 3)))
+            H = self._system()[0][:3, :3]
+            observed = H @ np.linalg.inv(H + eye * cfg.near_sigma ** -2)
+            prior = cfg.near_sigma ** 2 * eye + cfg.far_sigma ** 2 * 0.5 * (observed + observed.T)
+            moved = np.linalg.solve(A + np.linalg.inv(prior), a)
+            self._cache = (w[1] * moved, cov, float(w[0]))
         return self._cache
 
     @property

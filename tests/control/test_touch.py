@@ -87,3 +87,53 @@ def test_rate_limited_moves_at_most_the_step() -> None:
     step = rate_limited(a, b, 0.001)
     assert abs(np.linalg.norm(step) - 0.001) < 1e-12 and np.allclose(step / 0.001, b / 0.005)
     assert np.array_equal(rate_limited(a, b, 0.01), b)
+
+
+def _face(deg: float) -> np.ndarray:
+    """The outward normal of a vertical face turned ``deg`` about z from facing -x."""
+    a = np.radians(deg)
+    return np.array([-np.cos(a), -np.sin(a), 0.0])
+
+
+def test_one_flat_face_moves_the_drawing_along_its_normal_only() -> None:
+    """Every contact on one flat face: across its normal nothing is observed, so the offset
+    across stays the prior's zero (the pose perception saw) however the readings scatter,
+    and along it the reading is the target's."""
+    n = _face(20.0)
+    t = np.array([-0.004, 0.002, 0.0])  # 3.1 mm along n: more than the pen's share could be
+    est = TouchEstimate()
+    _readings(est, t, [n] * 40, noise=0.0002, seed=3)
+    across = np.array([-n[1], n[0], 0.0])
+    assert abs(float(est.offset @ across)) < 1e-9, est.offset
+    assert abs(float(est.offset @ n) - float(n @ t)) < 1e-4, est.offset
+
+
+def test_two_faces_give_the_full_offset_across_the_surface() -> None:
+    """Contacts on two faces 60 deg apart, the grip measured: the offset in the plane of
+    their normals within 0.3 mm of the truth."""
+    t = np.array([-0.002, 0.003, 0.0])
+    est = TouchEstimate()
+    _readings(est, t, [_face(20.0)] * 25 + [_face(80.0)] * 6, noise=0.0002, seed=4)
+    assert np.linalg.norm(est.offset[:2] - t[:2]) < 3e-4, est.offset
+    assert abs(est.offset[2]) < 1e-9
+
+
+def test_a_direction_becoming_observed_moves_the_offset_smoothly() -> None:
+    """The contact normal turning 0.25 deg a reading up to 10 deg (a gently curved target):
+    the direction across the first normal becomes known gradually, and so does the offset
+    along it: no reading moves the offset by more than 0.4 mm (a cut at two standard
+    deviations jumped by 1.5 to 2.5 mm here when the direction became significant), and it
+    ends within 0.5 mm of the truth."""
+    t = np.array([0.0035, -0.0015, 0.0])
+    for seed in range(3):
+        est = TouchEstimate()
+        rng = np.random.default_rng(seed)
+        last, steps = est.offset, []
+        for k in range(60):
+            n = _face(min(k, 40) * 0.25)
+            est.add("blue", 1, n, float(n @ t) + rng.normal(0.0, 0.0002))
+            if k:
+                steps.append(float(np.linalg.norm(est.offset - last)))
+            last = est.offset
+        assert max(steps) < 4e-4, (seed, max(steps))
+        assert np.linalg.norm(est.offset - t) < 5e-4, (seed, est.offset)

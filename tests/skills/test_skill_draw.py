@@ -83,8 +83,8 @@ def test_circle_on_the_cylinder_is_inked_at_the_target_force() -> None:
 
 def test_a_target_displaced_after_perception_is_still_inked_where_planned() -> None:
     """3 mm farther from the robot than the belief has it: the force loop finds the surface,
-    and touch finds the offset. A 40 mm circle spans 56 degrees of the 40 mm cylinder, so
-    the offset would move its sides 1.4 mm across the surface (62 % coverage on the object
+    and touch finds the offset, from the two probes on. A 40 mm circle spans 56 degrees of
+    the 40 mm cylinder, so the offset would move its sides 1.4 mm across the surface (62 % coverage on the object
     without touch localization, 87 % without the probes before the first stroke)."""
     c = np.array(SceneConfig().target.position)
     away = 0.003 * c / np.linalg.norm(c)
@@ -102,11 +102,12 @@ def test_a_target_displaced_after_perception_is_still_inked_where_planned() -> N
         assert touch["readings"] > 30 and touch["near_weight"] < 0.01  # type: ignore[index]
         assert np.linalg.norm(estimate[:2] - away) < 0.0006, (estimate, away)
         assert abs(estimate[2]) < 1e-4  # the side of a cylinder says nothing about height
-        # Two probes before the first stroke, then the first contact moved the drawing in the air.
+        # Two probes before the first stroke find the offset: the drawing starts shifted by it
+        # (nothing left to move in the air at the first contact).
         events = [e for e in ctx.events if e["kind"] in ("touch", "relocate")]  # type: ignore[attr-defined]
-        assert [(e["kind"], e.get("after")) for e in events] == [("touch", "probe"), ("relocate", None),
-                                                                  ("touch", "stroke")]
-        assert events[0]["readings"] == 2 and events[1]["index"] == 0
+        assert [(e["kind"], e.get("after")) for e in events] == [("touch", "probe"), ("touch", "stroke")]
+        assert events[0]["readings"] == 2
+        assert np.linalg.norm(np.array(events[0]["offset_mm"][:2]) * 1e-3 - away) < 0.0006, events[0]
         assert blackboard(keys.DRAW_PROGRESS)["red"]["recoveries"] == 0  # type: ignore[index]
 
 
