@@ -40,10 +40,9 @@ from drawbot.errors import ExecutionError, PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.geometry.track import PoseTrack
 from drawbot.planning.lean import MAX_LEAN_RAD
-from drawbot.planning.probes import probe_points
 from skills import keys
 from skills.base import Skill, SkillRun
-from skills.draw_poses import stroke_poses
+from skills.draw_poses import probe_list, stroke_poses
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
 from skills.progress import (
@@ -195,7 +194,9 @@ class DrawWithImpedance(Skill):
         return PlanningFailed(reason)
 
     def _probe(self, plan: LayerPlan, progress: dict[str, Any]) -> SkillRun:
-        """Touch the target at the probe points (no drawing: the progress is kept as it was).
+        """Touch the target at the probe points (no drawing: the progress is kept as it was): the
+        drawing's own, and, with the grip measured and the drawing on one face, the faces beside
+        it (:func:`skills.draw_poses.probe_list`).
 
         A point the pen cannot be brought above (no IK, a collision) gives way to the next
         candidate (PROBE_SPARES of them). A probe that finds the surface far past the belief
@@ -206,18 +207,16 @@ class DrawWithImpedance(Skill):
         judged at the point drawing starts (far past the belief: the pen has moved in the hand)."""
         prm = self.params
         kept = dict(progress)
-        si0 = progress["stroke"]
-        strokes = plan.strokes[si0:]
-        points = probe_points([np.asarray(st.poses.rolled(0.0)) for st in strokes], [st.points_m for st in strokes],
-                              progress["index"], prm.probe_points + PROBE_SPARES, prm.probe_min_angle)
+        todo = probe_list(self.ctx, plan.strokes, progress["stroke"], progress["index"],
+                          prm.probe_points + PROBE_SPARES, prm.probe_min_angle, grip_measured(self.ctx, self.bb))
         touched = 0
-        for si, k in ((si0 + i, k) for i, k in points):
+        for si, stroke, k in todo:
             if touched >= prm.probe_points:
                 break
             self.feedback_message = f"touching the target at stroke {si} point {k} to find it"
             self._probing = True
             try:
-                yield from self._draw_stroke(si, plan.strokes[si], k, progress, probe=True)
+                yield from self._draw_stroke(si, stroke, k, progress, probe=True)
                 touched += 1
             except PlanningFailed as exc:  # this point cannot be touched (nothing moved): the next one
                 progress.clear()
@@ -232,7 +231,7 @@ class DrawWithImpedance(Skill):
                 yield from lift_along_axis(self.ctx, prm.pen, prm.approach)
                 break
             self._probing = False
-        if points:
+        if todo:
             self._store_touch(kept["stroke"], "probe")
 
     def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any],

@@ -11,8 +11,10 @@ import numpy as np
 from drawbot.drawing import StrokePlan
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.mapping.base import SurfacePath
 from drawbot.planning.lean import DrawingPoses, LeanCone, choose_leaned_roll
-from drawbot.planning.penposes import offset_along_axis
+from drawbot.planning.penposes import offset_along_axis, pen_pose_sequence
+from drawbot.planning.probes import face_probes, face_samples, probe_path, probe_points
 from drawbot.planning.task_motion import MotionOptions
 from skills import keys
 from skills.base import read_table
@@ -23,6 +25,7 @@ from skills.context import SkillContext
 #: along the normal as a leaned one (ignoring the held pen let a roll chosen from a new arm pose
 #: put its back end through the table under an overhang).
 TOUCH_M = MotionOptions().touch_m
+FACE_SAMPLES = 4000  # points spread over the believed target to find another face to probe
 
 
 def refined(bb: Any, pen: str, si: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
@@ -79,3 +82,41 @@ def _lifted_hits(ctx: SkillContext, T_world_pen: np.ndarray, q: np.ndarray, T_pe
     except PlanningFailed as exc:
         return [exc.reason]
     return belief.collisions(q_up)
+
+
+def face_probe_strokes(ctx: SkillContext, strokes: tuple[StrokePlan, ...] | list[StrokePlan],
+                       chosen_normals: np.ndarray, count: int, min_angle_rad: float) -> list[StrokePlan]:
+    """Short probe strokes (world frame) on up to ``count`` faces of the believed target other
+    than the one the drawing's first point and probes (``chosen_normals`` (K, 3)) all see, near
+    the drawing's ``strokes`` (:func:`drawbot.planning.probes.face_probes`); none when their
+    normals differ (the drawing itself spans faces or curves)."""
+    target = ctx.belief.target
+    T = ctx.belief.target_pose()
+    pts, nrm = face_samples(target.mesh.vertices, target.mesh.faces, FACE_SAMPLES)
+    drawing = np.vstack([st.points_m for st in strokes])
+    found = face_probes(chosen_normals, drawing, T.apply(pts), T.rotation.apply(nrm), count, min_angle_rad)
+    out = []
+    for point, normal in found:
+        path_pts, path_nrm = probe_path(point, normal)
+        out.append(StrokePlan(path_pts, path_nrm, pen_pose_sequence(SurfacePath(path_pts, path_nrm))))
+    return out
+
+
+def probe_list(ctx: SkillContext, plan_strokes: tuple[StrokePlan, ...], si0: int, start: int, count: int,
+               min_angle_rad: float, other_faces: bool) -> list[tuple[int, StrokePlan, int]]:
+    """(stroke number, stroke, point) of up to ``count`` probes before drawing from point
+    ``start`` of stroke ``si0``: the drawing's own points whose normals differ most
+    (:func:`drawbot.planning.probes.probe_points`), then, with ``other_faces`` and where those
+    all see one face, short strokes on other faces near it (:func:`face_probe_strokes`),
+    numbered after the drawing's. ``other_faces`` is for a grip an in-hand estimate measured:
+    with the pen's seat along its axis unknown by millimetres, the faces' readings would tell
+    the target's offset no better than the pen's (each face's reading has the pen's share in
+    it, and the prior would give it to the target)."""
+    strokes = plan_strokes[si0:]
+    points = probe_points([np.asarray(st.poses.rolled(0.0)) for st in strokes], [st.points_m for st in strokes],
+                          start, count, min_angle_rad)
+    seen = np.array([strokes[0].normals[min(start, len(strokes[0].normals) - 1)]]
+                    + [strokes[i].normals[k] for i, k in points])
+    faces = face_probe_strokes(ctx, strokes, seen, count, min_angle_rad) if other_faces else []
+    return ([(si0 + i, strokes[i], k) for i, k in points]
+            + [(len(plan_strokes) + j, st, 0) for j, st in enumerate(faces)])

@@ -4,7 +4,9 @@ A translation of the target shows across the surface only through contact normal
 that differ (:mod:`drawbot.control.touch`), which the first millimetres of a stroke do
 not have: the probes go to the drawing's points whose pen axes differ most from the
 first point's, on flat patches (not at an edge or a fold, where a reading is no
-plane's).
+plane's). A drawing on one flat face has no such points: its contacts pin the
+target only along that face's normal, so where another face is near the drawing
+the pen touches that (:func:`face_probes`).
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ import numpy.typing as npt
 PROBE_FLAT_SPAN_M = 0.005  # probes go where the normal is steady this far either way ...
 PROBE_FLAT_TURN_RAD = math.radians(20.0)  # ... within this angle (not at an edge or a fold)
 NEAR_BEST_RAD = math.radians(2.0)  # of the points this close to the widest angle, the one furthest from an edge
+ONE_FACE_RAD = math.radians(3.0)  # probe normals this close to each other see one face
+FACE_NEAR_M = 0.03  # another face's probe at most this far from the drawing ...
+FACE_MAX_TURN_RAD = math.radians(70.0)  # ... turned at most this far from the first point's normal (reachable)
 
 
 def pen_axes(T_world_pen: npt.ArrayLike) -> np.ndarray:
@@ -81,3 +86,81 @@ def probe_points(T_world_pen: Sequence[np.ndarray], points_m: Sequence[npt.Array
         out.append(cands[best])
         chosen.append(normals[best])
     return out
+
+
+def one_face(normals: npt.ArrayLike) -> bool:
+    """Whether unit normals (K, 3) all lie within ONE_FACE_RAD of the first (one flat face)."""
+    nrm = np.asarray(normals, dtype=float).reshape(-1, 3)
+    return bool(np.all(nrm @ nrm[0] >= math.cos(ONE_FACE_RAD)))
+
+
+def face_probes(chosen_normals: npt.ArrayLike, drawing_m: npt.ArrayLike, samples_m: npt.ArrayLike,
+                sample_normals: npt.ArrayLike, count: int, min_angle_rad: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Up to ``count`` (point (3,) [m], unit normal (3,)) on faces other than the drawing's.
+
+    ``chosen_normals`` (K, 3): the drawing's first point's normal and its probes' (world
+    frame), ``drawing_m`` (M, 3) [m] its points, ``samples_m`` / ``sample_normals`` (S, 3)
+    points and outward normals spread over the believed target. Only when the chosen normals
+    see one face (:func:`one_face`): the candidates are samples within FACE_NEAR_M of the
+    drawing whose normal makes at least ``min_angle_rad`` and at most FACE_MAX_TURN_RAD with
+    the first normal and which are flat (every sample within PROBE_FLAT_SPAN_M has its normal
+    within PROBE_FLAT_TURN_RAD: not at an edge). Greedily, the one nearest the drawing whose
+    normal makes at least ``min_angle_rad`` with all chosen so far: another face each."""
+    chosen = [n for n in np.asarray(chosen_normals, dtype=float).reshape(-1, 3)]
+    if not chosen or not one_face(chosen):
+        return []
+    pts, nrm = np.asarray(samples_m, dtype=float), np.asarray(sample_normals, dtype=float)
+    drawing = np.asarray(drawing_m, dtype=float).reshape(-1, 3)
+    gap = np.min(np.linalg.norm(pts[:, None, :] - drawing[None, ::max(1, len(drawing) // 200), :], axis=2), axis=1)
+    turn = nrm @ chosen[0]
+    cand = np.flatnonzero((gap <= FACE_NEAR_M) & (turn <= math.cos(min_angle_rad))
+                          & (turn >= math.cos(FACE_MAX_TURN_RAD)))
+    flat = [int(i) for i in cand if _flat_around(pts, nrm, int(i))]
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    for i in sorted(flat, key=lambda j: gap[j]):
+        if len(out) >= count:
+            break
+        if all(float(nrm[i] @ n) <= math.cos(min_angle_rad) for n in chosen):
+            out.append((pts[i].copy(), nrm[i].copy()))
+            chosen.append(nrm[i])
+    return out
+
+
+def _flat_around(pts: np.ndarray, nrm: np.ndarray, i: int) -> bool:
+    """Whether every sample within PROBE_FLAT_SPAN_M of sample ``i`` has its normal within
+    PROBE_FLAT_TURN_RAD of its normal."""
+    near = np.linalg.norm(pts - pts[i], axis=1) <= PROBE_FLAT_SPAN_M
+    return bool(np.all(nrm[near] @ nrm[i] >= math.cos(PROBE_FLAT_TURN_RAD)))
+
+
+def probe_path(point_m: npt.ArrayLike, normal: npt.ArrayLike, half_m: float = 0.001) -> tuple[np.ndarray, np.ndarray]:
+    """A probe's short path on a face: points (3, 3) [m] ``half_m`` either way of ``point_m``
+    along the face's horizontal tangent (or any tangent, on a level face), and the normal at
+    each (3, 3)."""
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    u = np.cross([0.0, 0.0, 1.0], n)
+    if np.linalg.norm(u) < 1e-6:
+        u = np.cross([1.0, 0.0, 0.0], n)
+    u /= np.linalg.norm(u)
+    p = np.asarray(point_m, dtype=float)
+    return np.stack([p - half_m * u, p, p + half_m * u]), np.tile(n, (3, 1))
+
+
+def face_samples(vertices_m: npt.ArrayLike, faces: npt.ArrayLike, n: int, seed: int = 0
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` area-uniform random points (n, 3) [m] on a triangle mesh (vertices (V, 3) [m],
+    faces (F, 3)), each with its triangle's unit normal (n, 3): a sharp edge stays sharp, as
+    it is for the pen (interpolated vertex normals would round it)."""
+    v, f = np.asarray(vertices_m, dtype=float), np.asarray(faces, dtype=int)
+    tri = v[f]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(cross, axis=1)
+    keep = area > 0.0
+    tri, cross, area = tri[keep], cross[keep], area[keep]
+    rng = np.random.default_rng(seed)
+    fid = rng.choice(len(tri), size=n, p=area / area.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    s = np.sqrt(r1)
+    bary = np.column_stack([1.0 - s, s * (1.0 - r2), s * r2])
+    return np.einsum("nk,nki->ni", bary, tri[fid]), cross[fid] / area[fid, None]
