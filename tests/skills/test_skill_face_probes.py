@@ -1,0 +1,60 @@
+"""A drawing on one flat face of a prism, the target moved after perception: the pen probes
+the faces beside it (the grip measured), so touch finds the offset across the drawing's face
+too. DrawWithImpedance in a small tree on a real plant, judged from the plant's ground truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import py_trees
+import trimesh
+from skilltest import Status, blackboard, context, tick_tree
+
+from drawbot.config.scene import FaultsConfig, GraspFault, SceneConfig, TargetFault, TargetSpec
+from drawbot.drawing.metrics import ink_metrics
+from sim.session import Session
+from skills import keys
+from skills.draw import DrawParams, DrawWithImpedance
+from skills.inhand import InHandEstimate, InHandEstimateParams
+from skills.mapstrokes import MapStrokes, MapStrokesParams
+from skills.pick import Pick, PickParams
+
+
+def test_a_drawing_on_one_face_is_placed_across_it_by_probing_the_faces_beside_it(tmp_path: Path) -> None:
+    """A hexagonal prism (90 mm across its corners) yawed 20 deg, moved [-2, 3] mm when the pen
+    is grasped; a 20 mm circle on the face toward the robot. Its own contacts see one normal
+    and pin the offset only along it (2.6 mm of the move lies across the face); the two
+    probes on the faces beside it pin the rest before any ink."""
+    path = tmp_path / "hex.stl"
+    trimesh.creation.cylinder(radius=0.045, height=0.09, sections=6).export(path)
+    scene = SceneConfig(target=TargetSpec(shape="mesh", mesh=str(path), yaw=float(np.radians(20.0))))
+    faults = FaultsConfig(grasp=GraspFault(axial=0.0, tilt=0.0), target=TargetFault(offset=(-0.002, 0.003, 0.0)))
+    with Session(scene, faults, seed=1) as session:
+        ctx = context(session)
+        draw = DrawWithImpedance("draw", DrawParams(pen="black"))
+        root = py_trees.composites.Sequence("job", memory=True, children=[
+            MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=0.045, pens=("black",))),
+            Pick("pick", PickParams(pen="black")), InHandEstimate("in hand", InHandEstimateParams(pen="black")),
+            draw])
+        history = tick_tree(root, ctx)
+        assert history[-1]["job"] == Status.SUCCESS
+        started = next(i for i, h in enumerate(history) if h["draw"] == Status.RUNNING)
+        assert all(h["draw"] == Status.RUNNING for h in history[started:-1])
+        assert blackboard(keys.IN_HAND)["black"]["applied"] is True  # type: ignore[index]
+        plan = blackboard(keys.DRAWING)["black"]  # type: ignore[index]
+        normals = np.vstack([st.normals for st in plan.strokes])
+        assert np.all(normals @ normals[0] > 0.9999)  # the drawing is on one face
+        truth = session.plant.T_world_target.position - session.belief.target.T_world_object.position
+        across = np.cross([0.0, 0.0, 1.0], normals[0])
+        assert abs(float(truth @ across)) > 0.002  # what the drawing's own contacts cannot see
+        # The probes (stroke numbers after the drawing's: other faces) came first and found it.
+        probe = next(e for e in ctx.events if e["kind"] == "touch")  # type: ignore[attr-defined]
+        assert probe["after"] == "probe" and probe["readings"] == 2, probe
+        assert abs(float(np.array(probe["offset_mm"]) * 1e-3 @ across - truth @ across)) < 0.0006, (probe, truth)
+        estimate = np.array(blackboard(keys.TOUCH)["offset_m"])  # type: ignore[index]
+        assert np.linalg.norm(estimate[:2] - truth[:2]) < 0.0005, (estimate, truth)
+        progress = blackboard(keys.DRAW_PROGRESS)["black"]  # type: ignore[index]
+        assert progress["done"] is True and progress["recoveries"] == 0
+        m = ink_metrics(plan.points_surface(), session.plant.ink.traces["black"].array())
+        assert m.coverage >= 0.98 and m.mean_dev_mm <= 0.4, (m.coverage, m.mean_dev_mm)
