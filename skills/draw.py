@@ -70,8 +70,7 @@ class DrawParams:
 
     reads_drawing: ClassVar[bool] = True  # works on /drawing[pen]: MapStrokes must give the pen a layer
     pen: str = pen_name()
-    # Tip speed along the stroke, and the target contact force along the normal (leaning too):
-    # a drawing that never moves or never presses is refused at load.
+    # Tip speed along the stroke; target contact force along the normal (leaning too); both > 0.
     speed: float = quantity("speed", CONTROL.speed_mps, low=MIN_SPEED_MPS, what="the drawing speed")
     force: float = quantity("force", CONTROL.force_n, low=MIN_FORCE_N, what="the drawing force")
     band: float = quantity("force", CONTROL.band_n)  # ± band counted as "in band"
