@@ -94,16 +94,16 @@ def test_timeout_fails_after_wall_clock_duration(write) -> None:  # type: ignore
         load_tree_file(
             write(
                 {
-                    "t.yaml": "tree: {timeout: {duration: 2ms, child: {Script: {statuses: [RUNNING]}}}}\n"
+                    "t.yaml": "tree: {timeout: {duration: 500ms, child: {Script: {statuses: [RUNNING]}}}}\n"
                 }
             )
         )
     )
     assert isinstance(root, py_trees.decorators.Timeout)
-    assert root.duration == pytest.approx(0.002)
-    root.tick_once()
+    assert root.duration == pytest.approx(0.5)
+    root.tick_once()  # well within 0.5 s even on a loaded machine (2 ms was not)
     assert root.status == R
-    time.sleep(0.01)
+    time.sleep(0.6)
     root.tick_once()
     assert root.status == F
 

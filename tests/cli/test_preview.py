@@ -175,11 +175,13 @@ def test_text_tree_has_a_layer_per_letter_fitted_to_size(tmp_path: Path,
     assert doc["size_mm"] == pytest.approx((hi - lo).tolist(), abs=1e-3)
 
 
-def test_artwork_the_target_cannot_hold_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    # 30 mm anchored 5 mm above the table: the loader's bound passes, the mapping reaches the bottom
+def test_artwork_the_target_cannot_hold_is_refused_at_load(tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    # 30 mm anchored 5 mm above the table: the mapping reaches the bottom face, which the
+    # loader's mapping check (skills/map_check.py) finds before anything is previewed.
     tree = write_tree(tmp_path, "artwork: circle, size: 30mm, height: 5mm")
     status, out, err = preview(tree, tmp_path / "out", capsys)
-    assert status == 1
+    assert status == 2
     assert err.count("\n") == 1 and "face the target stands on" in err
     assert not (tmp_path / "out").exists()  # nothing half-written
 
