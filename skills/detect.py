@@ -28,6 +28,7 @@ from drawbot.perception.target import (
     in_image,
     register_target,
     target_segment,
+    target_yaw_information,
 )
 from skills import keys
 from skills.base import Skill, SkillRun, read_table, set_entry
@@ -58,7 +59,8 @@ class DetectScene(Skill):
 
     Writes ``/pens[pen]`` = {"T_world_pen", "slot", "colour", "fitness", "rmse_mm",
     "roll_observable", "roll_spread_deg", "seated"}, ``/target`` = {"kind": "mesh",
-    "T_world_object", "fitness", "yaw_observable"} or {"kind": "cloud", "cloud",
+    "T_world_object", "fitness", "yaw_observable", "yaw_bound_deg"} (how far the camera's
+    model error could turn the yaw, None when nothing fixes it) or {"kind": "cloud", "cloud",
     "surface", "points"}, and ``/perception_failures`` = {pen or "target": reason}; sets
     each pen estimate and the target pose in the belief. SUCCESS when every requested
     pen (and the target) was found; FAILURE naming each pen or area that was not
@@ -111,21 +113,23 @@ class DetectScene(Skill):
         seg = target_area_segment(cam, belief, cloud, plane, layout, prm.target_radius)
         if prm.target_model == "cloud":
             return scan_surface(seg, cam, belief)
+        config = replace(TARGET_REGISTRATION, seed=ctx.seed)
         reg = register_target(
-            seg, belief.target.mesh, cam.T_world_camera.position, belief.target.T_world_object, plane,
-            replace(TARGET_REGISTRATION, seed=ctx.seed),
+            seg, belief.target.mesh, cam.T_world_camera.position, belief.target.T_world_object, plane, config
         )
         if reg.score < prm.min_score:
             raise PerceptionError(
                 f"target: registration not trustworthy (score {reg.score:.2f} < {prm.min_score})"
             )
         belief.set_target_estimate(reg.T_world_obj)
+        bound = target_yaw_information(seg, belief.target.mesh, reg.T_world_obj, config).bound_rad
         return {
             "kind": "mesh",
             "T_world_object": pose_list(reg.T_world_obj),
             "fitness": reg.score,
             "rmse_mm": reg.rmse_m * 1e3,
             "yaw_observable": reg.roll_observable,
+            "yaw_bound_deg": round(float(np.degrees(bound)), 3) if np.isfinite(bound) else None,
             "points": len(seg),
         }
 

@@ -192,6 +192,14 @@ def register_target(
     return replace(reg, T_world_obj=T, roll_observable=reg.roll_observable and info.observable)
 
 
+def target_yaw_information(
+    segment: Segment, mesh: TriangleMesh, T_world_obj: Pose, config: RegistrationConfig = TARGET_REGISTRATION
+) -> YawInformation:
+    """:func:`yaw_information` of ``segment`` on ``mesh`` at a pose :func:`register_target` found
+    (the same dense model samples, drawn with ``config.seed``)."""
+    return yaw_information(segment.points, _model(mesh, config.seed), T_world_obj)
+
+
 def in_image(
     point_world: npt.ArrayLike,
     T_world_camera: Pose,

@@ -66,6 +66,7 @@ def test_detects_every_pen_and_the_target_within_tolerance(session: Session) -> 
     T_true = session.plant.T_world_target
     assert T_target.distance_to(T_true) < 2e-3
     assert target["yaw_observable"] is False  # a cylinder's yaw is not a measurement
+    assert target["yaw_bound_deg"] is None or target["yaw_bound_deg"] > 5.0
     assert session.belief.target_pose().distance_to(T_target) < 1e-9
     assert blackboard(keys.PERCEPTION_FAILURES) == {}
 
