@@ -26,6 +26,15 @@ from skills.recover import RecoverError, RecoverParams
 Sel, Seq, D = py_trees.composites.Selector, py_trees.composites.Sequence, py_trees.decorators
 
 
+def give_up_black() -> py_trees.behaviour.Behaviour:
+    """The draw cycle's "give up": put the black pen back if held, then GiveUpPen."""
+    return Seq("give up", memory=True, children=[
+        Sel("put back if held", memory=True, children=[
+            D.Inverter("not held", HoldingPen("held?", HoldingPenParams(pen="black"))),
+            PlacePen("put back", PlacePenParams(pen="black"))]),
+        GiveUpPen("give up black", DrawErrorParams(pen="black"))])
+
+
 def test_an_unfollowable_stroke_puts_the_pen_back_and_gives_it_up_with_the_reason() -> None:
     pen = DrawErrorParams(pen="black")
     draw = DrawWithImpedance("draw", DrawParams(pen="black"))
@@ -37,11 +46,7 @@ def test_an_unfollowable_stroke_puts_the_pen_back_and_gives_it_up_with_the_reaso
     attempt = Seq("attempt", memory=True, children=[
         Pick("pick", PickParams(pen="black")), loop, DrawingDone("drawn?", pen),
         PlacePen("place", PlacePenParams(pen="black"))])
-    give_up = Seq("give up", memory=True, children=[
-        Sel("put back if held", memory=True, children=[
-            D.Inverter("not held", HoldingPen("held?", HoldingPenParams(pen="black"))),
-            PlacePen("put back", PlacePenParams(pen="black"))]),
-        GiveUpPen("give up black", pen)])
+    give_up = give_up_black()
     # A 16 mm circle 10 mm above the table on the cylinder: with the pen along the normal the
     # hand is in the table at every roll.
     root = Seq("job", memory=True, children=[
@@ -99,12 +104,7 @@ def test_giving_up_names_the_pick_not_the_question_that_found_the_hand_empty() -
     """A pick that cannot be planned leaves the hand empty; "put it back if held" then asks
     HoldingPen, whose "no" (under an inverter) is the answer the tree wanted, not a cause:
     the pen is given up with the pick's reason."""
-    pen = DrawErrorParams(pen="black")
-    give_up = Seq("give up", memory=True, children=[
-        Sel("put back if held", memory=True, children=[
-            D.Inverter("not held", HoldingPen("held?", HoldingPenParams(pen="black"))),
-            PlacePen("put back", PlacePenParams(pen="black"))]),
-        GiveUpPen("give up black", pen)])
+    give_up = give_up_black()
     root = Sel("pick, or give up", memory=True, children=[
         Pick("pick", PickParams(pen="black", grasp=9999)), give_up])
     with make_session(seed=1) as session:
