@@ -14,7 +14,6 @@ from typing import Literal
 import numpy as np
 
 from drawbot.bt.registry import ParamError, file_path, quantity
-from drawbot.config.layout import box_corners, box_gap, off_table, on_robot_base
 from drawbot.errors import ConfigError
 
 RGBA = tuple[float, float, float, float]
@@ -212,11 +211,6 @@ def check_surface(colour: tuple[float, ...], friction: float) -> None:
         raise ParamError("lateral_friction", f"a friction coefficient is at least 0, got {friction:g}")
 
 
-def _metres(xyz: tuple[float, ...]) -> str:
-    """(0.500, 0.050, 1.000) m."""
-    return "(" + ", ".join(f"{v:.3f}" for v in xyz) + ") m"
-
-
 def _sides(extents_m: np.ndarray) -> str:
     """Extents as "100 x 100 x 100 m" (from 1 m) or "40 x 80 x 0.1 mm"."""
     if float(extents_m.max()) >= 1.0:
@@ -281,78 +275,18 @@ class SceneConfig:
     plant: PlantSpec = field(default_factory=PlantSpec)
 
     def validate(self, context: object = None) -> None:
-        """ParamError on ``target`` when its footprint certainly overhangs the table, meets the
-        robot's base or the pen rack's base plate; on ``rack`` when the rack's plate overhangs
-        the table (:mod:`drawbot.config.layout`)."""
-        problem = self.target_problem(self.target.position)
-        if problem:
-            raise ParamError("target", problem + ": move it (scene.target.position)")
-        self._check_sleeves()
-        n = len(self.pens)
-        for corner in box_corners(self.rack.position, self.rack.plate_half_extents(n), self.rack.yaw):
-            why = off_table(corner, 0.0)
-            if why:
-                raise ParamError("rack", f"the pen rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m "
-                                         f"{why}: move it (scene.rack.position)")
-        self._check_camera()
+        """ParamError on ``target``, ``rack`` or ``camera`` when the scene cannot be set up as
+        given: :func:`drawbot.config.scene_checks.check_scene`."""
+        from drawbot.config.scene_checks import check_scene
 
-    def _check_sleeves(self) -> None:
-        """ParamError on ``rack`` when a pen's barrel does not fit in its sleeve, or a sleeve is so deep that none of a pen's barrel stands out of it to grasp."""
-        r = self.rack
-        for pen in self.pens:
-            if 2 * pen.barrel_radius >= r.slot_inner:
-                raise ParamError("rack", f"pen '{pen.name}' ({2 * pen.barrel_radius * 1e3:g} mm across) does not fit "
-                                         f"in a sleeve of slot_inner {r.slot_inner * 1e3:g} mm")
-            if r.depth >= pen.length - pen.cap_length:
-                raise ParamError("rack", f"a sleeve {r.depth * 1e3:g} mm deep hides the barrel of pen '{pen.name}' "
-                                         f"(it ends {(pen.length - pen.cap_length) * 1e3:g} mm above the tip): no grasp "
-                                         "is left above the sleeve")
-
-    def _check_camera(self) -> None:
-        """ParamError on ``camera`` when it cannot see where the target or the rack stands on the
-        table (behind it, outside near..far, or outside the image)."""
-        from drawbot.perception.camera import unseen
-
-        try:
-            for what, (x, y) in (("the target", self.target.position), ("the pen rack", self.rack.position)):
-                why = unseen(self.camera, (x, y, 0.0))
-                if why:
-                    raise ParamError("camera", f"the camera at {_metres(self.camera.position)} looking at "
-                                               f"{_metres(self.camera.look_at)} does not see {what} at "
-                                               f"{_metres((x, y))}: {why}")
-        except ConfigError as exc:
-            raise ParamError("camera", exc.reason) from exc
-
-    def covered_radius(self) -> float:
-        """The radius [m] of a circle about the target's position that its footprint certainly
-        covers: a standing cylinder's or sphere's radius, half a box's or a file's shorter side."""
-        t = self.target
-        if t.shape == "bunny":
-            return 0.0
-        if t.shape in ("cylinder", "sphere") and not t.lying:
-            return t.radius
-        if t.shape == "mesh":
-            from drawbot.surfaces.targets import target_facts
-
-            return 0.5 * float(min(target_facts(t).extents_m[:2]))
-        return 0.5 * float(min(t.size[:2])) if t.shape != "cylinder" else min(t.radius, t.height / 2)
+        check_scene(self)
 
     def target_problem(self, position: tuple[float, float]) -> str:
-        """Why the target cannot stand at ``position`` (x, y) [m] ("" when it can): the circle
-        its footprint certainly covers overhangs the table, meets the robot's base, or meets
-        the rack's base plate."""
-        covered = self.covered_radius()
-        at = f"the target at ({position[0]:.3f}, {position[1]:.3f}) m"
-        why = off_table(position, covered)
-        if why:
-            return f"{at} {why}"
-        if on_robot_base(position, covered):
-            return f"{at} stands on the robot's base (the arm stands at the origin)"
-        gap = box_gap(position, self.rack.position, self.rack.plate_half_extents(len(self.pens)), self.rack.yaw)
-        if gap < covered:
-            return (f"{at} stands on the pen rack at ({self.rack.position[0]:.3f}, {self.rack.position[1]:.3f}) m "
-                    "(scene.rack.position)")
-        return ""
+        """Why the target cannot stand at ``position`` (x, y) [m], "" when it can
+        (:func:`drawbot.config.scene_checks.target_problem`)."""
+        from drawbot.config.scene_checks import target_problem
+
+        return target_problem(self, position)
 
 
 @dataclass(frozen=True)
