@@ -116,10 +116,10 @@ class TouchEstimate:
             b[j] = src.bc
         return H, b
 
-    def _marginal(self) -> tuple[np.ndarray, np.ndarray]:
-        """The readings' information matrix A (3, 3) and vector a (3,) about t alone, each
-        pen's share c integrated out under its prior (``hand_sigma``)."""
-        H, b = self._system()
+    def _marginal(self, H: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The readings' information matrix A (3, 3) and vector a (3,) about t alone, from the
+        joint system (H, b) of :meth:`_system`, each pen's share c integrated out under its
+        prior (``hand_sigma``)."""
         if len(b) == 3:
             return H, b
         Hcc = H[3:, 3:] + np.eye(len(b) - 3) * self.config.hand_sigma ** -2
@@ -145,7 +145,8 @@ class TouchEstimate:
         smoothly as readings come (no cut that makes it jump)."""
         if self._cache is None:
             cfg = self.config
-            A, a = self._marginal()
+            H_all, b_all = self._system()
+            A, a = self._marginal(H_all, b_all)
             eye = np.eye(3)
             fits = []
             for sigma_t, prior_w in ((cfg.near_sigma, cfg.near_weight), (cfg.far_sigma, 1.0 - cfg.near_weight)):
@@ -159,7 +160,7 @@ class TouchEstimate:
             mean_t = w[0] * fits[0][1] + w[1] * fits[1][1]
             cov = sum((wk * (f[2] + np.outer(f[1] - mean_t, f[1] - mean_t)) for wk, f in zip(w, fits, strict=True)),
                       np.zeros((3, 3)))
-            H = self._system()[0][:3, :3]
+            H = H_all[:3, :3]
             observed = H @ np.linalg.inv(H + eye * cfg.near_sigma ** -2)
             prior = cfg.near_sigma ** 2 * eye + cfg.far_sigma ** 2 * 0.5 * (observed + observed.T)
             moved = np.linalg.solve(A + np.linalg.inv(prior), a)
