@@ -52,7 +52,7 @@ class BeliefScene:
             T = self.rack.slot_poses[i]
             self.pens[spec.name] = bodies.spawn_pen(c, spec, T)
             self.pen_estimates[spec.name] = T
-        self.target = bodies.spawn_target(c, scene.target)
+        self.target = bodies.spawn_target(c, scene.target, edge_normals=False)
         self.panda = Panda(c, self_collision=True)
         self.attachment: Attachment | None = None
         self._target_estimate: Pose | None = None

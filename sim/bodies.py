@@ -119,17 +119,18 @@ def _write_obj(lines: list[str]) -> str:
 def _hull_file(vertices: np.ndarray) -> str:
     """An OBJ file of the convex hull of ``vertices`` (K, 3)."""
     hull = ConvexHull(vertices)
-    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in vertices]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in hull.simplices]
+    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in np.asarray(vertices).tolist()]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in hull.simplices.tolist()]
     return _write_obj(lines)
 
 
 def _mesh_file(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> str:
     """An OBJ file with per-vertex ``normals``: pybullet's EGL renderer only draws meshes
-    loaded from files (in-memory ``vertices=`` visuals come out empty)."""
-    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in vertices]
-    lines += [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in normals]
-    lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in np.asarray(faces) + 1]
+    loaded from files (in-memory ``vertices=`` visuals come out empty). Python floats and ints
+    format as numpy's scalars do, five times faster (a 128 k-face mesh: 8 s)."""
+    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in np.asarray(vertices).tolist()]
+    lines += [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(normals).tolist()]
+    lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in (np.asarray(faces) + 1).tolist()]
     return _write_obj(lines)
 
 
@@ -225,7 +226,7 @@ def set_pen_pose(client: int, body_id: int, spec: PenSpec, T_world_pen: Pose) ->
     wake(client, body_id)
 
 
-def spawn_target(client: int, spec: TargetSpec) -> Target:
+def spawn_target(client: int, spec: TargetSpec, edge_normals: bool = True) -> Target:
     """A static target resting on the table at ``spec.position`` turned by ``spec.yaw``.
 
     Cylinder (axis vertical), box and sphere collide as exact primitives, the helmet and
@@ -233,6 +234,12 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     mesh files as a static concave triangle mesh (an open one too: a triangle collides from
     either side). The visual is always ``Target.mesh``, seen from both sides when it is
     open, so what the camera sees is the ground-truth surface.
+
+    ``edge_normals``: a triangle mesh gets Bullet's internal-edge data, which turns the contact
+    normals of a tip sliding over an edge between faces to the faces' (the plant needs it). A
+    world that asks only distances and penetrations, as the belief does, goes without: the
+    data change no distance, and building them took 17 s for a 128 k-face mesh of slivers
+    (a CAD export of a cylinder) against 0.9 s without.
     """
     if spec.scale <= 0:
         raise ConfigError(f"target.scale must be positive, got {spec.scale}")
@@ -262,9 +269,9 @@ def spawn_target(client: int, spec: TargetSpec) -> Target:
     else:
         # Internal-edge filtering: without it a tip sliding over the triangle mesh is knocked
         # by the edges between triangles (contact normals of the edge, not the face).
+        flags = p.GEOM_FORCE_CONCAVE_TRIMESH | (p.GEOM_CONCAVE_INTERNAL_EDGE if edge_normals else 0)
         col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
-                                     indices=mesh.faces.reshape(-1).tolist(),
-                                     flags=p.GEOM_FORCE_CONCAVE_TRIMESH | p.GEOM_CONCAVE_INTERNAL_EDGE,
+                                     indices=mesh.faces.reshape(-1).tolist(), flags=flags,
                                      physicsClientId=client)
     vis = _smooth_visual(client, mesh, spec.colour)
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)

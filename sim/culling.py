@@ -40,6 +40,7 @@ from typing import Protocol
 import numpy as np
 import pybullet as p
 import trimesh
+from scipy.ndimage import distance_transform_edt
 from scipy.spatial import cKDTree
 
 from drawbot.geometry import Pose
@@ -78,6 +79,10 @@ GRID_STEP_M = 0.01
 #: cells, under 0.08 m^2, so a few thousand points by the estimate) keep 10 mm and 5 mm.
 MAX_GRID_CELLS = 1_000_000
 MAX_SURFACE_POINTS = 50_000
+#: Grid values are exact distances to the surface points up to this far [m], lower bounds beyond
+#: (:func:`point_distances`); a link farther than this is checked again within a few steps of
+#: the longest wait anyway.
+NEAR_EXACT_M = 0.1
 #: Bound on the acceleration of any point of an arm link [m/s^2] (Franka's Cartesian limit for
 #: the Panda's flange is 13 m/s^2), and the gap [m] kept in hand when a link is left off after
 #: an exact check.
@@ -261,14 +266,92 @@ def distance_grid(mesh: TriangleMesh, reach: float) -> DistanceGrid:
     # spacing^2 vertices for well-shaped triangles (slivers give more: the 128-section
     # cylinder 39 k where this says 6 k).
     spacing = max(POINT_SPACING_M, math.sqrt(4.6 * mesh.area / MAX_SURFACE_POINTS))
-    v = surface_points(mesh.vertices, mesh.faces, spacing)
+    v, spacing = bounded_surface_points(mesh.vertices, mesh.faces, spacing, MAX_SURFACE_POINTS)
     shape = np.ceil((hi - lo) / step).astype(int) + 1
-    axes = [lo[i] + step * np.arange(shape[i]) for i in range(3)]
-    cells = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    d, _ = cKDTree(v).query(cells, k=1, distance_upper_bound=2.0 * reach)
-    grid = np.minimum(d, 2.0 * reach).reshape(tuple(shape))
+    grid = np.minimum(point_distances(v, lo, step, tuple(shape.tolist())), 2.0 * reach)
     grid[[0, -1], :, :] = grid[:, [0, -1], :] = grid[:, :, [0, -1]] = reach
     return DistanceGrid(grid, lo, step, spacing)
+
+
+def point_distances(points: np.ndarray, lo: np.ndarray, step: float, shape: tuple[int, int, int]) -> np.ndarray:
+    """Distances [m] from the centres ``lo + step * (i, j, k)`` of a grid of ``shape`` cells to
+    the nearest of ``points`` (K, 3), exact where they are under :data:`NEAR_EXACT_M`, a lower
+    bound farther out.
+
+    Far cells are what made exact nearest-point queries slow: seen from afar all the points
+    lie at about one distance, and a k-d tree prunes little (the bunny's 0.44 M cells took
+    8-12 s, the 2 % within 10 cm 0.5 s). So each point marks the cell whose centre is nearest
+    (within half a cell's diagonal h of it), a Euclidean distance transform gives every centre
+    its distance e to the nearest marked one, and e - h bounds the distance to the points
+    from below. Cells where that bound is under NEAR_EXACT_M get the exact distance."""
+    idx = np.clip(np.rint((points - lo) / step).astype(np.int64), 0, np.asarray(shape) - 1)
+    free = np.ones(shape, dtype=bool)
+    free[idx[:, 0], idx[:, 1], idx[:, 2]] = False
+    h = 0.5 * math.sqrt(3.0) * step
+    d = np.maximum(distance_transform_edt(free) * step - h, 0.0).ravel()
+    near = np.flatnonzero(d < NEAR_EXACT_M)
+    ijk = np.stack(np.unravel_index(near, shape), axis=1)
+    bound = NEAR_EXACT_M + 2.0 * h  # a nearest point beyond it cannot be this near a marked cell
+    exact, _ = cKDTree(points).query(lo + step * ijk, k=1, distance_upper_bound=bound)
+    d[near] = np.where(np.isfinite(exact), exact, bound)
+    return d.reshape(shape)
+
+
+def bounded_surface_points(vertices: np.ndarray, faces: np.ndarray, spacing_m: float, max_points: int
+                           ) -> tuple[np.ndarray, float]:
+    """Points (K, 3), K at most about ``max_points``, and the spacing [m] they keep: every point
+    of the triangles lies within it of one.
+
+    :func:`surface_points` when that stays within ``max_points``. A mesh of many faces (a
+    dense scan) or of slivers (a CAD export of a cylinder: 128 k faces 25 mm by 0.13 mm gave
+    1.1 M points, and the grid's nearest-point queries then took 270 s) gets
+    :func:`cover_points` instead, thinned to one point per cube of side g where there are
+    more than ``max_points``: a point dropped is within g sqrt(3) of the one its cube keeps,
+    which the spacing returned adds."""
+    if len(vertices) <= max_points and _subdivided_vertices(vertices[faces], spacing_m) <= max_points:
+        return surface_points(vertices, faces, spacing_m), spacing_m
+    pts = cover_points(vertices, faces, spacing_m)
+    lo = pts.min(axis=0)
+    g = 0.5 * spacing_m
+    while True:
+        keys = np.floor((pts - lo) / g).astype(np.int64)
+        _, keep = np.unique(keys, axis=0, return_index=True)
+        if len(keep) <= max_points:
+            return pts[np.sort(keep)], spacing_m + g * math.sqrt(3.0)
+        g *= 1.25
+
+
+def _subdivided_vertices(tri: np.ndarray, spacing_m: float) -> float:
+    """About how many vertices :func:`surface_points` makes of triangles ``tri`` (F, 3, 3): a
+    face with an edge over the spacing is split in four until none is, so a face whose longest
+    edge is L becomes 4^ceil(log2(L / spacing)) faces at most, with half as many vertices."""
+    longest = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
+    rounds = np.ceil(np.log2(np.maximum(longest / spacing_m, 1.0)))
+    return float(0.5 * np.sum(4.0 ** np.minimum(rounds, 30.0)))
+
+
+def cover_points(vertices: np.ndarray, faces: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Points (K, 3) such that every point of the triangles lies within ``spacing_m`` [m] of one,
+    in about as many points as the mesh has vertices and edge length over the spacing: the
+    vertices, points along every edge at most ``spacing_m`` apart, and the vertices of the faces
+    whose inradius exceeds half the spacing subdivided (:func:`surface_points`). A point of a
+    thinner face is within its inradius of an edge, and so within the spacing of a point there."""
+    f = np.asarray(faces)
+    edges = np.unique(np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    a, b = vertices[edges[:, 0]], vertices[edges[:, 1]]
+    n = np.ceil(np.linalg.norm(b - a, axis=1) / spacing_m).astype(np.int64)  # segments per edge
+    inner = np.repeat(np.arange(len(edges)), np.maximum(n - 1, 0))
+    first = np.cumsum(np.maximum(n - 1, 0)) - np.maximum(n - 1, 0)
+    j = np.arange(len(inner)) - np.repeat(first, np.maximum(n - 1, 0)) + 1
+    t = (j / n[inner])[:, None]
+    parts = [np.asarray(vertices, dtype=float), a[inner] * (1.0 - t) + b[inner] * t]
+    tri = vertices[f]
+    sides = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2)
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    wide = 2.0 * area / np.maximum(sides.sum(axis=1), 1e-300) > 0.5 * spacing_m  # inradius
+    if wide.any():
+        parts.append(surface_points(vertices, f[wide], spacing_m))
+    return np.vstack(parts)
 
 
 def surface_points(vertices: np.ndarray, faces: np.ndarray, spacing_m: float) -> np.ndarray:

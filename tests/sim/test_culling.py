@@ -9,6 +9,7 @@ from collections.abc import Iterator
 import numpy as np
 import pybullet as p
 import pytest
+import trimesh
 
 from drawbot.config.scene import FaultsConfig, SceneConfig, TargetSpec
 from sim.panda import HAND_LINK, TCP_LINK
@@ -151,3 +152,57 @@ def test_the_distance_grid_of_a_target_of_any_size_is_a_lower_bound(side_m: floa
     exact = np.where(outside > 0, outside, inside)
     bound = grid.values[tuple(idx.T)] - grid.spacing_m
     assert np.all(bound <= exact + 1e-9)
+
+
+def _covered(points: np.ndarray, mesh: trimesh.Trimesh, spacing_m: float, n: int = 20000) -> float:
+    """The largest distance from ``n`` random points of ``mesh``'s surface to ``points``, less ``spacing_m``."""
+    from scipy.spatial import cKDTree
+
+    samples, _ = trimesh.sample.sample_surface(mesh, n, seed=0)
+    return float(cKDTree(points).query(samples)[0].max() - spacing_m)
+
+
+def test_a_mesh_of_slivers_gets_a_bounded_cover_of_its_surface() -> None:
+    """A CAD-style cylinder of 2000 sections, each side face split in four (16 k faces 25 mm by
+    0.13 mm), would subdivide into millions of points: it gets at most the cap, and every point
+    of its surface is within the spacing returned of one of them."""
+    from sim.culling import bounded_surface_points
+
+    cyl = trimesh.creation.cylinder(radius=0.04, height=0.1, sections=2000).subdivide()
+    pts, spacing = bounded_surface_points(np.asarray(cyl.vertices), np.asarray(cyl.faces), 0.005, 20000)
+    assert len(pts) <= 20000
+    assert 0.005 < spacing < 0.012
+    assert _covered(pts, cyl, spacing) <= 1e-9
+
+
+def test_the_cover_of_fat_and_thin_faces_keeps_its_spacing() -> None:
+    """Edge points alone serve a face thinner than the spacing; a wide face is subdivided: a box
+    of 100 mm faces next to a 40 mm sliver fan, every surface point within the spacing."""
+    from sim.culling import cover_points
+
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    fan = trimesh.creation.cylinder(radius=0.02, height=0.04, sections=400)
+    fan.apply_translation([0.2, 0.0, 0.0])
+    both = trimesh.util.concatenate([box, fan])
+    pts = cover_points(np.asarray(both.vertices), np.asarray(both.faces), 0.005)
+    assert _covered(pts, both, 0.005) <= 1e-9
+
+
+def test_grid_distances_are_exact_near_the_points_and_lower_bounds_beyond() -> None:
+    """:func:`sim.culling.point_distances` against a k-d tree's exact distances: equal under
+    NEAR_EXACT_M, never above them farther out, and within two half-diagonals of them."""
+    from scipy.spatial import cKDTree
+
+    from sim.culling import NEAR_EXACT_M, point_distances
+
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(3000, 3)) * [0.05, 0.03, 0.02]
+    lo, step, shape = np.array([-0.4, -0.35, -0.3]), 0.01, (81, 71, 61)
+    d = point_distances(pts, lo, step, shape)
+    ijk = np.stack(np.meshgrid(*[np.arange(n) for n in shape], indexing="ij"), axis=-1).reshape(-1, 3)
+    exact = cKDTree(pts).query(lo + step * ijk)[0].reshape(shape)
+    near = exact < NEAR_EXACT_M
+    assert near.sum() > 1000 and (~near).sum() > 1000
+    assert np.allclose(d[near], exact[near], atol=1e-12)
+    assert np.all(d <= exact + 1e-12)
+    assert np.all(exact - d <= np.sqrt(3.0) * step + 1e-12)
