@@ -57,6 +57,11 @@ TRIMESH_MARGIN_M = 1e-4
 #: triangle mesh (the primitive cylinder: 100 %, 99.8 %). A hull's contact visits every vertex:
 #: the helmet drew at 9.1x real time with 385, 6.4x with 6,145.
 HULL_MAX_VERTICES = 6200
+#: The most vertices and triangle indices PyBullet takes in memory (``createCollisionShape(...,
+#: vertices=, indices=)``; measured: one more of either fails with "createCollisionShape
+#: failed"). A larger mesh (a scan of 175 k faces or more) is read from a file instead.
+PYBULLET_MAX_VERTICES = 131072
+PYBULLET_MAX_INDICES = 524288
 _MESH_DIR: Path | None = None
 
 
@@ -269,10 +274,7 @@ def spawn_target(client: int, spec: TargetSpec, edge_normals: bool = True) -> Ta
     else:
         # Internal-edge filtering: without it a tip sliding over the triangle mesh is knocked
         # by the edges between triangles (contact normals of the edge, not the face).
-        flags = p.GEOM_FORCE_CONCAVE_TRIMESH | (p.GEOM_CONCAVE_INTERNAL_EDGE if edge_normals else 0)
-        col = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
-                                     indices=mesh.faces.reshape(-1).tolist(), flags=flags,
-                                     physicsClientId=client)
+        col = _triangle_mesh_shape(client, mesh, edge_normals)
     vis = _smooth_visual(client, mesh, spec.colour)
     body = p.createMultiBody(0.0, col, vis, *T_world_object.as_tuple(), physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, physicsClientId=client)
@@ -286,6 +288,19 @@ def spawn_target(client: int, spec: TargetSpec, edge_normals: bool = True) -> Ta
                   mesh_collision=mesh_collision, margin_m=margin, triangle_mesh=triangle_mesh)
 
 
+def _triangle_mesh_shape(client: int, mesh: TriangleMesh, edge_normals: bool) -> int:
+    """A static concave collision shape of ``mesh``'s triangles, with Bullet's internal-edge data
+    when ``edge_normals`` (see :func:`spawn_target`); handed over in memory, or as an OBJ file
+    when it exceeds what PyBullet takes so (:data:`PYBULLET_MAX_VERTICES`)."""
+    flags = p.GEOM_FORCE_CONCAVE_TRIMESH | (p.GEOM_CONCAVE_INTERNAL_EDGE if edge_normals else 0)
+    if len(mesh.vertices) <= PYBULLET_MAX_VERTICES and mesh.faces.size <= PYBULLET_MAX_INDICES:
+        return int(p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
+                                          indices=mesh.faces.reshape(-1).tolist(), flags=flags,
+                                          physicsClientId=client))
+    return int(p.createCollisionShape(p.GEOM_MESH, fileName=_visual_file(mesh), flags=flags,
+                                      physicsClientId=client))
+
+
 def _convex_within(mesh: TriangleMesh, max_vertices: int) -> bool:
     """Whether ``mesh`` is closed and convex with at most ``max_vertices`` vertices."""
     if len(mesh.vertices) > max_vertices or not mesh.is_closed:
@@ -294,7 +309,20 @@ def _convex_within(mesh: TriangleMesh, max_vertices: int) -> bool:
 
 
 def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -> int:
-    """A visual shape of ``mesh``: smooth vertex normals, faces sharper than 45° kept sharp.
+    """A visual shape of ``mesh``: smooth vertex normals, faces sharper than 45° kept sharp
+    (:func:`_visual_file`)."""
+    path = _visual_file(mesh)
+    if not Path(path).exists():  # its folder was cleared: write it again
+        _visual_file.cache_clear()
+        path = _visual_file(mesh)
+    return p.createVisualShape(p.GEOM_MESH, fileName=path, meshScale=[1.0, 1.0, 1.0],
+                               rgbaColor=list(colour), physicsClientId=client)
+
+
+@functools.lru_cache(maxsize=8)
+def _visual_file(mesh: TriangleMesh) -> str:
+    """The OBJ file of ``mesh``'s visual, made once per mesh (the plant and the belief show the
+    same mesh object; a 128 k-face mesh took 5 s to shade and write).
 
     PyBullet draws a face from its front only (EGL and TinyRenderer alike: the depth camera saw
     no point of a bowl open at the top whose normals face out), so an open mesh gets a second,
@@ -304,6 +332,4 @@ def _smooth_visual(client: int, mesh: TriangleMesh, colour: tuple[float, ...]) -
     v, f, n = np.asarray(sm.vertices), np.asarray(sm.faces), np.asarray(sm.vertex_normals)
     if not mesh.is_closed:
         v, f, n = np.vstack([v, v]), np.vstack([f, f[:, ::-1] + len(v)]), np.vstack([n, -n])
-    path = _mesh_file(v, f, n)
-    return p.createVisualShape(p.GEOM_MESH, fileName=path, meshScale=[1.0, 1.0, 1.0],
-                               rgbaColor=list(colour), physicsClientId=client)
+    return _mesh_file(v, f, n)

@@ -311,11 +311,14 @@ def bounded_surface_points(vertices: np.ndarray, faces: np.ndarray, spacing_m: f
     if len(vertices) <= max_points and _subdivided_vertices(vertices[faces], spacing_m) <= max_points:
         return surface_points(vertices, faces, spacing_m), spacing_m
     pts = cover_points(vertices, faces, spacing_m)
+    if len(pts) <= max_points:
+        return pts, spacing_m
     lo = pts.min(axis=0)
     g = 0.5 * spacing_m
     while True:
-        keys = np.floor((pts - lo) / g).astype(np.int64)
-        _, keep = np.unique(keys, axis=0, return_index=True)
+        cube = np.floor((pts - lo) / g).astype(np.int64)
+        n = cube.max(axis=0) + 1
+        _, keep = np.unique((cube[:, 0] * n[1] + cube[:, 1]) * n[2] + cube[:, 2], return_index=True)
         if len(keep) <= max_points:
             return pts[np.sort(keep)], spacing_m + g * math.sqrt(3.0)
         g *= 1.25
@@ -337,7 +340,9 @@ def cover_points(vertices: np.ndarray, faces: np.ndarray, spacing_m: float) -> n
     whose inradius exceeds half the spacing subdivided (:func:`surface_points`). A point of a
     thinner face is within its inradius of an edge, and so within the spacing of a point there."""
     f = np.asarray(faces)
-    edges = np.unique(np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    pairs = np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    key = np.unique(pairs[:, 0] * len(vertices) + pairs[:, 1])
+    edges = np.stack([key // len(vertices), key % len(vertices)], axis=1)
     a, b = vertices[edges[:, 0]], vertices[edges[:, 1]]
     n = np.ceil(np.linalg.norm(b - a, axis=1) / spacing_m).astype(np.int64)  # segments per edge
     inner = np.repeat(np.arange(len(edges)), np.maximum(n - 1, 0))

@@ -94,7 +94,16 @@ def link_cover(client: int, body: int, link: int, k: int) -> SphereSet:
     if len(shapes) != 1 or shapes[0][2] != p.GEOM_MESH or tuple(shapes[0][3]) != (1.0, 1.0, 1.0):
         raise ValueError(f"Panda link {link}: expected one unscaled collision mesh, got {shapes}")
     T = (Pose(dyn[3], dyn[4]) @ Pose(shapes[0][5], shapes[0][6])).matrix()
-    return _link_cover(shapes[0][4].decode(), tuple(T.reshape(-1).round(12)), k)
+    path, T_key = shapes[0][4].decode(), tuple(T.reshape(-1).round(12))
+    try:
+        st = Path(path).stat()
+        stamp: tuple[int, int] | None = (st.st_size, st.st_mtime_ns)
+    except OSError:
+        stamp = None
+    # On disk too (:mod:`sim.model_cache`): the plant's culling of a mesh target asks for every
+    # arm link's cover, 2-5 s of CPU to build, in each run.
+    return cached("link_cover", (path, stamp, T_key, k, LINK_MARGIN_M), _MODEL_SOURCES,
+                  lambda: _link_cover(path, T_key, k))
 
 
 def link_hull_vertices(client: int, body: int, link: int) -> np.ndarray:
