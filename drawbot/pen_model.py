@@ -147,9 +147,17 @@ def edge_use_counts(faces: npt.ArrayLike, n_vertices: int) -> np.ndarray:
     """How many of ``faces`` (M, 3) use each of their distinct undirected edges (an array of
     counts, one per edge): 2 on a closed surface, 1 on a boundary, more where it is non-manifold."""
     f = np.asarray(faces, dtype=np.int64)
-    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    _, counts = np.unique(edges[:, 0] * n_vertices + edges[:, 1], return_counts=True)
+    _, counts = np.unique(edge_keys(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), n_vertices),
+                          return_counts=True)
     return counts
+
+
+def edge_keys(edges: npt.ArrayLike, n_vertices: int) -> np.ndarray:
+    """One int64 per edge of (E, 2) vertex indices, the same in both directions: the lower
+    index times ``n_vertices`` plus the higher (np.unique over rows of pairs sorts a structured
+    view, several times slower on a 128 k-face mesh)."""
+    e = np.sort(np.asarray(edges, dtype=np.int64), axis=1)
+    return e[:, 0] * int(n_vertices) + e[:, 1]
 
 
 @dataclass(frozen=True, eq=False)

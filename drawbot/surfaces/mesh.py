@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from drawbot.errors import MappingError
+from drawbot.pen_model import edge_keys, edge_use_counts
 from drawbot.surfaces.base import Projection, Surface, as_points_3d
 from drawbot.surfaces.vec import norm, normalize
 
@@ -103,8 +104,8 @@ class MeshSurface(Surface):
         """(F, 3) bool: edge k of a face (opposite corner k) lies on the mesh boundary."""
         f = self.faces
         edges = np.stack([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]], axis=1).reshape(-1, 2)
-        key = np.sort(edges, axis=1)
-        _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        key = edge_keys(edges, len(self.vertices_m))
+        _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
         return (counts[inverse.ravel()] == 1).reshape(-1, 3)
 
     @cached_property
@@ -229,8 +230,7 @@ def _validate(v: np.ndarray, f: np.ndarray, name: str) -> None:
                            "are NaN or infinite")
     if f.min() < 0 or f.max() >= len(v):
         raise MappingError(f"mesh {name!r}: face indices outside 0..{len(v) - 1}")
-    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
+    counts = edge_use_counts(f, len(v))
     bad = int((counts > 2).sum())
     if bad:
         raise MappingError(f"mesh {name!r} is non-manifold: {bad} edges are shared by more "

@@ -65,12 +65,12 @@ def target_mesh(spec: TargetSpec, bunny_file: Path | None = None) -> TriangleMes
     ``bunny_file`` is the Stanford bunny's OBJ (pybullet_data's), needed for ``shape: bunny``.
     Raises ConfigError for a mesh file that is missing, unreadable, holds no triangles or
     cannot be repaired (:func:`load_mesh_file`)."""
-    return _target(spec, bunny_file, _stamp(spec))[0]
+    return _target(spec, bunny_file if spec.shape == "bunny" else None, _stamp(spec))[0]
 
 
 def target_facts(spec: TargetSpec, bunny_file: Path | None = None) -> MeshFacts:
     """What :func:`target_mesh` gives for ``spec`` is made of, and what loading it repaired."""
-    return _target(spec, bunny_file, _stamp(spec))[1]
+    return _target(spec, bunny_file if spec.shape == "bunny" else None, _stamp(spec))[1]
 
 
 def _stamp(spec: TargetSpec) -> tuple[int, int] | None:
@@ -88,7 +88,8 @@ def _stamp(spec: TargetSpec) -> tuple[int, int] | None:
 def _target(spec: TargetSpec, bunny_file: Path | None, stamp: tuple[int, int] | None
             ) -> tuple[TriangleMesh, MeshFacts]:
     """The mesh and its facts, once per spec and file version (the tree loader, MapStrokes, the
-    plant and the belief each ask; the mesh is immutable)."""
+    plant and the belief each ask, some with the bunny's file, which only the bunny's key
+    keeps; the mesh is immutable)."""
     facts: MeshFacts | None = None
     if spec.shape == "cylinder":
         m = trimesh.creation.cylinder(radius=spec.radius, height=spec.height, sections=128)

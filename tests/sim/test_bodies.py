@@ -231,3 +231,25 @@ def test_a_convex_mesh_file_collides_as_its_hull(scratch: int, tmp_path: Path) -
     assert t.mesh_collision and t.margin_m != pytest.approx(TRIMESH_MARGIN_M)
     hit = p.rayTest([0.81, 0.3, 1.0], [0.81, 0.3, -0.1], physicsClientId=scratch)[0]
     assert hit[0] == t.body_id and hit[3][2] == pytest.approx(0.1 + t.margin_m, abs=1e-5)
+
+
+@pytest.mark.parametrize("limit", [None, 100], ids=["in memory", "from a file"])
+def test_a_triangle_mesh_beyond_pybullets_limits_collides_from_a_file(scratch: int, tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch,
+                                                                        limit: int | None) -> None:
+    """A mesh with more vertices than PyBullet takes in memory (here the limit is lowered to 100
+    for a torus of 1024 vertices) is handed over as an OBJ file and collides as the same
+    surface: a ray down onto it hits the mesh's top there, as the in-memory shape's does."""
+    import sim.bodies as bodies
+
+    if limit is not None:
+        monkeypatch.setattr(bodies, "PYBULLET_MAX_VERTICES", limit)
+    path = tmp_path / "torus.ply"
+    trimesh.creation.torus(major_radius=0.04, minor_radius=0.015).export(path)
+    t = spawn_target(scratch, TargetSpec(shape="mesh", mesh=str(path), position=(0.7, 0.2)))
+    assert t.triangle_mesh and len(t.mesh.vertices) > 100
+    x, y = 0.7 + 0.043, 0.2 - 0.004  # over the tube
+    hit = p.rayTest([x, y, 1.0], [x, y, -0.1], physicsClientId=scratch)[0]
+    assert hit[0] == t.body_id
+    world = t.T_world_object.apply(t.mesh.vertices)
+    assert hit[3][2] == pytest.approx(top_of_mesh(world[t.mesh.faces], x, y), abs=1e-4)
