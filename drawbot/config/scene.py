@@ -300,6 +300,24 @@ class GraspFault:
     axial: float = quantity("length", 0.002, low=0.0, what="a grasp fault's axial range")
     tilt: float = quantity("angle", 0.035, low=0.0, what="a grasp fault's tilt range")
 
+    def validate(self, context: object = None) -> None:
+        """ParamError on ``axial`` when a slide that large would take a grip off the pen: from
+        some grasp height of some pen of the loader's scene past its top, or down onto its tip
+        cone (the grasp heights are the annotated ones, :func:`drawbot.grasping.annotate.candidate_heights`)."""
+        from drawbot.grasping.annotate import AnnotationPlan, candidate_heights
+
+        scene = getattr(context, "scene", None)
+        if not isinstance(scene, SceneConfig) or self.axial == 0.0:
+            return
+        for pen in scene.pens:
+            heights = [h for h, _ in candidate_heights(pen, AnnotationPlan())]
+            margin = min(min(h - pen.tip_length, pen.length - h) for h in heights)
+            if self.axial > margin:
+                raise ParamError("axial", f"a slide of up to {self.axial * 1e3:g} mm would take the grip off pen "
+                                          f"{pen.name!r}: it is held from {min(heights) * 1e3:.1f} to "
+                                          f"{max(heights) * 1e3:.1f} mm up its {pen.length * 1e3:g} mm, "
+                                          f"{margin * 1e3:.1f} mm from its tip cone or top at the nearest")
+
 
 @dataclass(frozen=True)
 class TargetFault:

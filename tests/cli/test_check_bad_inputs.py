@@ -240,11 +240,14 @@ def test_a_target_standing_on_the_pen_rack_is_refused(tmp_path: Path, capsys: py
      "a target fault moves the object on the table: its z must be 0, got 50 mm"),
     ("scene:\n", "faults: {grasp: {axial: -2mm}}\nscene:\n", "faults.grasp.axial",
      "-2 mm is under the limit of 0 m for a grasp fault's axial range"),
+    ("scene:\n", "faults: {grasp: {axial: 30mm}}\nscene:\n", "faults.grasp.axial",
+     "a slide of up to 30 mm would take the grip off pen 'red': it is held from 44.9 to 118.0 mm up its "
+     "140 mm, 22.0 mm from its tip cone or top at the nearest"),
 ])
 def test_a_scene_or_fault_that_puts_an_object_where_it_cannot_stand(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], old: str, new: str, key: str, reason: str) -> None:
     """Off the table, on the robot's base, or moved there by a fault (and a fault that would
-    lift the object off the table, or a negative fault range): one line at the key."""
+    lift the object off the table, a negative fault range, or a slide off the pen): one line at the key."""
     match, _ = one_error(tmp_path, capsys, old, new)
     assert match["path"] == key, match[0]
     assert match["reason"].startswith(reason), match["reason"]
