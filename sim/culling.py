@@ -47,7 +47,7 @@ from drawbot.geometry import Pose
 from drawbot.pen_model import TriangleMesh
 from sim.bodies import Target
 from sim.panda import Panda
-from sim.sphere_model import LINK_SPHERES, link_cover
+from sim.sphere_model import LINK_SPHERES, link_covers
 
 
 class CulledWorld(Protocol):
@@ -102,7 +102,7 @@ class TargetCulling:
         c, arm = plant.client, plant.panda.body
         self.plant = plant
         self.links = [link for link in LINK_SPHERES if p.getCollisionShapeData(arm, link, physicsClientId=c)]
-        covers = [link_cover(c, arm, link, LINK_SPHERES[link]) for link in self.links]
+        covers = link_covers(c, arm, {link: LINK_SPHERES[link] for link in self.links})
         self._build_grid(GRID_REACH_M)
         # per link (row of ``links``): its spheres' centres (link frame), radii, and slack: a sphere
         # centre d from the nearest grid value is at least d - slack from the surface

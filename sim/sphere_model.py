@@ -86,6 +86,15 @@ def _link_cover(path: str, T_link_mesh: tuple[float, ...], k: int) -> SphereSet:
     return cover_convex(V, k, LINK_MARGIN_M).transformed(np.array(T_link_mesh).reshape(4, 4))
 
 
+def link_covers(client: int, body: int, links: dict[int, int]) -> list[SphereSet]:
+    """:func:`link_cover` of each of ``links`` (link -> number of spheres), from the disk cache
+    (:mod:`sim.model_cache`) when an earlier process built them from the same model: the
+    plant's culling of a mesh target asks for every arm link's, 2-5 s of CPU to build."""
+    key = (_fingerprint(client, body), tuple(links.items()), LINK_MARGIN_M, p.getAPIVersion())
+    return cached("link_covers", key, _MODEL_SOURCES,
+                  lambda: [link_cover(client, body, link, k) for link, k in links.items()])
+
+
 def link_cover(client: int, body: int, link: int, k: int) -> SphereSet:
     """``k`` spheres covering a Panda link's collision mesh (grown by :data:`LINK_MARGIN_M`),
     in the link's URDF frame."""
@@ -94,16 +103,7 @@ def link_cover(client: int, body: int, link: int, k: int) -> SphereSet:
     if len(shapes) != 1 or shapes[0][2] != p.GEOM_MESH or tuple(shapes[0][3]) != (1.0, 1.0, 1.0):
         raise ValueError(f"Panda link {link}: expected one unscaled collision mesh, got {shapes}")
     T = (Pose(dyn[3], dyn[4]) @ Pose(shapes[0][5], shapes[0][6])).matrix()
-    path, T_key = shapes[0][4].decode(), tuple(T.reshape(-1).round(12))
-    try:
-        st = Path(path).stat()
-        stamp: tuple[int, int] | None = (st.st_size, st.st_mtime_ns)
-    except OSError:
-        stamp = None
-    # On disk too (:mod:`sim.model_cache`): the plant's culling of a mesh target asks for every
-    # arm link's cover, 2-5 s of CPU to build, in each run.
-    return cached("link_cover", (path, stamp, T_key, k, LINK_MARGIN_M), _MODEL_SOURCES,
-                  lambda: _link_cover(path, T_key, k))
+    return _link_cover(shapes[0][4].decode(), tuple(T.reshape(-1).round(12)), k)
 
 
 def link_hull_vertices(client: int, body: int, link: int) -> np.ndarray:
