@@ -86,6 +86,15 @@ def _link_cover(path: str, T_link_mesh: tuple[float, ...], k: int) -> SphereSet:
     return cover_convex(V, k, LINK_MARGIN_M).transformed(np.array(T_link_mesh).reshape(4, 4))
 
 
+def link_covers(client: int, body: int, links: dict[int, int]) -> list[SphereSet]:
+    """:func:`link_cover` of each of ``links`` (link -> number of spheres), from the disk cache
+    (:mod:`sim.model_cache`) when an earlier process built them from the same model: the
+    plant's culling of a mesh target asks for every arm link's, 2-5 s of CPU to build."""
+    key = (_fingerprint(client, body), tuple(links.items()), LINK_MARGIN_M, p.getAPIVersion())
+    return cached("link_covers", key, _MODEL_SOURCES,
+                  lambda: [link_cover(client, body, link, k) for link, k in links.items()])
+
+
 def link_cover(client: int, body: int, link: int, k: int) -> SphereSet:
     """``k`` spheres covering a Panda link's collision mesh (grown by :data:`LINK_MARGIN_M`),
     in the link's URDF frame."""
