@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drawbot.control.admittance import AdmittanceGains, NormalAdmittance
+from drawbot.control.compliance import GripCompliance
 from drawbot.control.detection import MOVED_IN_HAND, PRESSING_SHARE, ErrorDetector
 from drawbot.control.drawing_config import DrawingConfig
 from drawbot.control.events import (
@@ -72,6 +73,7 @@ log = logging.getLogger(__name__)
 
 SAMPLE_EVERY = 12  # plant steps between rows of the drawing series (20 Hz at 240 Hz)
 PROBE_MAX_SINK_M = 0.002  # a probe whose tip moves further along the normal while held reads nothing
+GRIP_RAMP_S = 0.1  # the pen's yield in the hand is taken in over this from the touch (and out from the lift)
 PROBE_GIVE_UP = 4.0  # probe dwells without a force in band: no reading
 
 TrackIk = Callable[[Pose, np.ndarray, Pose | None], tuple[np.ndarray, Pose | None]]
@@ -83,13 +85,15 @@ class Wrist:
     """The wrist force/torque sensor as the controller reads it: ``tare`` (6,) [N, N m] the
     wrench before contact, with the hand at ``R_world_hand`` (3, 3); ``T_tcp_hand`` the hand
     in the TCP frame; ``axis_hand`` (3,) the pen axis in the hand frame; ``sigma_n`` the
-    sensor's noise per reading [N] (its datasheet figure)."""
+    sensor's noise per reading [N] (its datasheet figure); ``grip`` how the held pen yields in
+    the hand under the force at its apex (:mod:`drawbot.control.compliance`)."""
 
     tare: np.ndarray
     R_world_hand: np.ndarray
     T_tcp_hand: Pose
     axis_hand: np.ndarray
     sigma_n: float
+    grip: GripCompliance = GripCompliance()
 
 
 class _StrokeFailedError(Exception):
@@ -138,6 +142,9 @@ class DrawingController:
         self._hand_key = [round(float(v), 7) for v in (*self.T_tcp_pen.position, *self.T_tcp_pen.quaternion)]
         self.tare, self.R_world_hand_tare = wrist.tare, wrist.R_world_hand  # taken again after a swing
         self.T_tcp_hand, self.axis_hand = wrist.T_tcp_hand, wrist.axis_hand
+        self.grip, self._lever = wrist.grip, abs(float(T_pen_tcp.position[2]))  # grasp to apex [m]
+        self.grip_yield = np.zeros(3)  # how far the apex has yielded in the hand [m, world]
+        self._pressed = 0.0  # 0 in the air .. 1 pressing: the yield's share, ramped
         self.sub = max(1, cfg.control_every)
         self.dt = plant_dt_s * self.sub
         # The filter sees the mean of each control period's F/T readings (sigma / sqrt(n)).
@@ -189,6 +196,7 @@ class DrawingController:
         along = self.axis_hand if self.normals is None else R_hand.T @ n  # the normal, in the hand
         f = self.filter.update(axial_contact_force(
             m.wrench, turned_tare(self.tare, self.R_world_hand_tare, R_hand), along))
+        self.grip_yield = self._grip_yield(n, T_nom)
         k = self.start + self.track.index(self.s)
         self._t_s = m.t_s
         if self._phase_step(k, f, n, T_nom, T_meas, R_hand, m.wrench):
@@ -309,7 +317,7 @@ class DrawingController:
         if cfg.impedance:
             self.admittance.update(f, self.dt)
         self.caught += self.dt
-        lag = _across(T_nom.position + self.shift - self._tip(T_meas), n)
+        lag = _across(T_nom.position + self.shift - self._tip(T_meas) - self.grip_yield, n)
         if float(lag @ lag) <= cfg.end_tolerance_m ** 2 or self.caught >= cfg.end_catch_up_s:
             self.phase = self.after
             self._events.append(ContactEnded(self.t_contact, self._t_s, self.contact_from, k))
@@ -397,7 +405,10 @@ class DrawingController:
         while in contact, a residual beyond MAX_IK_RESIDUAL_M stops the stroke."""
         depth = self.admittance.depth
         away = n if self.normals is None or depth >= 0.0 else T_nom.R[:, 2]  # above the surface: up the pen
-        T_cmd = Pose(T_nom.position + self.shift - away * depth, T_nom.quaternion) @ self.T_pen_tcp
+        # The apex yields in the hand under the contact force: across the surface the set-point
+        # goes back by that much, so the apex that touches is on the stroke.
+        T_cmd = Pose(T_nom.position + self.shift - away * depth - _across(self.grip_yield, n),
+                     T_nom.quaternion) @ self.T_pen_tcp
         q_new, tcp_new = self._ik_track(T_cmd, self.q_cmd, self._fk_cached(self.q_cmd))
         self.q_cmd = q_new
         if tcp_new is not None:
@@ -407,6 +418,23 @@ class DrawingController:
             if reason is not None:
                 self._fail_in_contact(reason, k + 1)
         return T_cmd
+
+    def _grip_yield(self, n: np.ndarray, T_nom: Pose) -> np.ndarray:
+        """(3,) [m, world] how far the apex yields in the hand (:class:`GripCompliance`) under
+        the target force along the normal ``n``, with the pen along the planned axis of
+        ``T_nom``: in full while pressing (tracing, catching up, probing), ramped in over
+        GRIP_RAMP_S from the touch and out over it from the lift. From the plan, not the wrist:
+        a set-point moved by the wrist's reading moves the hand, whose inertia the wrist reads
+        (fed back, that diverged in the air)."""
+        if self.grip.rigid:
+            return self.grip_yield
+        pressing = self.phase in (Phase.TRACE, Phase.CATCH_UP, Phase.PROBE)
+        step = self.dt / GRIP_RAMP_S
+        self._pressed = min(1.0, self._pressed + step) if pressing else max(0.0, self._pressed - step)
+        if self._pressed == 0.0:
+            return np.zeros(3)
+        force = self.config.force_n * n
+        return self._pressed * self.grip.deflection(force, T_nom.R[:, 2], self._lever)
 
     def _sample(self, k: int, f: float, T_nom: Pose, T_meas: Pose) -> None:
         self._events.append(SampleDue(k, self.phase.series_name, f, self.admittance.depth,

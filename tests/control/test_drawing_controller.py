@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from drawbot.control.compliance import MEASURED_LEVER_M, GripCompliance
 from drawbot.control.detection import MOVED_IN_HAND
 from drawbot.control.drawing import DrawingController, TrackIk, Wrist
 from drawbot.control.drawing_config import DrawingConfig
@@ -444,3 +445,61 @@ def test_a_leaning_pen_holds_the_normal_force_at_the_target_and_lifts_up_its_axi
     assert np.linalg.norm(np.cross(lift, axis)) < 1e-4 and lift @ axis > 0.011  # up the pen
     axial = held_normal_force(_draw(ContactWorld(_plane()), T))  # no normals: the axial share held
     assert abs(float(np.mean(axial)) - 3.0 / cos30) < 0.1, np.mean(axial)
+
+
+@dataclass
+class YieldingGripWorld(ContactWorld):
+    """:class:`ContactWorld` with the pen's apex ``lever_m`` down the axis from the TCP, and the
+    apex yielding in the hand by ``grip`` under the contact force (the plant's measured figure)."""
+
+    lever_m: float = MEASURED_LEVER_M
+    grip: GripCompliance = field(default_factory=GripCompliance)
+
+    def _settle(self) -> None:
+        axis = Pose((0, 0, 0), self.quat).R[:, 2]
+        apex_free = self.tip_free - self.lever_m * axis
+        depth, normal = max((s.contact(apex_free) for s in self.solids), key=lambda c: c[0])
+        k = self.k_arm * self.k_surface / (self.k_arm + self.k_surface)
+        self.force_world = k * depth * normal
+        self.tcp = self.tip_free + self.force_world / self.k_arm
+        self.tip = self.tcp - self.lever_m * axis + self.grip.deflection(self.force_world, axis, self.lever_m)
+
+    def measure(self) -> Measurement:
+        return Measurement(Pose(self.tcp, self.quat), self.wrench(), self.t_s)
+
+
+def test_a_leaning_pen_that_yields_in_the_hand_is_set_back_so_its_apex_stays_on_the_line() -> None:
+    """Leaning 25 deg across a line on a plane, the apex yields 0.5 mm away from the lean under
+    the 3 N; the controller, told the grip's compliance, moves its set-point back so the apex
+    stays within 0.1 mm of the line (measured: 0.004 mm); taking the grip for rigid it draws
+    0.64 mm off."""
+    T = _line(0.03)
+    T[:, :3, :3] = Rotation.from_rotvec([np.radians(25.0), 0.0, 0.0]).as_matrix()  # the cap leans to -y
+    normals = np.tile([0.0, 0.0, 1.0], (len(T), 1))
+
+    def drawn_across(grip: GripCompliance) -> list[float]:
+        world = YieldingGripWorld(_plane(), sigma_n=0.02)
+        track = PoseTrack(T)
+        T_pen_tcp = Pose((0.0, 0.0, MEASURED_LEVER_M))
+        T_pre = Pose(T[0, :3, 3] + CONFIG.approach_m * T[0, :3, 2], track.start.quaternion) @ T_pen_tcp
+        world.place(T_pre)
+        wrist = Wrist(world.wrench(noisy=False), T_pre.R, Pose(), np.array([0.0, 0.0, 1.0]), world.sigma_n, grip)
+        ctl = DrawingController(CONFIG, track, 0, 0, T_pen_tcp, np.concatenate([T_pre.position, T_pre.quaternion]),
+                                wrist, PLANT_DT_S, _ik_exact, _fk, normals=normals)
+        across, t_touch = [], None
+        while world.t_s < 10.0:
+            command = ctl.step(world.measure())
+            if command.done:
+                break
+            world.advance(command)
+            if ctl.phase is Phase.TRACE:
+                t_touch = world.t_s if t_touch is None else t_touch
+                if world.t_s > t_touch + 0.3:
+                    across.append(float(world.tip[1]))
+        assert ctl.phase is Phase.DONE and len(across) > 50
+        return across
+
+    modelled = drawn_across(GripCompliance())
+    assert max(abs(y) for y in modelled) < 1e-4, (min(modelled), max(modelled))
+    rigid = drawn_across(GripCompliance(0.0, 0.0))
+    assert min(abs(y) for y in rigid) > 4e-4, (min(rigid), max(rigid))
