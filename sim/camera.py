@@ -187,42 +187,60 @@ class DepthCamera:
                     self.client)
         return "tiny"
 
-    def render(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Raw images: RGB (H, W, 3) uint8, metric depth z (H, W) [m] (inf = background), seg."""
+    def _images(self, segmentation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """pybullet's raw images, flat: RGBA (H*W, 4) uint8, the depth buffer (H*W,) in [0, 1]
+        as float64, and the body ids (H, W) when ``segmentation`` (None otherwise: the
+        renderer then skips the segmentation pass, which cost about a fifth of the render)."""
         W, H = self.spec.width, self.spec.height
         tiny = self.renderer_name == "tiny"
         renderer = p.ER_TINY_RENDERER if tiny else p.ER_BULLET_HARDWARE_OPENGL
+        flags = 0 if segmentation else p.ER_NO_SEGMENTATION_MASK
         from sim.world import quiet_native_output
 
         with quiet_native_output():
             _, _, rgba, depth, seg = p.getCameraImage(
-                W, H, self._view, self._proj, renderer=renderer, shadow=0,
+                W, H, self._view, self._proj, renderer=renderer, shadow=0, flags=flags,
                 physicsClientId=self.client)
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(H, W, 4)[:, :, :3]
-        d = np.asarray(depth, dtype=np.float64).reshape(H, W)
-        seg_img = np.asarray(seg).reshape(H, W)
+        rgba_flat = np.asarray(rgba, dtype=np.uint8).reshape(H * W, 4)
+        d = np.asarray(depth, dtype=np.float64).reshape(H * W)
+        return rgba_flat, d, np.asarray(seg).reshape(H, W) if segmentation else None
+
+    def _metric_z(self, d: np.ndarray) -> np.ndarray:
+        """Metric depth z [m] of depth-buffer values ``d`` (any shape, float64)."""
         n, f = self.spec.near, self.spec.far
-        z = f * n / (f - (f - n) * d)
-        z[(d >= 1.0 - 1e-6) | (seg_img < 0)] = np.inf
+        return f * n / (f - (f - n) * d)
+
+    def render(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Raw images: RGB (H, W, 3) uint8, metric depth z (H, W) [m] (inf = background), seg."""
+        W, H = self.spec.width, self.spec.height
+        rgba, d, seg_img = self._images(segmentation=True)
+        assert seg_img is not None
+        rgb = rgba[:, :3].reshape(H, W, 3)
+        z = self._metric_z(d).reshape(H, W)
+        z[(d.reshape(H, W) >= 1.0 - 1e-6) | (seg_img < 0)] = np.inf
         return rgb, z, seg_img
 
     def capture(self) -> PointCloud:
-        """One noisy point cloud of everything in view, world frame (background dropped)."""
+        """One noisy point cloud of everything in view, world frame (background dropped).
+
+        Background is where the depth buffer stays at the far plane (no body drew there: the
+        same pixels as a negative segmentation id), so no segmentation pass is rendered, and
+        depth, noise and points are computed for the seen pixels only."""
         t0 = time.perf_counter()
-        rgb, z_img, _ = self.render()
-        valid = np.flatnonzero(np.isfinite(z_img.reshape(-1)))
-        z = z_img.reshape(-1)[valid]
+        rgba, d, _ = self._images(segmentation=False)
+        valid = np.flatnonzero(d < 1.0 - 1e-6)
+        z = self._metric_z(d[valid])
         if self.spec.depth_noise_sigma > 0:
             noise = self.rng.standard_normal(len(z)) * self.spec.depth_noise_sigma
             z = z + noise * self._inv_ray_len[valid]
         points = self._rays_world[valid] * z[:, None] + self.T_world_camera.position
-        colours = rgb.reshape(-1, 3)[valid] * (1.0 / 255.0)
+        colours = rgba[valid, :3] * (1.0 / 255.0)
         self.last_capture_s = time.perf_counter() - t0
         cloud = PointCloud(points, colours, self.T_world_camera)
         if self.capture_observer is not None:
-            depth = np.full(z_img.size, np.inf)
+            depth = np.full(d.size, np.inf)
             depth[valid] = z
-            self.capture_observer(depth.reshape(z_img.shape), cloud)
+            self.capture_observer(depth.reshape(self.spec.height, self.spec.width), cloud)
         return cloud
 
 

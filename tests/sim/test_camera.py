@@ -234,3 +234,26 @@ def test_pixels_land_where_the_intrinsics_project(renderer: str) -> None:
         cloud = cam.capture()
         cap = cloud.points[np.linalg.norm(cloud.points - centre, axis=1) < 0.03]
         np.testing.assert_allclose(cap[:, :2].mean(axis=0), centre[:2], atol=5e-5)
+
+
+@pytest.mark.parametrize("renderer", ["tiny", "egl"])
+def test_capture_without_a_segmentation_pass_sees_what_render_sees(renderer: str) -> None:
+    """The background a capture drops (depth at the far plane) is the render's (no body id)."""
+    from sim.world import World
+
+    with World("segmentation") as w:
+        if renderer == "egl" and not load_egl_renderer(w.client):
+            pytest.skip("EGL renderer not available")
+        spawn_table(w.client)
+        spawn_target(w.client, BOX)
+        spec = replace(CAMERA, renderer=renderer, depth_noise_sigma=0.0)
+        cam = DepthCamera(w.client, spec, np.random.default_rng(0))
+        rgb, z, seg = cam.render()
+        cloud = cam.capture()
+    seen = np.isfinite(z)
+    assert 0 < seen.sum() < z.size and np.array_equal(seen, seg >= 0)
+    rays = cam._rays_world[seen.reshape(-1)]
+    np.testing.assert_array_equal(cloud.points, rays * z[seen][:, None] + cam.T_world_camera.position)
+    # EGL's colours change by a few levels on about 0.5 % of the pixels over its first renders
+    # (with or without the segmentation pass); depth does not.
+    assert np.mean(np.any(cloud.colours != rgb[seen] * (1.0 / 255.0), axis=1)) < 0.01
