@@ -40,7 +40,7 @@ def render_rgb(client: int, eye: npt.ArrayLike, target: npt.ArrayLike, width: in
             width, height, view, proj,
             lightDirection=[0.4, -0.6, 1.0], lightColor=[1.0, 1.0, 1.0], lightDistance=4.0,
             shadow=1, lightAmbientCoeff=0.45, lightDiffuseCoeff=0.6, lightSpecularCoeff=0.15,
-            renderer=p.ER_BULLET_HARDWARE_OPENGL, physicsClientId=client)
+            renderer=p.ER_BULLET_HARDWARE_OPENGL, flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=client)
     rgb = np.array(np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3])
     if ink:
         near, far = 0.02 * distance, 20.0 * distance
