@@ -203,9 +203,12 @@ def _format_value(value: object) -> str:
 
 def preorder(root: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
     """``root`` and every behaviour below it, parents before children, in child order."""
-    out = [root]
-    for child in root.children:
-        out.extend(preorder(child))
+    out = []
+    stack = [root]
+    while stack:  # iterative: a run walks its ~400-node tree after every tick
+        node = stack.pop()
+        out.append(node)
+        stack.extend(reversed(node.children))
     return out
 
 

@@ -38,6 +38,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import py_trees
 from py_trees.blackboard import ActivityType, Blackboard
 
@@ -53,7 +54,22 @@ _KEPT_ACTIVITIES = {
     ActivityType.INITIALISED.value,
     ActivityType.UNSET.value,
 }
-_REPR = reprlib.Repr()
+#: Arrays of more elements than this are shown by shape and dtype, wherever they sit in a value.
+ARRAY_ITEMS_SHOWN = 8
+
+
+class _ShortRepr(reprlib.Repr):
+    """reprlib's bounded repr, with arrays inside containers summarised as at the top level:
+    reprlib truncates an instance's repr only after building all of it, and numpy formats
+    every element of an array of up to 1000."""
+
+    def repr_ndarray(self, x: np.ndarray, level: int) -> str:
+        if x.size > ARRAY_ITEMS_SHOWN:
+            return f"array(shape={tuple(x.shape)}, dtype={x.dtype})"
+        return self.repr_instance(x, level)
+
+
+_REPR = _ShortRepr()
 _REPR.maxstring = 160
 _REPR.maxother = 160
 _REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 8
@@ -61,19 +77,14 @@ VALUE_REPR_LIMIT = 200
 
 
 def short_repr(value: object, limit: int = VALUE_REPR_LIMIT) -> str:
-    """A repr of ``value`` of at most ``limit`` characters (numpy arrays summarised)."""
-    shape = getattr(value, "shape", None)
-    if (
-        shape is not None
-        and getattr(value, "dtype", None) is not None
-        and getattr(value, "size", 0) > 8
-    ):
-        text = f"array(shape={tuple(shape)}, dtype={value.dtype})"  # type: ignore[attr-defined]
-    else:
-        try:
+    """A repr of ``value`` of at most ``limit`` characters (numpy arrays of more than
+    :data:`ARRAY_ITEMS_SHOWN` elements summarised by shape and dtype; inside other objects'
+    own reprs, such as a dataclass's, numpy shows at most that many elements)."""
+    try:
+        with np.printoptions(threshold=ARRAY_ITEMS_SHOWN, edgeitems=2):
             text = _REPR.repr(value)
-        except Exception:  # noqa: BLE001 -- a broken __repr__ must not stop a run
-            text = f"<{type(value).__name__}>"
+    except Exception:  # noqa: BLE001 -- a broken __repr__ must not stop a run
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

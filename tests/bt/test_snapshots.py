@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from pathlib import Path
 
 import numpy as np
+import py_trees
 import pytest
 
 from drawbot.bt import render
 from drawbot.bt.loader import build_tree, load_tree_file
-from drawbot.bt.render import render_tree
+from drawbot.bt.render import preorder, render_tree
 from drawbot.bt.snapshots import SnapshotRecorder, short_repr
 
 needs_dot = pytest.mark.skipif(not render.dot_available(), reason="graphviz 'dot' not installed")
@@ -182,3 +184,24 @@ def test_render_tree_writes_text_with_parameters_and_svg(write, tmp_path: Path) 
     suffix = ".svg" if render.dot_available() else ".dot"
     assert [p.name for p in written] == ["t.txt", f"t{suffix}"]
     assert written[1].is_file()
+
+
+def test_short_repr_summarises_arrays_inside_values() -> None:
+    table = {"red": {"points": np.zeros((1000, 3)), "q": np.array([1.0, 2.0])}}
+    assert short_repr(table) == "{'red': {'points': array(shape=(1000, 3), dtype=float64), 'q': array([1., 2.])}}"
+
+    @dataclasses.dataclass
+    class Holder:
+        points: np.ndarray
+
+    text = short_repr(Holder(np.arange(5000.0)))
+    assert text.startswith("test_short_repr_summarises_arrays_inside_values.<locals>.Holder(points=array([0")
+    assert "..." in text and len(text) <= 200
+    assert np.get_printoptions()["threshold"] == 1000  # the summary does not leak out
+
+
+def test_preorder_lists_parents_before_children_in_child_order() -> None:
+    leaves = [py_trees.behaviours.Success(name=f"l{i}") for i in range(4)]
+    inner = py_trees.composites.Sequence("inner", memory=True, children=leaves[1:3])
+    root = py_trees.composites.Selector("root", memory=False, children=[leaves[0], inner, leaves[3]])
+    assert [b.name for b in preorder(root)] == ["root", "l0", "inner", "l1", "l2", "l3"]
