@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,7 @@ from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from drawbot.pen_model import TriangleMesh
 from sim import bodies
+from sim.model_cache import cached
 from sim.panda import GRIPPER_LINKS, HAND_LINK, Panda
 from sim.world import World
 
@@ -196,7 +198,14 @@ class BeliefScene:
 
 @functools.lru_cache(maxsize=16)
 def _visual_mesh(path: str, scale: tuple[float, float, float]) -> TriangleMesh:
+    """The mesh file at ``path`` scaled by ``scale``; parsed once per mesh file and kept in the
+    disk cache (:mod:`sim.model_cache`): trimesh took 1.4 s of CPU for the Panda's eight visual
+    OBJ files, which every run and bench process read again."""
     import trimesh
 
-    m: Any = trimesh.load(path, force="mesh", process=False)
-    return TriangleMesh(np.asarray(m.vertices, dtype=np.float64) * np.asarray(scale), np.asarray(m.faces))
+    def parse() -> tuple[np.ndarray, np.ndarray]:
+        m: Any = trimesh.load(path, force="mesh", process=False)
+        return np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces)
+
+    vertices, faces = cached("visual_mesh", (path, trimesh.__version__), (Path(path),), parse)
+    return TriangleMesh(vertices * np.asarray(scale), faces)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pickle
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -63,3 +64,29 @@ def test_the_panda_sphere_model_from_disk_is_the_one_built(cache: Path) -> None:
         assert again is not first and len(list(cache.glob("panda_spheres-*.pkl"))) == 1
         assert pickle.dumps(again) == pickle.dumps(first)
         assert pickle.dumps(sphere_model._build_panda_spheres(scene, chain)) == pickle.dumps(first)
+
+
+def test_a_visual_mesh_from_disk_is_the_one_parsed(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import numpy as np
+    import pybullet_data
+    import trimesh
+
+    from sim import belief_scene
+
+    path = str(Path(pybullet_data.getDataPath()) / "franka_panda" / "meshes" / "visual" / "finger.obj")
+    parsed: Any = trimesh.load(path, force="mesh", process=False)
+    belief_scene._visual_mesh.cache_clear()
+    first = belief_scene._visual_mesh(path, (1.0, 1.0, 2.0))  # parsed and written
+    assert len(list(cache.glob("visual_mesh-*.pkl"))) == 1
+    np.testing.assert_array_equal(first.vertices, np.asarray(parsed.vertices) * [1.0, 1.0, 2.0])
+    np.testing.assert_array_equal(first.faces, np.asarray(parsed.faces))
+
+    def no_parse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("parsed again")
+
+    monkeypatch.setattr(trimesh, "load", no_parse)
+    belief_scene._visual_mesh.cache_clear()
+    again = belief_scene._visual_mesh(path, (1.0, 1.0, 2.0))  # read back
+    np.testing.assert_array_equal(again.vertices, first.vertices)
+    np.testing.assert_array_equal(again.faces, first.faces)
+    belief_scene._visual_mesh.cache_clear()
