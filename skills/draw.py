@@ -37,12 +37,11 @@ from drawbot.control.events import (
 from drawbot.control.touch import TouchConfig, TouchEstimate
 from drawbot.drawing import LayerPlan, StrokePlan
 from drawbot.errors import ExecutionError, PlanningFailed
-from drawbot.geometry import Pose
 from drawbot.geometry.track import PoseTrack
 from drawbot.planning.lean import MAX_LEAN_RAD
 from skills import keys
 from skills.base import Skill, SkillRun
-from skills.draw_poses import probe_list, stroke_poses
+from skills.draw_poses import above_first, probe_list, stroke_poses
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
 from skills.progress import (
@@ -59,7 +58,6 @@ log = logging.getLogger(__name__)
 CONTROL = DrawingConfig()  # the controller's defaults, the skill's too
 TARE_READINGS = 24  # wrist readings averaged for the tare above the first point
 TARE_HOLD_S = 0.15  # still above the first point before taring
-PROBE_SPARES = 2  # probe points beyond probe_points, for those the pen cannot be brought above
 MIN_SPEED_MPS = 0.0005  # slower than 0.5 mm/s a stroke is not drawing (the bunny draws at 5 mm/s)
 MIN_FORCE_N = 0.1  # under 0.1 N the pen does not press (the trees draw at 1-3 N)
 
@@ -198,11 +196,11 @@ class DrawWithImpedance(Skill):
 
     def _probe(self, plan: LayerPlan, progress: dict[str, Any]) -> SkillRun:
         """Touch the target at the probe points (no drawing: the progress is kept as it was): the
-        drawing's own, and, with the grip measured and the drawing on one face, the faces beside
-        it (:func:`skills.draw_poses.probe_list`).
+        drawing's own, and, with the grip measured, points near it where a reading adds most to
+        what is known of the offset (:func:`skills.draw_poses.probe_list`), in that order.
 
-        A point the pen cannot be brought above (no IK, a collision) gives way to the next
-        candidate (PROBE_SPARES of them). A probe that finds the surface far past the belief
+        Only points the pen can be brought above and down to are planned; one whose transfer
+        cannot be planned is left out (nothing moved). A probe that finds the surface far past the belief
         with the grip measured reads it as the target's offset (the controller's TargetAway);
         without, it is no verdict on the pen: a probe point may lie on another face, across an
         edge, where the belief's surface is known less well than at the drawing's start. Any
@@ -210,17 +208,13 @@ class DrawWithImpedance(Skill):
         judged at the point drawing starts (far past the belief: the pen has moved in the hand)."""
         prm = self.params
         kept = dict(progress)
-        todo = probe_list(self.ctx, plan.strokes, progress["stroke"], progress["index"],
-                          prm.probe_points + PROBE_SPARES, prm.probe_min_angle, grip_measured(self.ctx, self.bb))
-        touched = 0
+        assert self._touch is not None
+        todo = probe_list(self.ctx, self.bb, prm, plan.strokes, progress["stroke"], progress["index"], self._touch)
         for si, stroke, k in todo:
-            if touched >= prm.probe_points:
-                break
             self.feedback_message = f"touching the target at stroke {si} point {k} to find it"
             self._probing = True
             try:
                 yield from self._draw_stroke(si, stroke, k, progress, probe=True)
-                touched += 1
             except PlanningFailed as exc:  # this point cannot be touched (nothing moved): the next one
                 progress.clear()
                 progress.update(kept)
@@ -245,9 +239,8 @@ class DrawWithImpedance(Skill):
         T_pen_tcp = belief.attachment.T_tcp_pen.inverse()  # type: ignore[union-attr]
         poses = stroke_poses(ctx, self.bb, prm, si, stroke, start, T_pen_tcp, log_lean=not probe)
         track = PoseTrack(poses.T_world_pen)
-        T0 = track.start
         shift = np.zeros(3) if self._touch is None else self._touch.offset  # the target's offset so far
-        T_pre = Pose(T0.position + shift + prm.approach * T0.R[:, 2], T0.quaternion) @ T_pen_tcp
+        T_pre = above_first(poses, shift, prm.approach, T_pen_tcp)
         q_now = robot.joint_positions()
         q_pre = ik_checked(ctx, T_pre, poses.q_first, f"above stroke {si} point {start}")
         self.feedback_message = f"stroke {si}: transfer to point {start}"

@@ -41,7 +41,7 @@ star's tips, more than the 1 mm coverage radius.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -83,6 +83,17 @@ class _Source:
     bt: np.ndarray = field(default_factory=lambda: np.zeros(3))
     bc: float = 0.0
     readings: int = 0
+
+    def fold(self, n: np.ndarray, a: np.ndarray, w: float, reading_m: float) -> None:
+        """Add one reading ``reading_m`` [m] at the unit normal ``n`` (3,) with the pen along the
+        unit ``a`` (3,), of information ``w`` [1/m²]."""
+        na = float(n @ a)
+        self.tt = self.tt + w * np.outer(n, n)
+        self.tc = self.tc + w * na * n
+        self.cc += w * na * na
+        self.bt = self.bt + w * reading_m * n
+        self.bc += w * reading_m * na
+        self.readings += 1
 
 
 class TouchEstimate:
@@ -218,17 +229,29 @@ class TouchEstimate:
         if not self.explains(n, reading_m):
             self.rejected += 1
             return False
-        src = self.sources.setdefault(source, _Source(key))
-        w = 1.0 / cfg.reading_sigma ** 2
-        na = float(n @ a)
-        src.tt = src.tt + w * np.outer(n, n)
-        src.tc = src.tc + w * na * n
-        src.cc += w * na * na
-        src.bt = src.bt + w * reading_m * n
-        src.bc += w * reading_m * na
-        src.readings += 1
+        self.sources.setdefault(source, _Source(key)).fold(n, a, cfg.reading_sigma ** -2, reading_m)
         self._cache = None
         return True
+
+    def move_covariance(self, source: str, normals: npt.ArrayLike = (),
+                        pen_axes: npt.ArrayLike | None = None) -> np.ndarray:
+        """The covariance (3, 3) [m², world frame] of the target's offset if it moved (the
+        ``far_sigma`` prior), from the readings so far and, as if taken, one more by ``source``
+        at each of ``normals`` (K, 3) with the pen along ``pen_axes`` (K, 3; default: along the
+        normals), joining that source's readings. What a reading adds depends on where it is
+        taken, not on what it reads, so this is how well a contact plan would know the offset
+        before it is touched; the pens' shares are integrated out as in the estimate."""
+        cfg = self.config
+        trial = TouchEstimate(cfg)
+        trial.sources = {name: replace(src) for name, src in self.sources.items()}
+        nrm = np.asarray(normals, dtype=float).reshape(-1, 3)
+        axes = nrm if pen_axes is None else np.asarray(pen_axes, dtype=float).reshape(-1, 3)
+        if len(nrm):
+            src = trial.sources.setdefault(source, _Source(None))
+            for n, a in zip(nrm, axes, strict=True):
+                src.fold(n / np.linalg.norm(n), a / np.linalg.norm(a), cfg.reading_sigma ** -2, 0.0)
+        A, _ = trial._marginal(*trial._system())
+        return np.asarray(np.linalg.inv(A + np.eye(3) * cfg.far_sigma ** -2))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for the blackboard and the run's events."""

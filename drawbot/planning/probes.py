@@ -4,25 +4,35 @@ A translation of the target shows across the surface only through contact normal
 that differ (:mod:`drawbot.control.touch`), which the first millimetres of a stroke do
 not have: the probes go to the drawing's points whose pen axes differ most from the
 first point's, on flat patches (not at an edge or a fold, where a reading is no
-plane's). A drawing on one flat face has no such points: its contacts pin the
-target only along that face's normal, so where another face is near the drawing
-the pen touches that (:func:`face_probes`).
+plane's). Where those leave the offset in the table plane poorly known (a drawing
+on one flat face pins it only along that face's normal; one on a cylinder, whose
+normals differ by a few degrees, barely along the tangent), more probes go to
+points near the drawing chosen by what their readings would add
+(:func:`informative_probes`): the face beside a flat one, points spread round a
+cylinder; on a plane alone, none.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial import cKDTree
 
 PROBE_FLAT_SPAN_M = 0.005  # probes go where the normal is steady this far either way ...
 PROBE_FLAT_TURN_RAD = math.radians(20.0)  # ... within this angle (not at an edge or a fold)
 NEAR_BEST_RAD = math.radians(2.0)  # of the points this close to the widest angle, the one furthest from an edge
-ONE_FACE_RAD = math.radians(3.0)  # probe normals this close to each other see one face
-FACE_NEAR_M = 0.03  # another face's probe at most this far from the drawing ...
-FACE_MAX_TURN_RAD = math.radians(70.0)  # ... turned at most this far from the first point's normal (reachable)
+PROBE_NEAR_M = 0.03  # a probe off the drawing at most this far from it ...
+PROBE_MAX_TURN_RAD = math.radians(70.0)  # ... turned at most this far from the first point's normal (reachable)
+PROBE_SIGMA_M = 0.0005  # probes are added until the offset's sigma across the drawing is this small (2 sigma
+# within the 1 mm the ink may miss its line by) ...
+PROBE_MIN_GAIN = 0.1  # ... or no candidate lowers it by this share of itself
+NEAR_BEST_GAIN = 0.05  # of the candidates whose gain is within this share of the best, the nearest the drawing
+REACH_TRIES = 8  # candidates tried for reach per probe added, ...
+TRIES_PER_NORMAL = 2  # ... at most this many of one normal (one face)
+NORMAL_BIN = 0.01  # candidates whose normals agree this well (0.6 deg) add the same reading
 
 
 def pen_axes(T_world_pen: npt.ArrayLike) -> np.ndarray:
@@ -88,49 +98,96 @@ def probe_points(T_world_pen: Sequence[np.ndarray], points_m: Sequence[npt.Array
     return out
 
 
-def one_face(normals: npt.ArrayLike) -> bool:
-    """Whether unit normals (K, 3) all lie within ONE_FACE_RAD of the first (one flat face)."""
-    nrm = np.asarray(normals, dtype=float).reshape(-1, 3)
-    return bool(np.all(nrm @ nrm[0] >= math.cos(ONE_FACE_RAD)))
+def planar_sigma(cov: npt.ArrayLike, normal: npt.ArrayLike) -> float:
+    """The largest standard deviation [m] in the table plane (world x, y), across the drawing's
+    unit ``normal`` (3,), of an offset with covariance ``cov`` (3, 3) [m²]: of its part in the
+    drawing's tangent plane, the square root of the x-y block's larger eigenvalue. Along the
+    normal the force loop takes up what the offset leaves, and there a reading cannot tell the
+    target's offset from the pen's seat in the hand (known to ``hand_sigma``): that part moves
+    no ink across the surface."""
+    n = np.asarray(normal, dtype=float)
+    P = np.eye(3) - np.outer(n, n) / float(n @ n)
+    across = P @ np.asarray(cov, dtype=float) @ P
+    return float(math.sqrt(max(float(np.linalg.eigvalsh(across[:2, :2])[-1]), 0.0)))
 
 
-def face_probes(chosen_normals: npt.ArrayLike, drawing_m: npt.ArrayLike, samples_m: npt.ArrayLike,
-                sample_normals: npt.ArrayLike, count: int, min_angle_rad: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Up to ``count`` (point (3,) [m], unit normal (3,)) on faces other than the drawing's.
-
-    ``chosen_normals`` (K, 3): the drawing's first point's normal and its probes' (world
-    frame), ``drawing_m`` (M, 3) [m] its points, ``samples_m`` / ``sample_normals`` (S, 3)
-    points and outward normals spread over the believed target. Only when the chosen normals
-    see one face (:func:`one_face`): the candidates are samples within FACE_NEAR_M of the
-    drawing whose normal makes at least ``min_angle_rad`` and at most FACE_MAX_TURN_RAD with
-    the first normal and which are flat (every sample within PROBE_FLAT_SPAN_M has its normal
-    within PROBE_FLAT_TURN_RAD: not at an edge). Greedily, the one nearest the drawing whose
-    normal makes at least ``min_angle_rad`` with all chosen so far: another face each."""
-    chosen = [n for n in np.asarray(chosen_normals, dtype=float).reshape(-1, 3)]
-    if not chosen or not one_face(chosen):
-        return []
+def probe_candidates(first_normal: npt.ArrayLike, drawing_m: npt.ArrayLike, samples_m: npt.ArrayLike,
+                     sample_normals: npt.ArrayLike, toward_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (C,) of the samples (S, 3) [m] (outward unit normals (S, 3), world frame) a probe
+    may go to, and each one's distance (C,) [m] from the drawing (M, 3) [m]: within PROBE_NEAR_M
+    of it, turned at most PROBE_MAX_TURN_RAD from the drawing's first normal (3,), facing the
+    point ``toward_m`` (3,) [m] (the robot's base: its normal points to the robot's side of the
+    tangent plane) and flat (every sample within PROBE_FLAT_SPAN_M has its normal within
+    PROBE_FLAT_TURN_RAD: not at an edge, where a reading is no plane's)."""
     pts, nrm = np.asarray(samples_m, dtype=float), np.asarray(sample_normals, dtype=float)
     drawing = np.asarray(drawing_m, dtype=float).reshape(-1, 3)
     gap = np.min(np.linalg.norm(pts[:, None, :] - drawing[None, ::max(1, len(drawing) // 200), :], axis=2), axis=1)
-    turn = nrm @ chosen[0]
-    cand = np.flatnonzero((gap <= FACE_NEAR_M) & (turn <= math.cos(min_angle_rad))
-                          & (turn >= math.cos(FACE_MAX_TURN_RAD)))
-    flat = [int(i) for i in cand if _flat_around(pts, nrm, int(i))]
-    out: list[tuple[np.ndarray, np.ndarray]] = []
-    for i in sorted(flat, key=lambda j: gap[j]):
-        if len(out) >= count:
+    facing = np.einsum("ij,ij->i", nrm, np.asarray(toward_m, dtype=float) - pts) > 0.0
+    turn = nrm @ np.asarray(first_normal, dtype=float)
+    cand = np.flatnonzero((gap <= PROBE_NEAR_M) & facing & (turn >= math.cos(PROBE_MAX_TURN_RAD)))
+    near = cKDTree(pts).query_ball_point(pts[cand], PROBE_FLAT_SPAN_M)
+    cos_min = math.cos(PROBE_FLAT_TURN_RAD)
+    flat = np.array([int(i) for i, nb in zip(cand, near, strict=True) if np.all(nrm[nb] @ nrm[i] >= cos_min)],
+                    dtype=int)
+    return flat, gap[flat]
+
+
+def informative_probes(sigma_after: Callable[[np.ndarray], float], normals: npt.ArrayLike, gaps_m: npt.ArrayLike,
+                       count: int, reachable: Callable[[int], bool] = lambda i: True,
+                       bound_m: float = PROBE_SIGMA_M) -> list[int]:
+    """Indices into the candidates (unit normals (C, 3), distances from the drawing (C,) [m]) of
+    up to ``count`` probes, chosen greedily by what their readings add.
+
+    ``sigma_after(planned)`` is the offset's largest remaining standard deviation [m] in the
+    table plane across the drawing (:func:`planar_sigma`) with contacts at the normals ``planned`` (K, 3) added to
+    those already read or planned (K = 0: none added). While it is above ``bound_m``, the
+    candidate that lowers it most is added, of those within NEAR_BEST_GAIN of the best gain
+    the one nearest the drawing, if ``reachable(i)`` (else the next in that order, up to
+    REACH_TRIES of them, TRIES_PER_NORMAL of each normal); it stops when no candidate lowers it by PROBE_MIN_GAIN of itself.
+    A candidate's reading adds only along its normal: on one plane nothing is added, beside a
+    face another face is chosen, round a cylinder the probes spread over it."""
+    nrm = np.asarray(normals, dtype=float).reshape(-1, 3)
+    gaps = np.asarray(gaps_m, dtype=float)
+    out: list[int] = []
+    dead: set[int] = set()
+    current = sigma_after(np.zeros((0, 3)))
+    while len(out) < count and current > bound_m:
+        live = [i for i in range(len(nrm)) if i not in dead and i not in out]
+        if not live:
             break
-        if all(float(nrm[i] @ n) <= math.cos(min_angle_rad) for n in chosen):
-            out.append((pts[i].copy(), nrm[i].copy()))
-            chosen.append(nrm[i])
+        gain = current - _sigmas_with_each(sigma_after, nrm[out], nrm[live])
+        if float(gain.max()) < PROBE_MIN_GAIN * current:
+            break
+        good = gain >= gain.max() - NEAR_BEST_GAIN * float(gain.max())
+        order = sorted(range(len(live)), key=lambda j: (not good[j], gaps[live[j]] if good[j] else -gain[j]))
+        pick = None
+        tried: dict[tuple[float, ...], int] = {}
+        for j in order:
+            if gain[j] < PROBE_MIN_GAIN * current or sum(tried.values()) >= REACH_TRIES:
+                break
+            kind = tuple(np.round(nrm[live[j]] / NORMAL_BIN))
+            if tried.get(kind, 0) >= TRIES_PER_NORMAL:  # a face the pen cannot reach: try others
+                continue
+            tried[kind] = tried.get(kind, 0) + 1
+            if reachable(live[j]):
+                pick = live[j]
+                break
+            dead.add(live[j])
+        if pick is None:  # none of the best can be touched: the rest add less
+            break
+        out.append(pick)
+        current = sigma_after(nrm[out])
     return out
 
 
-def _flat_around(pts: np.ndarray, nrm: np.ndarray, i: int) -> bool:
-    """Whether every sample within PROBE_FLAT_SPAN_M of sample ``i`` has its normal within
-    PROBE_FLAT_TURN_RAD of its normal."""
-    near = np.linalg.norm(pts - pts[i], axis=1) <= PROBE_FLAT_SPAN_M
-    return bool(np.all(nrm[near] @ nrm[i] >= math.cos(PROBE_FLAT_TURN_RAD)))
+def _sigmas_with_each(sigma_after: Callable[[np.ndarray], float], planned: np.ndarray, normals: np.ndarray
+                      ) -> np.ndarray:
+    """``sigma_after`` (:func:`informative_probes`) with the normals ``planned`` (K, 3) and each
+    of ``normals`` (C, 3) added, (C,) [m]; candidates whose normals agree to NORMAL_BIN (most,
+    on a face or round a cylinder at other heights) are evaluated once."""
+    _, first, inverse = np.unique(np.round(normals / NORMAL_BIN), axis=0, return_index=True, return_inverse=True)
+    sig = np.array([sigma_after(np.vstack([planned, normals[i]])) for i in first])
+    return np.asarray(sig[np.ravel(inverse)])
 
 
 def probe_path(point_m: npt.ArrayLike, normal: npt.ArrayLike, half_m: float = 0.001) -> tuple[np.ndarray, np.ndarray]:

@@ -1,5 +1,7 @@
 """The target's offset from contact readings (drawbot.control.touch), on synthetic contacts."""
 
+import math
+
 import numpy as np
 
 from drawbot.control.touch import TouchConfig, TouchEstimate, rate_limited
@@ -137,3 +139,20 @@ def test_a_direction_becoming_observed_moves_the_offset_smoothly() -> None:
             last = est.offset
         assert max(steps) < 4e-4, (seed, max(steps))
         assert np.linalg.norm(est.offset - t) < 5e-4, (seed, est.offset)
+
+
+def test_a_planned_contact_counts_as_the_same_contact_read() -> None:
+    """move_covariance with contacts planned gives the covariance an estimate holding those
+    readings gives (what a reading adds does not depend on its value), and with none planned
+    and none read it is the move's prior."""
+    cfg = TouchConfig()
+    normals = np.array([[1.0, 0.0, 0.0], [math.cos(0.5), math.sin(0.5), 0.0], [0.0, 0.0, 1.0]])
+    read = TouchEstimate(cfg)
+    for n, z in zip(normals, (0.003, -0.001, 0.0005), strict=True):
+        assert read.add("red", "k", n, z)
+    planned = TouchEstimate(cfg).move_covariance("red", normals)
+    assert np.allclose(planned, read.move_covariance("red"), rtol=1e-9, atol=0.0)
+    assert np.allclose(TouchEstimate(cfg).move_covariance("red"), np.eye(3) * cfg.far_sigma ** 2)
+    # a contact along x leaves y as unknown as before, and pins x to better than a reading
+    x_only = TouchEstimate(cfg).move_covariance("red", normals[:1])
+    assert math.isclose(x_only[1, 1], cfg.far_sigma ** 2) and x_only[0, 0] < (cfg.hand_sigma + cfg.reading_sigma) ** 2
