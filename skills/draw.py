@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -41,7 +42,7 @@ from drawbot.geometry.track import PoseTrack
 from drawbot.planning.lean import MAX_LEAN_RAD
 from skills import keys
 from skills.base import Skill, SkillRun
-from skills.draw_poses import above_first, probe_list, stroke_poses
+from skills.draw_poses import above_first, off_drawing_probes, probe_list, stroke_poses
 from skills.execution import follow, hold
 from skills.planning import ik_checked, joint_motion
 from skills.progress import (
@@ -58,6 +59,7 @@ log = logging.getLogger(__name__)
 CONTROL = DrawingConfig()  # the controller's defaults, the skill's too
 TARE_READINGS = 24  # wrist readings averaged for the tare above the first point
 TARE_HOLD_S = 0.15  # still above the first point before taring
+PROBE_SPARES = 2  # probe points beyond probe_points, for those the pen cannot be brought above
 MIN_SPEED_MPS = 0.0005  # slower than 0.5 mm/s a stroke is not drawing (the bunny draws at 5 mm/s)
 MIN_FORCE_N = 0.1  # under 0.1 N the pen does not press (the trees draw at 1-3 N)
 
@@ -101,11 +103,9 @@ class DrawParams:
     localize: bool = True  # needs impedance: position control does not find the surface
     localize_rate: float = quantity("speed", CONTROL.localize_rate_mps)
     relocate_above: float = quantity("length", CONTROL.relocate_above_m)
-    # Before the first stroke on a target nothing has touched yet, the pen touches it at up to
-    # probe_points points of the drawing whose normals differ most from the first point's (by
-    # at least probe_min_angle), holding probe_dwell at the target force: a translation shows
-    # across the surface only through normals that differ, which the first millimetres of a
-    # stroke do not have.
+    # Before the first stroke on a target nothing has touched yet, the pen touches it (holding
+    # probe_dwell at the target force) at up to probe_points points of the drawing whose normals
+    # differ most from the first point's (by probe_min_angle), then where readings add most.
     probe_points: int = 2
     probe_min_angle: float = quantity("angle", np.radians(8.0))
     probe_dwell: float = quantity("time", CONTROL.probe_dwell_s)
@@ -171,7 +171,7 @@ class DrawWithImpedance(Skill):
             data = self.bb.get(keys.TOUCH) if self.bb.exists(keys.TOUCH) else None
             self._touch = TouchEstimate.from_dict(data, TouchConfig())
         if self._touch is not None and self._touch.readings == 0 and prm.probe_points > 0:
-            yield from self._probe(plan, progress)
+            yield from self._probe(plan, progress, self._touch)
         for si in range(progress["stroke"], len(plan.strokes)):
             start = progress["index"] if si == progress["stroke"] else 0
             stroke = plan.strokes[si]
@@ -194,42 +194,50 @@ class DrawWithImpedance(Skill):
         self.ctx.log_event("unplannable", pen=pen, stroke=si, index=start, reason=exc.reason)
         return PlanningFailed(reason)
 
-    def _probe(self, plan: LayerPlan, progress: dict[str, Any]) -> SkillRun:
-        """Touch the target at the probe points (no drawing: the progress is kept as it was): the
-        drawing's own, and, with the grip measured, points near it where a reading adds most to
-        what is known of the offset (:func:`skills.draw_poses.probe_list`), in that order.
+    def _probe(self, plan: LayerPlan, progress: dict[str, Any], touch: TouchEstimate) -> SkillRun:
+        """Touch the target at the probe points (no drawing: the progress is kept as it was): up
+        to ``probe_points`` of the drawing's own (a point the pen cannot be brought above gives way
+        to the next, PROBE_SPARES of them), then, with the grip measured, points near it where a
+        reading adds most to what those found (:mod:`skills.draw_poses`). A probe that finds the
+        surface far past the belief with the grip measured reads it as the target's offset (the
+        controller's TargetAway); without, it is no verdict on the pen: a probe point may lie on
+        another face, across an edge, where the belief's surface is known less well. Any failure
+        lifts the pen and drawing goes on without more probes; its first contact is then judged
+        where drawing starts (far past the belief: the pen has moved in the hand)."""
+        prm, kept = self.params, dict(progress)
+        todo = probe_list(self.ctx, plan.strokes, progress["stroke"], progress["index"],
+                          prm.probe_points + PROBE_SPARES, prm.probe_min_angle)
+        going = yield from self._touch_each(todo, prm.probe_points, progress, kept)
+        more = off_drawing_probes(self.ctx, self.bb, prm, plan.strokes, kept["stroke"], kept["index"],
+                                  touch) if going and grip_measured(self.ctx, self.bb) else []
+        yield from self._touch_each(more, len(more), progress, kept)
+        if todo or more:
+            self._store_touch(kept["stroke"], "probe")
 
-        Only points the pen can be brought above and down to are planned; one whose transfer
-        cannot be planned is left out (nothing moved). A probe that finds the surface far past the belief
-        with the grip measured reads it as the target's offset (the controller's TargetAway);
-        without, it is no verdict on the pen: a probe point may lie on another face, across an
-        edge, where the belief's surface is known less well than at the drawing's start. Any
-        failure lifts the pen and drawing goes on without the probes; its first contact is then
-        judged at the point drawing starts (far past the belief: the pen has moved in the hand)."""
-        prm = self.params
-        kept = dict(progress)
-        assert self._touch is not None
-        todo = probe_list(self.ctx, self.bb, prm, plan.strokes, progress["stroke"], progress["index"], self._touch)
+    def _touch_each(self, todo: list[tuple[int, StrokePlan, int]], count: int, progress: dict[str, Any],
+                    kept: dict[str, Any]) -> Generator[None, None, bool]:
+        """Probe (stroke number, stroke, point) in turn until ``count`` are touched, ``progress``
+        put back to ``kept`` after a failure (:meth:`_probe`); False after one that ends probing."""
+        prm, touched = self.params, 0
         for si, stroke, k in todo:
+            if touched >= count:
+                break
             self.feedback_message = f"touching the target at stroke {si} point {k} to find it"
             self._probing = True
             try:
                 yield from self._draw_stroke(si, stroke, k, progress, probe=True)
-            except PlanningFailed as exc:  # this point cannot be touched (nothing moved): the next one
+                touched += 1
+            except (PlanningFailed, ExecutionError) as exc:  # not planned: the next; failed: no more
                 progress.clear()
                 progress.update(kept)
                 self.ctx.log_event("probe_failed", pen=prm.pen, stroke=si, index=k, reason=str(exc))
-            except ExecutionError as exc:
-                progress.clear()
-                progress.update(kept)
-                store_progress(self.bb, prm.pen, progress)
-                self.ctx.log_event("probe_failed", pen=prm.pen, stroke=si, index=k, reason=str(exc))
-                self._probing = False
-                yield from lift_along_axis(self.ctx, prm.pen, prm.approach)
-                break
+                if isinstance(exc, ExecutionError):
+                    store_progress(self.bb, prm.pen, progress)
+                    self._probing = False
+                    yield from lift_along_axis(self.ctx, prm.pen, prm.approach)
+                    return False
             self._probing = False
-        if todo:
-            self._store_touch(kept["stroke"], "probe")
+        return True
 
     def _draw_stroke(self, si: int, stroke: StrokePlan, start: int, progress: dict[str, Any],
                      probe: bool = False) -> SkillRun:
@@ -240,7 +248,7 @@ class DrawWithImpedance(Skill):
         poses = stroke_poses(ctx, self.bb, prm, si, stroke, start, T_pen_tcp, log_lean=not probe)
         track = PoseTrack(poses.T_world_pen)
         shift = np.zeros(3) if self._touch is None else self._touch.offset  # the target's offset so far
-        T_pre = above_first(poses, shift, prm.approach, T_pen_tcp)
+        T_pre = above_first(track.start, shift, prm.approach, T_pen_tcp)
         q_now = robot.joint_positions()
         q_pre = ik_checked(ctx, T_pre, poses.q_first, f"above stroke {si} point {start}")
         self.feedback_message = f"stroke {si}: transfer to point {start}"

@@ -5,7 +5,6 @@ else a roll chosen now, the pen leaning off the normal where no roll works along
 from __future__ import annotations
 
 import time
-from itertools import islice
 from typing import Any
 
 import numpy as np
@@ -14,6 +13,7 @@ from drawbot.control.touch import TouchEstimate
 from drawbot.drawing import StrokePlan
 from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
+from drawbot.geometry.track import PoseTrack
 from drawbot.mapping.base import SurfacePath
 from drawbot.planning.lean import DrawingPoses, LeanCone, choose_leaned_roll
 from drawbot.planning.penposes import offset_along_axis, pen_pose_sequence
@@ -30,7 +30,6 @@ from skills import keys
 from skills.base import read_table
 from skills.context import SkillContext
 from skills.planning import ik_checked
-from skills.progress import grip_measured
 
 #: A drawing pose's held pen may touch the target this deep [m], and keeps its clearance from
 #: the table (:mod:`sim.collision`), as grasp reasoning checks the poses along the normal: a roll
@@ -38,7 +37,6 @@ from skills.progress import grip_measured
 #: put its back end through the table under an overhang).
 TOUCH_M = MotionOptions().touch_m
 FACE_SAMPLES = 4000  # points spread over the believed target to find where else to probe
-PROBE_SPARES = 2  # the drawing's probe points beyond probe_points, for those the pen cannot be brought to
 PROBE_EXTRA = 4  # probes off the drawing at most
 ROBOT_BASE_M = np.zeros(3)  # the world frame's origin is the robot's base: probes face it
 
@@ -99,43 +97,48 @@ def _lifted_hits(ctx: SkillContext, T_world_pen: np.ndarray, q: np.ndarray, T_pe
     return belief.collisions(q_up)
 
 
-def above_first(poses: DrawingPoses, shift_m: np.ndarray, approach_m: float, T_pen_tcp: Pose) -> Pose:
-    """The TCP pose a stroke's drawing starts from: ``approach_m`` [m] up the pen's axis above its
-    first pose, moved by the target's offset ``shift_m`` (3,) [m] found by touch so far."""
-    T0 = Pose.from_matrix(np.asarray(poses.T_world_pen[0]))
+def above_first(T0: Pose, shift_m: np.ndarray, approach_m: float, T_pen_tcp: Pose) -> Pose:
+    """The TCP pose a stroke's drawing starts from: ``approach_m`` [m] up the pen's axis above
+    its first pose T0 (world frame), moved by the target's offset ``shift_m`` (3,) [m] found by
+    touch so far."""
     return Pose(T0.position + shift_m + approach_m * T0.R[:, 2], T0.quaternion) @ T_pen_tcp
 
 
-def _touchable(ctx: SkillContext, bb: Any, params: Any, si: int, stroke: StrokePlan, k: int,
-               shift_m: np.ndarray) -> bool:
-    """Whether the held pen can be brought above point ``k`` of stroke ``si`` and down to it:
-    its drawing poses (:func:`stroke_poses`) and a collision-free IK above it, as the stroke's
-    own drawing checks them."""
+def _touchable(ctx: SkillContext, bb: Any, params: Any, si: int, stroke: StrokePlan, shift_m: np.ndarray) -> bool:
+    """Whether the held pen can be brought above the first point of stroke ``si`` and down to
+    it: its drawing poses (:func:`stroke_poses`) and a collision-free IK above it, as the
+    stroke's own drawing checks them."""
     T_pen_tcp = ctx.belief.attachment.T_tcp_pen.inverse()  # type: ignore[union-attr]
     try:
-        poses = stroke_poses(ctx, bb, params, si, stroke, k, T_pen_tcp, log_lean=False)
-        ik_checked(ctx, above_first(poses, shift_m, params.approach, T_pen_tcp), poses.q_first, "above the probe")
+        poses = stroke_poses(ctx, bb, params, si, stroke, 0, T_pen_tcp, log_lean=False)
+        T0 = PoseTrack(poses.T_world_pen).start
+        ik_checked(ctx, above_first(T0, shift_m, params.approach, T_pen_tcp), poses.q_first, "above the probe")
     except PlanningFailed:
         return False
     return True
 
 
-def off_drawing_probes(ctx: SkillContext, bb: Any, params: Any, strokes: tuple[StrokePlan, ...],
-                       first_normal: np.ndarray, planned_normals: np.ndarray, touch: TouchEstimate,
-                       first_number: int) -> list[StrokePlan]:
-    """Short probe strokes (world frame) at points of the believed target near the drawing's
-    ``strokes``, numbered from ``first_number``, chosen by what their readings add to those
-    already read (``touch``) and planned (``planned_normals`` (K, 3): the drawing's own probes'),
-    until the offset's largest sigma in the table plane across the drawing's ``first_normal`` (3,)
-    is PROBE_SIGMA_M or no point lowers it enough
-    (:func:`drawbot.planning.probes.informative_probes`); each one the pen can be brought to. A ``probe_plan`` event gives the probes on the drawing and those added,
-    the sigma [mm] before and after the latter and the planning's wall time [s]."""
+def off_drawing_probes(ctx: SkillContext, bb: Any, params: Any, plan_strokes: tuple[StrokePlan, ...], si0: int,
+                       start: int, touch: TouchEstimate) -> list[tuple[int, StrokePlan, int]]:
+    """(stroke number, short probe stroke (world frame), 0) at points of the believed target near
+    the drawing from point ``start`` of stroke ``si0`` on, numbered after the drawing's strokes,
+    chosen by what their readings add to those read so far (``touch``: the drawing's own probes),
+    until the offset's largest sigma in the table plane across the drawing's first normal is
+    PROBE_SIGMA_M or no point lowers it enough (:func:`drawbot.planning.probes.informative_probes`);
+    each one the pen can be brought to (its drawing poses and the IK above it, as its stroke
+    checks them). For a grip an in-hand estimate measured: with the pen's seat along its axis
+    unknown by millimetres, a reading elsewhere tells the target's offset no better than the
+    pen's (it has the pen's share in it, and the prior would give that to the target). A
+    ``probe_plan`` event gives the readings so far, the probes added, the sigma [mm] before and
+    after them and the planning's wall time [s]."""
     wall0 = time.perf_counter()
+    strokes = plan_strokes[si0:]
+    first = strokes[0].normals[min(start, len(strokes[0].normals) - 1)]
     T = ctx.belief.target_pose()
     mesh = ctx.belief.target.mesh
     pts, nrm = face_samples(mesh.vertices, mesh.faces, FACE_SAMPLES)
     pts, nrm = T.apply(pts), T.rotation.apply(nrm)
-    idx, gaps = probe_candidates(first_normal, np.vstack([st.points_m for st in strokes]), pts, nrm, ROBOT_BASE_M)
+    idx, gaps = probe_candidates(first, np.vstack([st.points_m for st in strokes]), pts, nrm, ROBOT_BASE_M)
     plans: dict[int, StrokePlan] = {}
 
     def plan(j: int) -> StrokePlan:
@@ -145,40 +148,23 @@ def off_drawing_probes(ctx: SkillContext, bb: Any, params: Any, strokes: tuple[S
         return plans[j]
 
     def sigma_after(normals: np.ndarray) -> float:
-        return planar_sigma(touch.move_covariance(params.pen, np.vstack([planned_normals, normals])), first_normal)
+        return planar_sigma(touch.move_covariance(params.pen, normals), first)
 
-    def reachable(j: int) -> bool:
-        return _touchable(ctx, bb, params, first_number, plan(j), 0, touch.offset)
-
-    chosen = informative_probes(sigma_after, nrm[idx], gaps, PROBE_EXTRA, reachable)
-    ctx.log_event("probe_plan", pen=params.pen, on_drawing=len(planned_normals), added=len(chosen),
-                  candidates=len(idx), sigma_before_mm=round(sigma_after(np.zeros((0, 3))) * 1e3, 3),
+    chosen = informative_probes(sigma_after, nrm[idx], gaps, PROBE_EXTRA,
+                                lambda j: _touchable(ctx, bb, params, len(plan_strokes), plan(j), touch.offset))
+    ctx.log_event("probe_plan", pen=params.pen, readings=touch.readings, added=len(chosen), candidates=len(idx),
+                  sigma_before_mm=round(sigma_after(np.zeros((0, 3))) * 1e3, 3),
                   sigma_after_mm=round(sigma_after(nrm[idx[chosen]]) * 1e3, 3),
                   wall_s=round(time.perf_counter() - wall0, 3))
-    return [plan(j) for j in chosen]
+    return [(len(plan_strokes) + n, plan(j), 0) for n, j in enumerate(chosen)]
 
 
-def probe_list(ctx: SkillContext, bb: Any, params: Any, plan_strokes: tuple[StrokePlan, ...], si0: int, start: int,
-               touch: TouchEstimate) -> list[tuple[int, StrokePlan, int]]:
-    """(stroke number, stroke, point) of the probes before drawing from point ``start`` of stroke
-    ``si0``, each one the pen can be brought to: up to ``params.probe_points`` of the drawing's
-    own points whose normals differ most (:func:`drawbot.planning.probes.probe_points`, by at
-    least ``params.probe_min_angle``), then, with the grip measured, points off the drawing where
-    a reading adds most to what ``touch`` and those know of the offset (:func:`off_drawing_probes`),
-    numbered after the drawing's strokes (the drawing's first point is read only when its first
-    stroke lands: what the probes know is what that stroke starts from). Those are for a grip an in-hand estimate measured: with
-    the pen's seat along its axis unknown by millimetres, a reading elsewhere tells the target's
-    offset no better than the pen's (it has the pen's share in it, and the prior would give that
-    to the target)."""
+def probe_list(ctx: SkillContext, plan_strokes: tuple[StrokePlan, ...], si0: int, start: int, count: int,
+               min_angle_rad: float) -> list[tuple[int, StrokePlan, int]]:
+    """(stroke number, stroke, point) of up to ``count`` probes before drawing from point
+    ``start`` of stroke ``si0``: the drawing's own points whose normals differ most
+    (:func:`drawbot.planning.probes.probe_points`)."""
     strokes = plan_strokes[si0:]
-    shift = touch.offset
     points = probe_points([np.asarray(st.poses.rolled(0.0)) for st in strokes], [st.points_m for st in strokes],
-                          start, params.probe_points + PROBE_SPARES, params.probe_min_angle)
-    own = list(islice(((si0 + i, strokes[i], k) for i, k in points
-                       if _touchable(ctx, bb, params, si0 + i, strokes[i], k, shift)), params.probe_points))
-    if not grip_measured(ctx, bb):
-        return own
-    first = strokes[0].normals[min(start, len(strokes[0].normals) - 1)]
-    planned = np.array([st.normals[k] for _, st, k in own]).reshape(-1, 3)
-    extra = off_drawing_probes(ctx, bb, params, strokes, first, planned, touch, len(plan_strokes))
-    return own + [(len(plan_strokes) + j, st, 0) for j, st in enumerate(extra)]
+                          start, count, min_angle_rad)
+    return [(si0 + i, strokes[i], k) for i, k in points]

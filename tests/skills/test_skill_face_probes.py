@@ -88,7 +88,7 @@ def test_a_drawing_on_a_cylinder_is_placed_along_its_tangent_by_probing_farther_
         plan = next(e for e in events if e["kind"] == "probe_plan")
         assert plan["added"] >= 1 and plan["sigma_after_mm"] < PROBE_SIGMA_M * 1e3 < plan["sigma_before_mm"], plan
         probe = next(e for e in events if e["kind"] == "touch")
-        assert probe["after"] == "probe" and probe["readings"] == plan["on_drawing"] + plan["added"], (probe, plan)
+        assert probe["after"] == "probe" and probe["readings"] == plan["readings"] + plan["added"], (probe, plan)
         truth = session.plant.T_world_target.position - session.belief.target.T_world_object.position
         found = np.array(probe["offset_mm"]) * 1e-3
         assert abs(float((found - truth) @ tangent)) < 0.0004, (probe, truth)
