@@ -8,7 +8,7 @@ plane's). Where those leave the offset in the table plane poorly known (a drawin
 on one flat face pins it only along that face's normal; one on a cylinder, whose
 normals differ by a few degrees, barely along the tangent), more probes go to
 points near the drawing chosen by what their readings would add
-(:func:`informative_probes`): the face beside a flat one, points spread round a
+(:func:`informative_probes`): the faces beside a flat one, points spread round a
 cylinder; on a plane alone, none.
 """
 
@@ -139,13 +139,14 @@ def informative_probes(sigma_after: Callable[[np.ndarray], float], normals: npt.
     up to ``count`` probes, chosen greedily by what their readings add.
 
     ``sigma_after(planned)`` is the offset's largest remaining standard deviation [m] in the
-    table plane across the drawing (:func:`planar_sigma`) with contacts at the normals ``planned`` (K, 3) added to
-    those already read or planned (K = 0: none added). While it is above ``bound_m``, the
-    candidate that lowers it most is added, of those within NEAR_BEST_GAIN of the best gain
-    the one nearest the drawing, if ``reachable(i)`` (else the next in that order, up to
-    REACH_TRIES of them, TRIES_PER_NORMAL of each normal); it stops when no candidate lowers it by PROBE_MIN_GAIN of itself.
-    A candidate's reading adds only along its normal: on one plane nothing is added, beside a
-    face another face is chosen, round a cylinder the probes spread over it."""
+    table plane across the drawing (:func:`planar_sigma`) with contacts at the normals
+    ``planned`` (K, 3) added to those already read (K = 0: none added). While it is above
+    ``bound_m``, the candidate that lowers it most is added (of those within NEAR_BEST_GAIN of
+    the best gain, the one nearest the drawing) if ``reachable(i)``, else the next in that
+    order, up to REACH_TRIES of them and TRIES_PER_NORMAL of each normal; it stops when no
+    candidate lowers it by PROBE_MIN_GAIN of itself. A reading adds only along its normal: on
+    one plane nothing is added, beside a flat face the faces beside it are chosen, round a
+    cylinder the probes spread over it."""
     nrm = np.asarray(normals, dtype=float).reshape(-1, 3)
     gaps = np.asarray(gaps_m, dtype=float)
     out: list[int] = []
