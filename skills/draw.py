@@ -195,11 +195,10 @@ class DrawWithImpedance(Skill):
         return PlanningFailed(reason)
 
     def _probe(self, plan: LayerPlan, progress: dict[str, Any], touch: TouchEstimate) -> SkillRun:
-        """Touch the target at the probe points (no drawing: the progress is kept as it was): up
-        to ``probe_points`` of the drawing's own (a point the pen cannot be brought above gives way
-        to the next, PROBE_SPARES of them), then, with the grip measured, points near it where a
-        reading adds most to what those found (:mod:`skills.draw_poses`). A probe that finds the
-        surface far past the belief with the grip measured reads it as the target's offset (the
+        """Touch the target (progress kept as it was) at up to ``probe_points`` of the drawing's
+        points (one the pen cannot be brought above gives way to the next, PROBE_SPARES of them),
+        then, with the grip measured, near it where a reading adds most (:mod:`skills.draw_poses`).
+        A probe far past the belief with the grip measured reads the target's offset (the
         controller's TargetAway); without, it is no verdict on the pen: a probe point may lie on
         another face, across an edge, where the belief's surface is known less well. Any failure
         lifts the pen and drawing goes on without more probes; its first contact is then judged
