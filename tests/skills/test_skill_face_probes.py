@@ -52,7 +52,7 @@ def test_a_drawing_on_one_face_is_placed_across_it_by_probing_the_faces_beside_i
         assert abs(float(truth @ across)) > 0.002  # what the drawing's own contacts cannot see
         # The probes (stroke numbers after the drawing's: other faces) came first and found it.
         probe = next(e for e in ctx.events if e["kind"] == "touch")  # type: ignore[attr-defined]
-        assert probe["after"] == "probe" and probe["readings"] >= 1, probe
+        assert probe["after"] == "probe" and probe["readings"] == 2, probe  # both faces beside it
         assert abs(float(np.array(probe["offset_mm"]) * 1e-3 @ across - truth @ across)) < 0.0006, (probe, truth)
         estimate = np.array(blackboard(keys.TOUCH)["offset_m"])  # type: ignore[index]
         assert np.linalg.norm(estimate[:2] - truth[:2]) < 0.0005, (estimate, truth)
