@@ -17,6 +17,7 @@ from drawbot.drawing.metrics import ink_metrics
 from drawbot.planning.probes import PROBE_SIGMA_M
 from sim.session import Session
 from skills import keys
+from skills.context import SkillContext
 from skills.draw import DrawParams, DrawWithImpedance
 from skills.inhand import InHandEstimate, InHandEstimateParams
 from skills.mapstrokes import MapStrokes, MapStrokesParams
@@ -33,16 +34,7 @@ def test_a_drawing_on_one_face_is_placed_across_it_by_probing_the_faces_beside_i
     scene = SceneConfig(target=TargetSpec(shape="mesh", mesh=str(path), yaw=float(np.radians(20.0))))
     faults = FaultsConfig(grasp=GraspFault(axial=0.0, tilt=0.0), target=TargetFault(offset=(-0.002, 0.003, 0.0)))
     with Session(scene, faults, seed=1) as session:
-        ctx = context(session)
-        draw = DrawWithImpedance("draw", DrawParams(pen="black"))
-        root = py_trees.composites.Sequence("job", memory=True, children=[
-            MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=0.045, pens=("black",))),
-            Pick("pick", PickParams(pen="black")), InHandEstimate("in hand", InHandEstimateParams(pen="black")),
-            draw])
-        history = tick_tree(root, ctx)
-        assert history[-1]["job"] == Status.SUCCESS
-        started = next(i for i, h in enumerate(history) if h["draw"] == Status.RUNNING)
-        assert all(h["draw"] == Status.RUNNING for h in history[started:-1])
+        ctx = _map_pick_estimate_draw(session, height_m=0.045)
         assert blackboard(keys.IN_HAND)["black"]["applied"] is True  # type: ignore[index]
         plan = blackboard(keys.DRAWING)["black"]  # type: ignore[index]
         normals = np.vstack([st.normals for st in plan.strokes])
@@ -51,7 +43,7 @@ def test_a_drawing_on_one_face_is_placed_across_it_by_probing_the_faces_beside_i
         across = np.cross([0.0, 0.0, 1.0], normals[0])
         assert abs(float(truth @ across)) > 0.002  # what the drawing's own contacts cannot see
         # The probes (stroke numbers after the drawing's: other faces) came first and found it.
-        probe = next(e for e in ctx.events if e["kind"] == "touch")  # type: ignore[attr-defined]
+        probe = next(e for e in ctx.events if e["kind"] == "touch")
         assert probe["after"] == "probe" and probe["readings"] == 2, probe  # both faces beside it
         assert abs(float(np.array(probe["offset_mm"]) * 1e-3 @ across - truth @ across)) < 0.0006, (probe, truth)
         estimate = np.array(blackboard(keys.TOUCH)["offset_m"])  # type: ignore[index]
@@ -74,17 +66,8 @@ def test_a_drawing_on_a_cylinder_is_placed_along_its_tangent_by_probing_farther_
     tangent = np.cross([0.0, 0.0, 1.0], -centre / np.linalg.norm(centre))
     faults = FaultsConfig(grasp=GraspFault(axial=0.0, tilt=0.0), target=TargetFault(offset=tuple(0.003 * tangent)))
     with Session(SceneConfig(), faults, seed=2) as session:
-        ctx = context(session)
-        draw = DrawWithImpedance("draw", DrawParams(pen="black"))
-        root = py_trees.composites.Sequence("job", memory=True, children=[
-            MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=0.05, pens=("black",))),
-            Pick("pick", PickParams(pen="black")), InHandEstimate("in hand", InHandEstimateParams(pen="black")),
-            draw])
-        history = tick_tree(root, ctx)
-        assert history[-1]["job"] == Status.SUCCESS
-        started = next(i for i, h in enumerate(history) if h["draw"] == Status.RUNNING)
-        assert all(h["draw"] == Status.RUNNING for h in history[started:-1])
-        events = ctx.events  # type: ignore[attr-defined]
+        ctx = _map_pick_estimate_draw(session, height_m=0.05)
+        events = ctx.events
         plan = next(e for e in events if e["kind"] == "probe_plan")
         assert plan["added"] >= 1 and plan["sigma_after_mm"] < PROBE_SIGMA_M * 1e3 < plan["sigma_before_mm"], plan
         probe = next(e for e in events if e["kind"] == "touch")
@@ -97,3 +80,19 @@ def test_a_drawing_on_a_cylinder_is_placed_along_its_tangent_by_probing_farther_
         strokes = blackboard(keys.DRAWING)["black"]  # type: ignore[index]
         m = ink_metrics(strokes.points_surface(), session.plant.ink.traces["black"].array())
         assert m.coverage >= 0.98 and m.mean_dev_mm <= 0.4, (m.coverage, m.mean_dev_mm)
+
+
+def _map_pick_estimate_draw(session: Session, height_m: float) -> SkillContext:
+    """Tick map a 20 mm circle at ``height_m``, pick black, estimate it in the hand, draw; assert
+    the job succeeds and the draw is RUNNING on every tick from its first until the last."""
+    ctx = context(session)
+    draw = DrawWithImpedance("draw", DrawParams(pen="black"))
+    root = py_trees.composites.Sequence("job", memory=True, children=[
+        MapStrokes("map", MapStrokesParams(artwork="circle", size=0.02, height=height_m, pens=("black",))),
+        Pick("pick", PickParams(pen="black")), InHandEstimate("in hand", InHandEstimateParams(pen="black")),
+        draw])
+    history = tick_tree(root, ctx)
+    assert history[-1]["job"] == Status.SUCCESS
+    started = next(i for i, h in enumerate(history) if h["draw"] == Status.RUNNING)
+    assert all(h["draw"] == Status.RUNNING for h in history[started:-1])
+    return ctx
