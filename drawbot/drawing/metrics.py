@@ -17,6 +17,9 @@ from scipy.spatial import cKDTree
 COVER_RADIUS_M = 0.001
 SPURIOUS_M = 0.002
 SAMPLE_STEP_M = 0.0005
+#: Spurious ink is measured at this resolution [m], about the line's width
+#: (:func:`spurious_length`).
+SPURIOUS_STEP_M = 0.0005
 
 
 @dataclass(frozen=True)
@@ -74,10 +77,7 @@ def ink_metrics(planned: Sequence[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetr
             gaps.append(run * 1e3)
     dist = cKDTree(samples).query(pts)[0]
     on = dist <= SPURIOUS_M
-    # Spurious length: the trace between consecutive (recording-order) spurious points.
-    spacing = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    both = ~on[:-1] & ~on[1:] & (spacing < SPURIOUS_M)
-    spurious = float(np.sum(spacing[both]))
+    spurious = spurious_length(pts, ~on)
     dev = dist[on]
     return InkMetrics(
         coverage=covered_len / planned_len if planned_len > 0 else 0.0,
@@ -89,6 +89,32 @@ def ink_metrics(planned: Sequence[npt.ArrayLike], ink: npt.ArrayLike) -> InkMetr
         planned_mm=planned_len * 1e3,
         ink_points=len(pts),
     )
+
+
+def spurious_length(pts: np.ndarray, stray: np.ndarray) -> float:
+    """The length [m] of the ink laid by the ``stray`` (M,) points of ``pts`` (M, 3), in their
+    recording order, at :data:`SPURIOUS_STEP_M`: a point adds its distance to the nearest point
+    already counted in its piece once that is at least SPURIOUS_STEP_M, and a jump of
+    :data:`SPURIOUS_M` or more (the pen lifted, or ink near the plan between) starts a new
+    piece. A dot stays a dot however long the pen dwells on it and however its contact
+    flickers (a probe's dot on a triangle mesh: 115 samples 0.62 mm apart step to step, 28.7 mm
+    when each step was summed); a line counts its length once."""
+    total, last = 0.0, None
+    kept: list[np.ndarray] = []
+    for i in range(len(pts)):
+        if not stray[i]:
+            last = None
+            continue
+        x = pts[i]
+        if last is None or float(np.linalg.norm(x - last)) >= SPURIOUS_M:
+            kept = [x]
+        else:
+            gap = float(np.min(np.linalg.norm(np.asarray(kept) - x, axis=1)))
+            if gap >= SPURIOUS_STEP_M:
+                total += gap
+                kept.append(x)
+        last = x
+    return total
 
 
 def force_in_band(times: npt.ArrayLike, forces: npt.ArrayLike, intervals: list[tuple[float, float]],

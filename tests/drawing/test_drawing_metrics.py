@@ -44,6 +44,20 @@ def test_ink_far_from_the_plan_is_spurious() -> None:
     assert m.max_dev_mm < 1e-6  # deviation counts only ink near the plan
 
 
+def test_a_dot_of_stray_ink_is_not_a_trace() -> None:
+    """A pen dwelling 11 mm off the plan while its contact flickers between two spots 0.62 mm
+    apart (115 samples, a probe's dot on a triangle mesh) leaves under a millimetre of
+    spurious ink; 10 mm of line stays 10 mm."""
+    plan = _line()
+    rng = np.random.default_rng(0)
+    spots = np.array([[0.0, 0.011, 0.0], [0.00062, 0.011, 0.0]])
+    dot = spots[np.arange(115) % 2] + rng.uniform(-0.0001, 0.0001, size=(115, 3))
+    m = ink_metrics([plan], np.concatenate([plan, dot]))
+    assert m.spurious_points == 115 and m.spurious_mm < 1.0
+    line = _line(201, 0.01) + [0.0, 0.01, 0.0] + rng.uniform(-0.0001, 0.0001, size=(201, 3))
+    assert ink_metrics([plan], np.concatenate([plan, line])).spurious_mm == pytest.approx(10.0, rel=0.1)
+
+
 def test_no_ink_is_zero_coverage() -> None:
     m = ink_metrics([_line()], np.zeros((0, 3)))
     assert m.coverage == 0.0 and m.ink_points == 0
