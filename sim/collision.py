@@ -7,7 +7,9 @@ when it penetrates, and the held pen keeps a clearance
 
 * :data:`TARGET_CLEARANCE_M` from the target, unless it is allowed to touch it (drawing: pen
   down and pen up, the drawing poses themselves);
-* :data:`TABLE_CLEARANCE_M` from the table, always.
+* :data:`TABLE_CLEARANCE_M` from the table, always;
+* :data:`RACK_CLEARANCE_M` from the rack and the other pens, always (the pick's lift and the
+  place's descent, which must enter the slot, check the arm alone).
 
 The clearances are safety margins the execution enforces (a plan that keeps them can be
 executed as planned), so the planner keeps them too (:func:`held_pen_clearances`).
@@ -19,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 import pybullet as p
 
+from drawbot.planning.collision_model import HeldClearances
 from sim.belief_scene import BeliefScene
 from sim.panda import GRIPPER_LINKS, panda_chain
 from sim.sphere_model import BroadPhaseCache
@@ -31,26 +34,36 @@ TABLE_CLEARANCE_M = 0.006
 #: about a millimetre past the model (Bullet's margin) and the pen's pose is only known to a
 #: fraction of a millimetre, and a transfer closer than this drags ink across the surface.
 TARGET_CLEARANCE_M = 0.003
+#: The held pen keeps this far from the rack and the other pens [m]. Its far end sweeps a
+#: transfer 0.1–0.15 m from the hand, where the plant's tracking lags the plan by up to 2 mm
+#: at transfer speed (measured), and Bullet's margin adds about a millimetre: a plan that only
+#: grazed the rack drove a held pen into it at 36 N, and it slid 40 mm in the grip.
+RACK_CLEARANCE_M = 0.005
 #: Batches smaller than this go straight to the exact check (numpy costs more than it saves).
 MIN_BATCH = 16
 
 
-def held_pen_clearances(touch_m: float) -> tuple[float, float]:
-    """(to the target, to the table) [m] the held pen keeps when it may touch the target
-    ``touch_m`` deep (0: it may not touch it, and keeps :data:`TARGET_CLEARANCE_M`)."""
-    return (0.0 if touch_m > 0.0 else TARGET_CLEARANCE_M), TABLE_CLEARANCE_M
+def held_pen_clearances(touch_m: float) -> HeldClearances:
+    """The clearances [m] the held pen keeps when it may touch the target ``touch_m`` deep
+    (0: it may not touch it, and keeps :data:`TARGET_CLEARANCE_M`)."""
+    return HeldClearances(0.0 if touch_m > 0.0 else TARGET_CLEARANCE_M, TABLE_CLEARANCE_M, RACK_CLEARANCE_M)
 
 
 def clearance_hits(scene: BeliefScene, pen: str, touch_m: float) -> list[str]:
     """The clearances of :func:`held_pen_clearances` that ``pen`` (held, where its body is now)
     does not keep, as reasons "held pen 'red' within 3 mm of the target"."""
     c, body = scene.world.client, scene.pens[pen]
-    target_m, table_m = held_pen_clearances(touch_m)
+    gap = held_pen_clearances(touch_m)
     found = []
-    if target_m > 0.0 and p.getClosestPoints(body, scene.target.body_id, target_m, physicsClientId=c):
-        found.append(f"held pen '{pen}' within {target_m * 1e3:.0f} mm of the target")
-    if p.getClosestPoints(body, scene.table, table_m, physicsClientId=c):
-        found.append(f"held pen '{pen}' within {table_m * 1e3:.0f} mm of the table")
+    if gap.target > 0.0 and p.getClosestPoints(body, scene.target.body_id, gap.target, physicsClientId=c):
+        found.append(f"held pen '{pen}' within {gap.target * 1e3:.0f} mm of the target")
+    if p.getClosestPoints(body, scene.table, gap.table, physicsClientId=c):
+        found.append(f"held pen '{pen}' within {gap.table * 1e3:.0f} mm of the table")
+    if p.getClosestPoints(body, scene.rack.body_id, gap.rack, physicsClientId=c):
+        found.append(f"held pen '{pen}' within {gap.rack * 1e3:.0f} mm of the rack")
+    for other, other_body in scene.pens.items():
+        if other != pen and p.getClosestPoints(body, other_body, gap.rack, physicsClientId=c):
+            found.append(f"held pen '{pen}' within {gap.rack * 1e3:.0f} mm of pen '{other}'")
     return found
 
 
@@ -153,7 +166,5 @@ class BeliefCollisions:
             if att.pen not in ignore_pens:
                 held = (b.pen_specs[att.pen], att.T_tcp_pen)
         f = b.panda.finger_positions()
-        target_m, table_m = held_pen_clearances(0.0)
-        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_target_clearance_m=target_m,
-                                held_table_clearance_m=table_m)
+        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_pen_clearances(0.0))
         return phase.clear(Q)

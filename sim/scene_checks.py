@@ -196,10 +196,8 @@ class BeliefChecks:
             self._broad = BroadPhaseCache(self.belief, panda_chain(self.belief.panda))
         if T_tcp_pen is None:
             return self._broad.get({self.pen_body}, (self.open_m, self.open_m))
-        target_m, table_m = held_pen_clearances(touch_m)
         return self._broad.get({self.pen_body}, (self.closed_m, self.closed_m),
-                               (self.belief.pen_specs[self.pen], T_tcp_pen), held_target_clearance_m=target_m,
-                               held_table_clearance_m=table_m)
+                               (self.belief.pen_specs[self.pen], T_tcp_pen), held_pen_clearances(touch_m))
 
     def _tcp_com(self, T_tcp_pen: Pose) -> tuple[np.ndarray, tuple[list[float], list[float]]]:
         """T_tcp_com of the held pen as a matrix and as (position, quaternion), cached."""

@@ -28,7 +28,13 @@ from drawbot.config.scene import PenSpec
 from drawbot.geometry import Pose
 from drawbot.pen_model import pen_parts
 from drawbot.planning.broadphase import BroadPhase
-from drawbot.planning.collision_model import ArmSpheres, Obstacles, PairTable, joint_lever_m
+from drawbot.planning.collision_model import (
+    ArmSpheres,
+    HeldClearances,
+    Obstacles,
+    PairTable,
+    joint_lever_m,
+)
 from drawbot.planning.kinematics import SerialChain
 from drawbot.planning.spheres import SphereSet, cover_along_axis, cover_convex, radial_extent
 from sim.belief_scene import BeliefScene
@@ -347,15 +353,15 @@ def _pack(floor_z: float | None, acc: dict[str, list]) -> Obstacles:
 
 
 def broad_phase(chain: SerialChain, model: PandaSpheres, obstacles: Obstacles, fingers_m: tuple[float, float],
-                held: SphereSet | None = None, held_target_clearance_m: float = 0.0,
-                held_table_clearance_m: float = 0.0) -> BroadPhase:
+                held: SphereSet | None = None, held_clearances: HeldClearances | None = None) -> BroadPhase:
     """The broad phase of one checking mode.
 
     Every link is tested against every obstacle, the base link only where PyBullet tests
     the pair; link pairs as PyBullet tests them (:attr:`PandaSpheres.pairs`); the held pen
-    against every obstacle (the target with ``held_target_clearance_m`` to spare) and every
-    link but the gripper's, which hold it."""
+    against every obstacle (with ``held_clearances`` to spare from the target, the table, the
+    rack and the other pens) and every link but the gripper's, which hold it."""
     links = {link_group(j): j for j in model.links}
+    gap = held_clearances
     arm_links = [j for j in ARM_JOINTS if j in model.links]
 
     def clearance(group: str, tag: str) -> float | None:
@@ -363,10 +369,13 @@ def broad_phase(chain: SerialChain, model: PandaSpheres, obstacles: Obstacles, f
             if group == HELD:
                 return 0.0
             return 0.0 if frozenset((links[group], -1)) in model.pairs else None
-        if group == HELD and tag == "target":
-            return held_target_clearance_m
-        if group == HELD and tag == "table":
-            return held_table_clearance_m
+        if group == HELD and gap is not None:
+            if tag == "target":
+                return gap.target
+            if tag == "table":
+                return gap.table
+            if tag == "rack" or tag.startswith("pen "):
+                return gap.rack
         return 0.0
 
     tabled = {frozenset(t.links) for t in model.tables}
@@ -407,10 +416,10 @@ class BroadPhaseCache:
         return tuple(out)
 
     def get(self, skip_bodies: Collection[int], fingers_m: tuple[float, float],
-            held: tuple[PenSpec, Pose] | None = None, held_target_clearance_m: float = 0.0,
-            held_table_clearance_m: float = 0.0) -> BroadPhase:
+            held: tuple[PenSpec, Pose] | None = None, held_clearances: HeldClearances | None = None
+            ) -> BroadPhase:
         """The broad phase ignoring ``skip_bodies``, fingers open ``fingers_m`` (each, [m]), holding
-        ``held`` = (pen, T_tcp_pen) or nothing."""
+        ``held`` = (pen, T_tcp_pen) or nothing, which keeps ``held_clearances``."""
         skip = frozenset(skip_bodies)
         okey = (skip, self._signature(skip))
         obstacles = self._obstacles.get(okey)
@@ -420,13 +429,12 @@ class BroadPhaseCache:
                 self._phases.clear()
             obstacles = self._obstacles[okey] = scene_obstacles(self.belief, skip, self.model)
         hkey = None if held is None else (held[0], held[1].matrix().round(12).tobytes())
-        key = (id(obstacles), tuple(round(float(f), 9) for f in fingers_m), hkey, held_target_clearance_m,
-               held_table_clearance_m)
+        key = (id(obstacles), tuple(round(float(f), 9) for f in fingers_m), hkey, held_clearances)
         phase = self._phases.get(key)
         if phase is None:
             if len(self._phases) > 64:
                 self._phases.clear()
             spheres = None if held is None else pen_spheres(held[0]).transformed(held[1].matrix())
             phase = self._phases[key] = broad_phase(self.chain, self.model, obstacles, fingers_m, spheres,
-                                                    held_target_clearance_m, held_table_clearance_m)
+                                                    held_clearances)
         return phase

@@ -11,11 +11,20 @@ world frame unless said otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from drawbot.planning.kinematics import SerialChain
+
+
+class HeldClearances(NamedTuple):
+    """How far [m] a held pen keeps from each kind of obstacle."""
+
+    target: float
+    table: float
+    rack: float  # the rack and every other pen
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,6 +1,7 @@
 """One collision rule for the belief: the planners' checks (BeliefChecks, by mode) and the
 check of the belief as it stands (Belief.collisions, which the skills execute with) agree on
-every configuration, the held pen's clearances to the table and the target included."""
+every configuration, the held pen's clearances to the table, the target and the other pens
+included."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from drawbot.planning.task_motion import ModeChecker
 from drawbot.planning.transfer import plan_transfer
 from drawbot.trajectory.limits import panda_limits
 from sim.belief import Belief
-from sim.collision import TABLE_CLEARANCE_M, TARGET_CLEARANCE_M, held_pen_clearances
+from sim.collision import RACK_CLEARANCE_M, TABLE_CLEARANCE_M, TARGET_CLEARANCE_M, held_pen_clearances
 from sim.panda import HOME_Q
 from sim.scene_checks import BeliefChecks
 
@@ -28,6 +29,7 @@ UPRIGHT = (0.0, 0.0, 0.0, 1.0)  # the pen frame as the world: +z (apex to back) 
 #: Gaps [m] of the pen's apex above the table and above the target's top, across both clearances.
 GAPS_M = (0.0015, 0.0025, 0.0035, 0.0045, 0.0055, 0.0065, 0.008, 0.012)
 TARGET_TOP_M = 0.1  # the default scene's cylinder: 100 mm tall, at (0.55, -0.12)
+NEIGHBOUR = "green"  # a pen resting in the rack, whose back end the held pen comes down on
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +58,10 @@ def _descend(b: Belief, x: float, y: float, z0: float) -> dict[float, np.ndarray
 @pytest.fixture(scope="module")
 def configs(world: dict[str, Any]) -> dict[str, dict[float, np.ndarray]]:
     b = world["belief"]
-    return {"table": _descend(b, 0.45, -0.05, 0.0), "target": _descend(b, 0.55, -0.12, TARGET_TOP_M)}
+    T = b.pen_estimates[NEIGHBOUR]
+    back = T.position + T.R[:, 2] * b.pen_specs[NEIGHBOUR].length
+    return {"table": _descend(b, 0.45, -0.05, 0.0), "target": _descend(b, 0.55, -0.12, TARGET_TOP_M),
+            "pen": _descend(b, float(back[0]), float(back[1]), float(back[2]))}
 
 
 def test_the_planner_and_the_executor_refuse_the_same_configurations(world: dict[str, Any],
@@ -71,7 +76,7 @@ def test_the_planner_and_the_executor_refuse_the_same_configurations(world: dict
 
 def test_a_held_pen_keeps_its_clearances(world: dict[str, Any], configs: dict[str, Any]) -> None:
     checks = world["checks"]
-    assert held_pen_clearances(0.0) == (TARGET_CLEARANCE_M, TABLE_CLEARANCE_M)
+    assert held_pen_clearances(0.0) == (TARGET_CLEARANCE_M, TABLE_CLEARANCE_M, RACK_CLEARANCE_M)
     for g in GAPS_M:
         over_table, over_target = configs["table"][g], configs["target"][g]
         # Bullet's margin makes the modelled tip reach ~1 mm past the apex: 1 mm of slack each side.
@@ -87,9 +92,26 @@ def test_a_held_pen_keeps_its_clearances(world: dict[str, Any], configs: dict[st
             assert checks.holding_ok(over_target, T_TCP_PEN, touch_m=0.002), g
 
 
+def test_a_held_pen_keeps_clear_of_the_other_pens(world: dict[str, Any], configs: dict[str, Any]) -> None:
+    """Coming down on a resting pen's back end: refused within :data:`RACK_CLEARANCE_M` (a
+    transfer that grazes a resting pen knocks it over), accepted beyond, by both checks."""
+    b, checks = world["belief"], world["checks"]
+    refused = accepted = 0
+    for g, q in configs["pen"].items():
+        if g < RACK_CLEARANCE_M - 0.001:
+            refused += 1
+            assert not checks.holding_ok(q, T_TCP_PEN), g
+            assert f"within 5 mm of pen '{NEIGHBOUR}'" in " ".join(b.collisions(q)), g
+        if g > RACK_CLEARANCE_M + 0.001:
+            accepted += 1
+            assert checks.holding_ok(q, T_TCP_PEN), g
+            assert not b.collisions(q), g
+    assert refused >= 3 and accepted >= 2
+
+
 def test_batched_checks_answer_as_the_exact_ones(world: dict[str, Any], configs: dict[str, Any]) -> None:
     checks = world["checks"]
-    Q = np.array([q for qs in configs.values() for q in qs.values()] * 2)  # 32 rows: through the broad phase
+    Q = np.array([q for qs in configs.values() for q in qs.values()] * 2)  # 48 rows: through the broad phase
     for touch in (0.0, 0.002):
         batch = checks.holding_ok_batch(Q, T_TCP_PEN, touch_m=touch)
         single = np.array([checks.holding_ok(q, T_TCP_PEN, touch_m=touch) for q in Q])
