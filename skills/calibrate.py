@@ -45,8 +45,10 @@ class CalibrateCameraParams:
     # above the table: at 0.6 the six views took 10.9 s of sim time (18.5 s at 0.3), with the
     # same camera error after (0.03 mm, 0.007 deg against 0.05 mm, 0.006 deg).
     speed: float = 0.6
-    max_offset: float = quantity("length", 0.02)  # a larger correction is not trusted
-    max_rotation: float = quantity("angle", 0.0349)  # 2 deg
+    # A larger correction is not trusted: the fit's capture range (drawbot.perception.calibrate;
+    # on synthetic views every error to 60 mm and 8 deg was recovered within 0.1 mm, 0.01 deg).
+    max_offset: float = quantity("length", 0.06)
+    max_rotation: float = quantity("angle", 0.1396)  # 8 deg
     max_rms: float = quantity("length", 0.001)  # per view, after the correction
     min_points: int = 400  # per view, near the hand's model
     apply: bool = True  # False: estimate and report, keep the installed calibration
@@ -163,7 +165,7 @@ class CalibrateCamera(Skill):
     def _estimate(self, views: list[CalibrationView], used: list[int], wall0: float) -> None:
         ctx, prm = self.ctx, self.params
         cam = ctx.camera
-        cfg = replace(CalibrationConfig(), min_points_per_view=prm.min_points, seed=ctx.seed)
+        cfg = replace(CalibrationConfig(), min_points_per_view=prm.min_points, seed=ctx.seed, fit_rms_m=prm.max_rms)
         cal = calibrate_camera(views, cam.T_world_camera, cfg)
         problems = self._problems(cal)
         E_total = cam.correction @ cal.T_camera_correction

@@ -15,6 +15,13 @@ are matched to the closest surface of that view's model (exact closest points on
 the link meshes, Open3D), and one twist moves all of them. A per-view fit would
 let each view explain its own pixel and depth errors with its own transform;
 the joint fit keeps only what all views agree on.
+
+The segmentation of the robot's points (within ``segment_margin_m`` of the model at the
+calibrated pose) bounds the error this fit captures: about 10 mm and 2 deg. When it leaves a
+view's residual above ``fit_rms_m`` (or a view without points near the model), the fit
+starts again wide: each of ``capture_margins_m`` segments the points near the model moved by
+the estimate so far and refines it, and the last stage is the fit above, from that estimate.
+Of the two, the one whose worst view fits better is returned.
 """
 
 from __future__ import annotations
@@ -39,12 +46,17 @@ class CalibrationConfig:
 
     ``segment_margin_m`` bounds how far a point may lie from the model to be the robot's
     (the calibration error it can recover: at 0.7 m, 0.3 deg and 2 mm displace points by
-    about 6 mm); ``schedule_m`` are the ICP's pair-rejection distances, one stage each.
+    about 6 mm); ``schedule_m`` are the ICP's pair-rejection distances, one stage each;
+    ``fit_rms_m`` and ``capture_margins_m``: the wide search for larger errors (module text).
     """
 
     segment_margin_m: float = 0.012
     schedule_m: tuple[float, ...] = (0.008, 0.004, 0.002)
     iterations: int = 8
+    #: A fit whose every view's RMS residual is within this [m] is not searched wider.
+    fit_rms_m: float = 0.001
+    #: The wide search's segmentation margins [m], one stage each (see the module's text).
+    capture_margins_m: tuple[float, ...] = (0.12, 0.06, 0.03)
     max_points_per_view: int = 2000
     min_points_per_view: int = 400
     seed: int = 0
@@ -146,19 +158,26 @@ def _rms(r: np.ndarray) -> float:
     return float(np.sqrt(np.mean(r**2))) if len(r) else float("inf")
 
 
-def _prepare(views: Sequence[CalibrationView], config: CalibrationConfig) -> list[_Prepared]:
-    """Every view's robot points with its surfaces; PerceptionError naming a view with too few."""
+def _prepare(views: Sequence[CalibrationView], config: CalibrationConfig, margin_m: float | None = None,
+             W: np.ndarray | None = None) -> list[_Prepared]:
+    """Every view's robot points, moved by ``W`` (4, 4; default: not moved), within
+    ``margin_m`` (default ``config.segment_margin_m``) of its model, with its surfaces;
+    PerceptionError naming a view with too few."""
     rng = np.random.default_rng(config.seed)
+    margin = config.segment_margin_m if margin_m is None else margin_m
     prepared = []
     for k, view in enumerate(views):
         if not view.model:
             raise ValueError(f"calibration view {k} has no model meshes")
         surfaces = RobotGeometry(list(view.model) + list(view.exclude))
-        pts = robot_points(view, surfaces, config.segment_margin_m, config.max_points_per_view, rng)
+        if W is not None:
+            view = CalibrationView(np.asarray(view.points, dtype=float) @ W[:3, :3].T + W[:3, 3], view.model,
+                                   view.exclude)
+        pts = robot_points(view, surfaces, margin, config.max_points_per_view, rng)
         if len(pts) < config.min_points_per_view:
             raise PerceptionError(
                 f"camera calibration: view {k} shows {len(pts)} points within "
-                f"{config.segment_margin_m * 1e3:.0f} mm of the robot's model "
+                f"{margin * 1e3:.0f} mm of the robot's model "
                 f"(need {config.min_points_per_view}): is the hand in the camera's view?")
         prepared.append(_Prepared(pts, surfaces, len(view.model)))
     return prepared
@@ -174,14 +193,15 @@ class _Solution:
     steps: int
 
 
-def _solve(prepared: list[_Prepared], config: CalibrationConfig) -> _Solution:
+def _solve(prepared: list[_Prepared], config: CalibrationConfig, schedule_m: tuple[float, ...] | None = None
+           ) -> _Solution:
     """W by Gauss-Newton over every view's point-to-plane pairs at once, one stage per
-    rejection distance of the schedule."""
+    rejection distance of ``schedule_m`` (default ``config.schedule_m``)."""
     # Twists turn about the points' centroid (well conditioned); W is mapped to E after.
     centre = np.concatenate([v.points for v in prepared]).mean(axis=0)
     R, t = np.eye(3), np.zeros(3)
     H, steps, variance = np.zeros((6, 6)), 0, 0.0
-    for d_max in config.schedule_m:
+    for d_max in config.schedule_m if schedule_m is None else schedule_m:
         for _ in range(config.iterations):
             H, g = np.zeros((6, 6)), np.zeros(6)
             rss, n_pairs = 0.0, 0
@@ -209,21 +229,60 @@ def _solve(prepared: list[_Prepared], config: CalibrationConfig) -> _Solution:
 def calibrate_camera(views: Sequence[CalibrationView], T_world_camera: Pose,
                      config: CalibrationConfig = CalibrationConfig()) -> CameraCalibration:
     """E, the camera's extrinsic error, from ``views`` of the robot taken with the camera at
-    its calibrated pose ``T_world_camera``: one joint point-to-plane ICP over all views.
+    its calibrated pose ``T_world_camera``: one joint point-to-plane ICP over all views,
+    searched wider when it does not fit (the module's text).
 
     A view's residuals (:class:`ViewFit`) are over its points nearest to the model.
     Raises PerceptionError naming the view when one holds fewer than
-    ``config.min_points_per_view`` points near its model, or when the views leave the
-    transform undetermined.
+    ``config.min_points_per_view`` points near its model however wide the search, or when
+    the views leave the transform undetermined.
     """
     t0 = time.perf_counter()
     if not views:
         raise PerceptionError("camera calibration: no views")
-    prepared = _prepare(views, config)
-    before = [_residuals(v, np.eye(3), np.zeros(3)) for v in prepared]
+    narrow: CameraCalibration | None = None
+    try:
+        narrow = _fit(views, T_world_camera, config, np.eye(4), t0)
+        if max(v.rms_after_m for v in narrow.views) <= config.fit_rms_m:
+            return narrow
+    except PerceptionError as exc:
+        if not config.capture_margins_m:
+            raise
+        first = exc
+    try:
+        wide = _fit(views, T_world_camera, config, _wide_start(views, config), t0)
+    except PerceptionError:
+        if narrow is None:
+            raise first from None
+        return narrow
+    if narrow is None or max(v.rms_after_m for v in wide.views) < max(v.rms_after_m for v in narrow.views):
+        return wide
+    return narrow
+
+
+def _wide_start(views: Sequence[CalibrationView], config: CalibrationConfig) -> np.ndarray:
+    """W (4, 4) from the wide search's stages: each segments the points near the model moved
+    by the estimate so far, within its margin, and refines it with rejection distances of
+    half and a quarter of that margin."""
+    W = np.eye(4)
+    for margin in config.capture_margins_m:
+        sol = _solve(_prepare(views, config, margin, W), config, (0.5 * margin, 0.25 * margin))
+        step = np.eye(4)
+        step[:3, :3], step[:3, 3] = sol.R, sol.t
+        W = step @ W
+    return W
+
+
+def _fit(views: Sequence[CalibrationView], T_world_camera: Pose, config: CalibrationConfig, W0: np.ndarray,
+         t0: float) -> CameraCalibration:
+    """The fit of the module's text from the views' points moved by ``W0`` (4, 4)."""
+    prepared = _prepare(views, config, W=W0)
+    inv = np.linalg.inv(W0)
+    before = [_residuals(v, inv[:3, :3], inv[:3, 3]) for v in prepared]
     sol = _solve(prepared, config)
     W = np.eye(4)
     W[:3, :3], W[:3, 3] = sol.R, sol.t
+    W = W @ W0
     E = Pose.from_matrix(T_world_camera.inverse().matrix() @ W @ T_world_camera.matrix())
     sigma_t, sigma_r = _formal_sigma(sol.information, sol.variance_m2, sol.centre, T_world_camera)
     fits = []

@@ -4,6 +4,8 @@ shows too little."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import trimesh
@@ -70,6 +72,24 @@ def test_a_known_camera_error_is_recovered(E: Pose) -> None:
         assert view.rms_before_m > 0.0008 and view.rms_after_m < 0.0006  # noise 0.5 mm along rays
         assert view.inliers_after > 0.99
     assert cal.sigma_translation_m < 5e-5 and cal.sigma_rotation_rad < np.radians(0.01)
+
+
+@pytest.mark.parametrize("E", [_error((30.0, -20.0, 10.0), (0.0, 0.0, 4.0)), _error((0.0, 0.0, 0.0), (8.0, 0.0, 0.0)),
+                               _error((50.0, 0.0, 0.0), (0.0, 0.0, 0.0))])
+def test_an_error_past_the_narrow_fit_is_found_by_the_wide_search(E: Pose) -> None:
+    """Centimetres and degrees off: the narrow fit alone is left millimetres off (or finds no
+    points near the model), the wide search recovers E as well as a small error."""
+    narrow_only = replace(CONFIG, capture_margins_m=())
+    try:
+        off = calibrate_camera(_views(E), T_CAL, narrow_only)
+        assert max(v.rms_after_m for v in off.views) > 0.002
+        assert off.T_camera_correction.distance_to(E) > 0.005
+    except PerceptionError as exc:
+        assert "points within 12 mm" in str(exc)
+    cal = calibrate_camera(_views(E), T_CAL, CONFIG)
+    assert cal.T_camera_correction.distance_to(E) < 1e-4
+    assert np.degrees(cal.T_world_camera.angle_to(T_CAL @ E)) < 0.01
+    assert all(v.rms_after_m < 0.0006 and v.inliers_after > 0.99 for v in cal.views)
 
 
 def test_a_right_camera_is_left_where_it_is() -> None:

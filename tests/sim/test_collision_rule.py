@@ -19,7 +19,12 @@ from drawbot.planning.task_motion import ModeChecker
 from drawbot.planning.transfer import plan_transfer
 from drawbot.trajectory.limits import panda_limits
 from sim.belief import Belief
-from sim.collision import RACK_CLEARANCE_M, TABLE_CLEARANCE_M, TARGET_CLEARANCE_M, held_pen_clearances
+from sim.collision import (
+    RACK_CLEARANCE_M,
+    TABLE_CLEARANCE_M,
+    TARGET_CLEARANCE_M,
+    held_pen_clearances,
+)
 from sim.panda import HOME_Q
 from sim.scene_checks import BeliefChecks
 

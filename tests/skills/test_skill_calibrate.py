@@ -85,6 +85,22 @@ def test_a_miscalibrated_camera_is_corrected(faulty: Session) -> None:
     assert max(abs(z) for z in _table_heights(faulty)) < 1e-4
 
 
+def test_a_camera_centimetres_and_degrees_off_is_corrected() -> None:
+    """37 mm and 4.6 deg off, past the narrow fit's capture: the wide search finds it, and the
+    camera in use is within 0.3 mm and 0.05 deg of the true one (plant ground truth)."""
+    far = CameraFault(offset=(0.03, -0.02, 0.01), rotation=tuple(np.radians([-2.0, 4.0, 1.0]).tolist()))
+    for session in _session(far):
+        skill, history = _calibrate(session)
+        statuses = [h["calibrate"] for h in history]
+        assert statuses[-1] == Status.SUCCESS and set(statuses[:-1]) == {Status.RUNNING}
+        entry = blackboard(keys.CALIBRATION)
+        assert isinstance(entry, dict) and entry["applied"] and entry["reason"] == ""
+        assert min(entry["rms_before_mm"]) > 10.0 and max(entry["rms_after_mm"]) < 0.6
+        err = camera_pose_error(session.plant, session.camera.T_world_camera)
+        assert err["error_mm"] < 0.3 and err["error_deg"] < 0.05, err
+        assert max(abs(z) for z in _table_heights(session)) < 1e-4
+
+
 def test_a_right_camera_is_left_alone(right: Session) -> None:
     skill, history = _calibrate(right)
     assert history[-1]["calibrate"] == Status.SUCCESS and history[-1]["after"] == Status.SUCCESS
