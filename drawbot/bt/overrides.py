@@ -98,6 +98,7 @@ def set_path(node: yaml.Node | None, path: list[Segment], value: yaml.Node, wher
             raise ConfigError(f"no item [{head}]: the list has {len(node.value)}", file=override.display,
                               key_path=where.index(head).path)
         items = list(node.value)
+        _check_node_kind(items, head, rest, where, override)
         items[head] = set_path(items[head], rest, value, where.index(head), override)
         return yaml.SequenceNode(node.tag, items, node.start_mark, node.end_mark, node.flow_style)
     if is_null(node):
@@ -116,3 +117,26 @@ def set_path(node: yaml.Node | None, path: list[Segment], value: yaml.Node, wher
         key_node = yaml.ScalarNode(STR_TAG, head, mark, mark)
         items.append((key_node, set_path(None, rest, value, where.key(head), override)))
     return yaml.MappingNode(node.tag, items, node.start_mark, node.end_mark, node.flow_style)
+
+
+def _single_key(node: yaml.Node) -> str | None:
+    """The key of a one-key mapping (a tree node: its kind or skill), else None."""
+    if isinstance(node, yaml.MappingNode) and len(node.value) == 1 and isinstance(node.value[0][0], yaml.ScalarNode):
+        return str(node.value[0][0].value)
+    return None
+
+
+def _check_node_kind(items: list[yaml.Node], index: int, rest: list[Segment], where: Where,
+                     override: Override) -> None:
+    """ConfigError when ``rest`` names a skill (a capitalised key) that the tree node at item
+    ``index`` is not ("children[1] is 'DetectScene', not 'MapStrokes'"), naming the items that
+    are: setting it would give that node a second kind."""
+    if not rest or not isinstance(rest[0], str):
+        return
+    want, have = rest[0], _single_key(items[index])
+    if have is None or have == want or not (want[:1].isupper() or have[:1].isupper()):
+        return
+    found = [i for i, item in enumerate(items) if _single_key(item) == want]
+    hint = (f"; '{want}' is item " + ", ".join(f"[{i}]" for i in found)) if found else ""
+    raise ConfigError(f"item [{index}] is a '{have}' node, not '{want}'{hint}", file=override.display,
+                      key_path=where.index(index).path)

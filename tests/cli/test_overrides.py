@@ -51,6 +51,8 @@ def test_an_override_creates_the_mappings_it_needs() -> None:
     ("scen.target.radius=1mm", "unknown top-level key 'scen' (did you mean 'scene'?)"),
     ("tree.sequence.children[1].MapStrokes.pens=[purple]", "no pen 'purple' in the rack"),
     ("subtrees.put_back_if_held=1", "'subtrees' cannot be set from the command line"),
+    ("tree.sequence.children[0].MapStrokes.size=40mm",
+     "tree.sequence.children[0]: item [0] is a 'MoveToJoints' node, not 'MapStrokes'; 'MapStrokes' is item [1]"),
 ])
 def test_a_bad_override_is_one_line_naming_it_and_the_key_path(pair: str, message: str) -> None:
     with pytest.raises(ConfigError) as err:
