@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import py_trees
+from scipy.spatial.transform import Rotation
 
 from drawbot.bt.registry import pen_name, quantity, register_skill
 from drawbot.errors import ExecutionError, PlanningFailed
@@ -16,6 +17,9 @@ from skills import keys
 from skills.base import Skill, SkillRun, set_entry
 from skills.execution import follow, hold, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
+
+#: Rolls [rad] of the pen about its own axis that PlacePen tries, in order (0: as it stands).
+ROLLS = tuple(np.radians([0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 180.0]))
 
 
 @dataclass(frozen=True)
@@ -44,9 +48,10 @@ class PlacePen(Skill):
         for key in (keys.HELD_PEN, keys.PLACED):
             self.bb.register_key(key, access=py_trees.common.Access.WRITE)
 
-    def _plan(self, q0: np.ndarray, T_above: Pose, T_release: Pose) -> tuple[PlannedMotion, PlannedMotion]:
-        """Transfer above the slot and the straight descent, trying a few IK branches above
-        the slot until one descends without a branch flip."""
+    def _plan(self, q0: np.ndarray, T_above: Pose, T_release: Pose
+              ) -> tuple[PlannedMotion, PlannedMotion, PlannedMotion]:
+        """Transfer above the slot, the straight descent and the retreat with the fingers open,
+        trying a few IK branches above the slot until one descends without a branch flip."""
         ctx, prm = self.ctx, self.params
         if self._rng is None:
             self._rng = np.random.default_rng(ctx.seed)
@@ -58,10 +63,43 @@ class PlacePen(Skill):
                     np.array(HOME_Q) + rng.uniform(-0.6, 0.6, 7))
                 q_above = ik_checked(ctx, T_above, start, "above the slot")
                 lower = line_motion(ctx, q_above, T_release, ignore_pens=(prm.pen,))
-                return joint_motion(ctx, q0, q_above), lower
+                retreat = self._retreat(lower.q_goal, T_release)
+                return joint_motion(ctx, q0, q_above), lower, retreat
             except PlanningFailed as exc:
                 reasons.append(exc.reason)
-        raise PlanningFailed(f"no way to lower '{prm.pen}' into its slot: " + "; ".join(reasons[:2]))
+        raise PlanningFailed("; ".join(reasons[:2]))
+
+    def _retreat(self, q_release: np.ndarray, T_release: Pose) -> PlannedMotion:
+        """The straight retreat along the TCP axis from the release, the fingers open."""
+        ctx, prm = self.ctx, self.params
+        belief = ctx.belief
+        fingers = float(np.mean(belief.panda.finger_positions()))
+        belief.set_gripper(prm.open_width / 2)
+        try:
+            return line_motion(ctx, q_release, T_release @ Pose((0.0, 0.0, -prm.retreat)), ignore_pens=(prm.pen,))
+        except PlanningFailed as exc:
+            raise PlanningFailed(f"no retreat once released: {exc.reason}") from exc
+        finally:
+            belief.set_gripper(fingers)
+
+    def _plan_rolled(self, q0: np.ndarray, T_slot: Pose, T_tcp_pen: Pose
+                     ) -> tuple[Pose, PlannedMotion, PlannedMotion, PlannedMotion]:
+        """(the pen's pose in the slot, the transfer, the descent, the retreat): the pen
+        as it is first, then turned about its own axis by :data:`ROLLS` (a round pen sits in its
+        sleeve at any roll; a turned pen puts the arm on another branch, where the descent may
+        need no flip)."""
+        prm = self.params
+        reasons = []
+        for roll in ROLLS:
+            T_slot_pen = T_slot if roll == 0.0 else T_slot @ Pose.from_rotation((0.0, 0.0, 0.0),
+                                                                           Rotation.from_rotvec((0.0, 0.0, roll)))
+            T_release = Pose(T_slot_pen.position + (0.0, 0.0, prm.drop), T_slot_pen.quaternion) @ T_tcp_pen.inverse()
+            T_above = Pose(T_release.position + (0.0, 0.0, prm.above), T_release.quaternion)
+            try:
+                return (T_slot_pen, *self._plan(q0, T_above, T_release))
+            except PlanningFailed as exc:
+                reasons.append(exc.reason if roll == 0.0 else f"turned {np.degrees(roll):.0f} deg: {exc.reason}")
+        raise PlanningFailed(f"no way to lower '{prm.pen}' into its slot: " + "; ".join(reasons[:3]))
 
     def run(self) -> SkillRun:
         ctx, prm = self.ctx, self.params
@@ -70,13 +108,8 @@ class PlacePen(Skill):
         if att is None or att.pen != prm.pen:
             held = "nothing" if att is None else f"'{att.pen}'"
             raise ExecutionError(f"cannot place '{prm.pen}': the robot holds {held}")
-        T_slot = belief.slot_pose(prm.pen)
-        T_release_pen = Pose(T_slot.position + (0.0, 0.0, prm.drop), T_slot.quaternion)
-        T_release = T_release_pen @ att.T_tcp_pen.inverse()
-        T_above = Pose(T_release.position + (0.0, 0.0, prm.above), T_release.quaternion)
-        T_retreat = T_release @ Pose((0.0, 0.0, -prm.retreat))
         q0 = ctx.robot.joint_positions()
-        transfer, lower = self._plan(q0, T_above, T_release)
+        T_slot, transfer, lower, retreat = self._plan_rolled(q0, belief.slot_pose(prm.pen), att.T_tcp_pen)
         self.feedback_message = f"transfer above slot of '{prm.pen}'"
         yield from follow(ctx, transfer.trajectory, "transfer above the slot")
         self.feedback_message = "lowering into the slot"
@@ -86,10 +119,6 @@ class PlacePen(Skill):
         belief.set_gripper(prm.open_width / 2)
         belief.set_q(lower.q_goal)
         belief.detach(T_slot)
-        try:
-            retreat = line_motion(ctx, lower.q_goal, T_retreat, ignore_pens=(prm.pen,))
-        except PlanningFailed as exc:
-            raise PlanningFailed(f"pen released, but no retreat: {exc.reason}") from exc
         self.feedback_message = "retreat"
         yield from follow(ctx, retreat.trajectory, "retreat")
         yield from hold(ctx, 0.3)

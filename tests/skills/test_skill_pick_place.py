@@ -8,14 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 import py_trees
+import pytest
 from skilltest import Scripted, Status, blackboard, context, tick_tree
 
+from drawbot.errors import PlanningFailed
 from sim.evaluate import pen_placement
 from sim.session import Session
 from skills import keys
 from skills.motion import MoveToJoints, MoveToJointsParams
 from skills.pick import Pick, PickParams
-from skills.place import PlacePen, PlacePenParams
+from skills.place import ROLLS, PlacePen, PlacePenParams
 from skills.show import ShowToCamera, ShowToCameraParams
 
 SESSION_ARGS = dict(seed=3, axial=0.002, tilt=0.03)
@@ -114,3 +116,36 @@ def test_move_to_pose_and_gripper(session: Session) -> None:
     tcp = session.belief.fk(session.robot.joint_positions())
     assert np.linalg.norm(tcp.position - (0.45, -0.05, 0.35)) < 1e-3
     assert abs(session.robot.gripper_width() - 0.06) < 2e-3
+
+
+def test_a_pen_whose_descent_fails_as_it_stands_is_put_back_turned_about_its_axis(
+        session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The descent into the slot planned as the pen stands is refused (scripted: a branch flip
+    on the way down); PlacePen turns the pen about its own axis and puts it back that way. The
+    plant has it upright in its slot, turned by the roll that worked, and the belief says so."""
+    ctx = context(session)
+    T_before = session.plant.true_pen_pose("black")
+    tick_tree(py_trees.composites.Sequence("seq", memory=True, children=[Pick("pick", PickParams(pen="black"))]), ctx)
+    assert session.plant.true_held_pen() == "black"
+    real_plan, calls = PlacePen._plan, []
+
+    def flip_first(self: PlacePen, *args: object) -> object:
+        calls.append(args)
+        if len(calls) == 1:
+            raise PlanningFailed("Cartesian move: joint jump of 5.0 rad at pose 13 of 26 (IK branch flip)")
+        return real_plan(self, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(PlacePen, "_plan", flip_first)
+    place = PlacePen("place", PlacePenParams(pen="black"))
+    history = tick_tree(py_trees.composites.Sequence("seq2", memory=True, children=[place]), ctx)
+    assert history[-1]["place"] == Status.SUCCESS, place.feedback_message
+    assert all(h["place"] == Status.RUNNING for h in history[:-1])
+    assert len(calls) >= 2 and blackboard(keys.HELD_PEN) is None and "black" in blackboard(keys.PLACED)  # type: ignore[operator]
+    assert session.plant.true_held_pen() is None
+    row = next(r for r in pen_placement(session.plant) if r["pen"] == "black")
+    assert row["slot_pos_err_mm"] < 5.0 and row["tilt_deg"] < 5.0
+    T_after = session.plant.true_pen_pose("black")
+    turned = np.degrees(T_before.angle_to(T_after))
+    rolls = np.degrees(np.abs(ROLLS[1:len(calls)]))
+    assert abs(turned - rolls[-1]) < 5.0, (turned, rolls)  # turned by the roll that worked
+    assert np.degrees(session.belief.pen_estimates["black"].angle_to(T_after)) < 5.0
