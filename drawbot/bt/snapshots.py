@@ -4,7 +4,8 @@ A :class:`SnapshotRecorder` is called after every tick. When the tree changed
 it writes
 
 * ``snapshots.txt`` — a header (snapshot index, tick, sim time, wall time) and
-  ``py_trees.display.unicode_tree(root, show_status=True)``, appended;
+  ``py_trees.display.unicode_tree(root, show_status=True)`` (as :class:`StatusText`
+  writes it), appended;
 * an entry of the timeline written by ``close()`` to ``timeline.json``;
 * at ``close()``: ``snapshots/NNNN_tick<T>.svg`` — the graph filled by status
   and labelled with feedback, drawn from the recorded states. Graphs are made
@@ -88,6 +89,59 @@ def short_repr(value: object, limit: int = VALUE_REPR_LIMIT) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+class StatusText:
+    """``py_trees.display.unicode_tree(root, show_status=True)``, character for character, with
+    each node's indent, type symbol and name worked out once (the tree's shape and names do not
+    change while it runs; a node first seen later is worked out then): 2.7 -> 0.6 ms of CPU per
+    snapshot of a 299-node tree. multi_pen writes ~100 snapshots of ~400 nodes."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour) -> None:
+        self.root = root
+        # behaviour -> (indent, symbol, name); keyed by the object (a UUID hashes in Python code)
+        self._static: dict[py_trees.behaviour.Behaviour, tuple[str, str, str]] = {}
+
+    def _node(self, b: py_trees.behaviour.Behaviour) -> tuple[str, str, str]:
+        found = self._static.get(b)
+        if found is None:
+            depth, node = 0, b
+            while node is not self.root and node.parent is not None:
+                depth, node = depth + 1, node.parent
+            sym = py_trees.display.unicode_symbols
+            found = (sym["space"] * 4 * depth, sym[_behaviour_type(b)], b.name.replace("\n", " "))
+            self._static[b] = found
+        return found
+
+    def render(self, behaviours: list[py_trees.behaviour.Behaviour]) -> str:
+        """The text of ``behaviours`` (``root`` and all below it, in :func:`preorder`)."""
+        sym = py_trees.display.unicode_symbols
+        bold, reset = sym["bold"], sym["bold_reset"]
+        tip = self.root.tip()
+        lines = []
+        for b in behaviours:
+            indent, kind, name = self._node(b)
+            message = " -- " + b.feedback_message if b.feedback_message else ""
+            status = sym[b.status]
+            if b is tip:
+                lines.append(f"{indent}{bold}{kind}{reset} {bold}{name} [{reset}{bold}{status}{reset}"
+                             f"{bold}]{message}{reset}\n")
+            else:
+                lines.append(f"{indent}{kind} {name} [{status}]{message}\n")
+        return "".join(lines)
+
+
+def _behaviour_type(b: py_trees.behaviour.Behaviour) -> str:
+    """The key of ``b``'s symbol in py_trees' display symbols (as its text trees choose it)."""
+    if isinstance(b, py_trees.composites.Parallel):
+        return "parallel"
+    if isinstance(b, py_trees.decorators.Decorator):
+        return "decorator"
+    if isinstance(b, py_trees.composites.Sequence):
+        return "sequence_with_memory" if b.memory else "sequence_without_memory"
+    if isinstance(b, py_trees.composites.Selector):
+        return "selector_with_memory" if b.memory else "selector_without_memory"
+    return "behaviour"
+
+
 def node_path(behaviour: py_trees.behaviour.Behaviour) -> str:
     """``root/child/...`` by behaviour names."""
     names = []
@@ -130,6 +184,9 @@ class SnapshotRecorder:
         self._graphed = 0  # snapshots whose .dot is written
         self._converting: list[Future[list[Path]]] = []
         self._pool: ThreadPoolExecutor | None = None
+        self._text = StatusText(root)
+        # behaviour -> (str(id), path): names and parents stay while a tree runs
+        self._rows: dict[py_trees.behaviour.Behaviour, tuple[str, str]] = {}
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self._text_path = self.out_dir / "snapshots.txt"
         self._text_path.write_text("", encoding="utf-8")
@@ -166,7 +223,7 @@ class SnapshotRecorder:
         header = (
             f"=== snapshot {index}  tick {tick}  sim {sim_time:.3f} s  wall {wall_time:.3f} s ==="
         )
-        text = py_trees.display.unicode_tree(self.root, show_status=True)
+        text = self._text.render(behaviours)
         self.texts.append(text)
         with self._text_path.open("a", encoding="utf-8") as fh:
             fh.write(f"{header}\n{text}\n")
@@ -206,10 +263,14 @@ class SnapshotRecorder:
         )
 
     def _node_state(self, behaviour: py_trees.behaviour.Behaviour) -> dict[str, str]:
+        row = self._rows.get(behaviour)
+        if row is None:
+            row = self._rows[behaviour] = (str(behaviour.id), node_path(behaviour))
+        ident, path = row
         return {
-            "id": str(behaviour.id),
+            "id": ident,
             "name": behaviour.name,
-            "path": node_path(behaviour),
+            "path": path,
             "type": type(behaviour).__name__,
             "status": behaviour.status.value,
             "feedback": behaviour.feedback_message,

@@ -205,3 +205,40 @@ def test_preorder_lists_parents_before_children_in_child_order() -> None:
     inner = py_trees.composites.Sequence("inner", memory=True, children=leaves[1:3])
     root = py_trees.composites.Selector("root", memory=False, children=[leaves[0], inner, leaves[3]])
     assert [b.name for b in preorder(root)] == ["root", "l0", "inner", "l1", "l2", "l3"]
+
+
+def _mixed_tree(depth: int, rng: np.random.Generator) -> py_trees.behaviour.Behaviour:
+    """A random tree of every composite kind (with and without memory), decorators and leaves."""
+    c = py_trees.composites
+    if depth == 0:
+        return py_trees.behaviours.Success(name=f"leaf {rng.integers(1000)}")
+    kind = int(rng.integers(5))
+    if kind == 4:
+        return py_trees.decorators.Inverter(name="not", child=_mixed_tree(depth - 1, rng))
+    kids = [_mixed_tree(depth - 1, rng) for _ in range(3)]
+    if kind == 0:
+        return c.Sequence(name="seq", memory=bool(rng.integers(2)), children=kids)
+    if kind == 1:
+        return c.Selector(name="sel\nlines", memory=bool(rng.integers(2)), children=kids)
+    return c.Parallel(name="par", policy=py_trees.common.ParallelPolicy.SuccessOnAll(), children=kids)
+
+
+def test_status_text_is_py_trees_unicode_tree() -> None:
+    """The cached text render gives py_trees' own text, tip in bold, for statuses and
+    feedback (some with a line break) set all over a tree of every node kind."""
+    from drawbot.bt.snapshots import StatusText
+
+    rng = np.random.default_rng(0)
+    root = py_trees.composites.Sequence(
+        name="root", memory=True, children=[_mixed_tree(4, rng) for _ in range(3)]
+    )
+    nodes = preorder(root)
+    text = StatusText(root)
+    states = list(py_trees.common.Status)
+    for _ in range(5):
+        for b in nodes:
+            b.status = states[int(rng.integers(len(states)))]
+            b.feedback_message = "" if rng.random() < 0.5 else f"step {rng.integers(99)}\nnext"
+        root.status = py_trees.common.Status.RUNNING
+        assert text.render(nodes) == py_trees.display.unicode_tree(root, show_status=True)
+    assert len(nodes) > 50
