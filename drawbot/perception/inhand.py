@@ -110,18 +110,25 @@ def distance_to_meshes(points: npt.ArrayLike, meshes: Sequence[TriangleMesh]) ->
 class InHandConfig:
     """Settings of :func:`estimate_in_hand`; lengths [m], angles [rad]."""
 
-    #: Coarse ICP from the prior's roll at three axial offsets, then 16 turns of each scored on
-    #: the coarse subsample (instead of 8 rolls x 3 offsets each refined); the fine ICP on 1500
-    #: scene points polished on all of them; the roll profile on 1000 points.
+    #: Coarse ICP from the prior's roll at three axial offsets (a 500-point template against the
+    #: 300-point coarse subsample), then 16 turns of each scored on that subsample; the fine ICP
+    #: (4 steps per gate: later steps only wander 1-10 mrad about the axis) on 1500 scene points
+    #: from the 3 best, the best of those polished on all points (2 steps); the roll profile on
+    #: 500 points. Against 8 steps, polishing all three (4 steps), 1500-point coarse templates
+    #: and a 1000-point profile, replayed on the perception bench's 50 in-hand captures x 2
+    #: seeds: tip p95 0.35 -> 0.33 mm, roll p95 3.3 -> 3.0 deg, CPU p50 0.89 -> 0.53 s.
     registration: RegistrationConfig = field(
         default_factory=lambda: RegistrationConfig(
             roll_hypotheses=8,
             axial_offsets_m=(-0.004, 0.0, 0.004),
             global_search=False,
             roll_scan=16,
+            coarse_template_points=500,
             fine_points=1500,
-            polish_iterations=4,
-            roll_points=1000,
+            fine_iterations=4,
+            polish_iterations=2,
+            polish_best=True,
+            roll_points=500,
         )
     )
     crop_radius_m: float = 0.02

@@ -65,8 +65,9 @@ class RegistrationConfig:
     within ``global_gate_m`` / ``global_gate_rad`` of the prior; the coarse ICP
     runs on at most ``coarse_points`` scene points, its first stage from every
     start, the later ones from the ``prune_to`` best; the fine ICP from the
-    ``keep_best`` best; ``inlier_m`` scores; ``noise_sigma_m`` weighs the
-    point terms against a position prior.
+    ``keep_best`` best (on ``fine_points`` scene points, then ``polish_iterations`` on all of
+    them: each of them, or with ``polish_best`` only the one that scores best); ``inlier_m``
+    scores; ``noise_sigma_m`` weighs the point terms against a position prior.
     """
 
     template: TemplateMode = "uneven"
@@ -93,6 +94,7 @@ class RegistrationConfig:
     fine_stop: tuple[float, float] = (1e-6, 1e-7)  # a fine stage ends below this step (rad, m)
     fine_points: int = 0  # fine ICP on at most this many scene points (0: all) ...
     polish_iterations: int = 0  # ... then this many at the last gate on all of them
+    polish_best: bool = False  # polish only the fine pose that scores best (not each of keep_best)
     roll_points: int = 0  # the roll profile on at most this many scene points (0: all)
     roll_scan: int = 0  # >0: coarse from the prior's roll, then this many turns scored
     global_above_cost: float = 0.0  # >0: RANSAC only when the best prior-based cost is above
@@ -165,10 +167,12 @@ def register_model(
     coarse, n_starts = search.coarse_search(T_prior)
     log.debug("%s: coarse costs %s", what, [round(c[0], 3) for c in coarse])
     fine = sorted(
-        (search.fine(T, source) for _, T, source in coarse[: config.keep_best]),
+        (search.fine(T, source, not config.polish_best) for _, T, source in coarse[: config.keep_best]),
         key=lambda f: f[0].cost,
     )
     fit, T_best, source = fine[0]
+    if config.polish_best:
+        fit, T_best, source = search.polish(T_best, source)
     profile = roll_profile(search.roll_scene, model, T_best, config.inlier_m)
     observable = profile.spread_rad <= ROLL_OBSERVABLE_RAD
     if not observable:
@@ -321,13 +325,27 @@ class _Search:
         )
         return evaluate_fit(self.coarse_scene, self.model, tpl, T, cfg.inlier_m).cost, T, source
 
-    def fine(self, T_coarse: Pose, source: str) -> tuple[Fit, Pose, str]:
-        """Fine ICP from ``T_coarse`` (on the fine subsample, then polished on every point)."""
+    def fine(self, T_coarse: Pose, source: str, polish: bool = True) -> tuple[Fit, Pose, str]:
+        """Fine ICP from ``T_coarse`` on the fine subsample, then (``polish``) on every point;
+        scored on every point."""
         cfg = self.config
         tpl = self.template(T_coarse)
         T = self._fine_icp(self.fine_scene, tpl, T_coarse, cfg.fine_schedule_m, cfg.fine_iterations)
-        if self.fine_scene is not self.scene and cfg.polish_iterations > 0:
+        if polish and self._polishes:
             T = self._fine_icp(self.scene, tpl, T, cfg.fine_schedule_m[-1:], cfg.polish_iterations)
+        return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
+
+    @property
+    def _polishes(self) -> bool:
+        return self.fine_scene is not self.scene and self.config.polish_iterations > 0
+
+    def polish(self, T_fine: Pose, source: str) -> tuple[Fit, Pose, str]:
+        """The polish of :meth:`fine` alone, from ``T_fine`` (its own template), scored."""
+        cfg = self.config
+        if not self._polishes:
+            return evaluate_fit(self.scene, self.model, self.template(T_fine), T_fine, cfg.inlier_m), T_fine, source
+        T = self._fine_icp(self.scene, self.template(T_fine), T_fine, cfg.fine_schedule_m[-1:],
+                           cfg.polish_iterations)
         return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
 
     def _fine_icp(

@@ -162,3 +162,29 @@ def test_a_resting_target_registered_upright_keeps_its_tilt_and_finds_its_place(
     assert abs(reg.T_world_obj.position[2]) < 1e-9  # still resting on the table
     assert abs(np.degrees(roll_about_z(T_true, reg.T_world_obj))) < 0.3
     assert np.linalg.norm(reg.T_world_obj.position - T_true.position) < 3e-4
+
+
+@pytest.mark.parametrize("polish_best", [False, True])
+def test_polish_best_polishes_one_fine_pose_on_all_points(polish_best: bool, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """With ``polish_best`` only the best of the ``keep_best`` fine poses is polished on all the
+    scene's points (else each is); either way the pen is found to 0.15 mm and 0.1 deg."""
+    import drawbot.perception.pens as pens
+
+    T_true = _lying(roll_deg=20.0)
+    pts = depth_view(pen_mesh(SPEC), T_true, EYE, noise_m=0.0005, seed=1)
+    polished = []
+    fine_icp = pens._Search._fine_icp
+
+    def counting(self, scene, tpl, T0, schedule_m, n):  # type: ignore[no-untyped-def]
+        if scene is self.scene:
+            polished.append(n)
+        return fine_icp(self, scene, tpl, T0, schedule_m, n)
+
+    monkeypatch.setattr(pens._Search, "_fine_icp", counting)
+    cfg = RegistrationConfig(global_search=False, roll_scan=16, keep_best=3, fine_points=1500,
+                             polish_iterations=2, polish_best=polish_best)
+    reg = register_pen(pts, SPEC, EYE, _perturbed(T_true, 0.003, 2.0, 15.0), cfg)
+    assert len(pts) > 1500
+    assert polished == ([2] if polish_best else [2, 2, 2])
+    assert reg.T_world_obj.distance_to(T_true) < 0.15e-3
+    assert axis_angle_between(reg.T_world_obj, T_true) < np.radians(0.1)
