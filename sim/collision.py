@@ -9,7 +9,11 @@ when it penetrates, and the held pen keeps a clearance
   down and pen up, the drawing poses themselves);
 * :data:`TABLE_CLEARANCE_M` from the table, always;
 * :data:`RACK_CLEARANCE_M` from the rack and the other pens, always (the pick's lift and the
-  place's descent, which must enter the slot, check the arm alone).
+  place's descent, which must enter the slot, check the arm alone);
+
+and the arm (every link but its base, which stands on the table; the hand and fingers too)
+keeps :data:`ARM_TABLE_CLEARANCE_M` from the table, always. Only the held pen may touch the
+target while drawing (``penetration_m``): the arm never gets that allowance.
 
 The clearances are safety margins the execution enforces (a plan that keeps them can be
 executed as planned), so the planner keeps them too (:func:`held_pen_clearances`).
@@ -39,6 +43,13 @@ TARGET_CLEARANCE_M = 0.003
 #: at transfer speed (measured), and Bullet's margin adds about a millimetre: a plan that only
 #: grazed the rack drove a held pen into it at 36 N, and it slid 40 mm in the grip.
 RACK_CLEARANCE_M = 0.005
+#: The arm keeps this far from the table [m]. Its joints are position-controlled, and a plan
+#: may be followed a few tenths of a millimetre low (0.4 mm measured on a fast transfer; the
+#: drawing controller presses the tip past the believed surface, along a normal that points
+#: down on an underside). A hand planned 0.15 mm above the table for a stroke 37 mm up the
+#: cylinder (no clearance kept) was driven 0.5 mm into it as the stroke began: 470-550 N of
+#: hand-table contact, a 150 N wrist reading, and no plan out of it.
+ARM_TABLE_CLEARANCE_M = 0.003
 #: Batches smaller than this go straight to the exact check (numpy costs more than it saves).
 MIN_BATCH = 16
 
@@ -67,6 +78,24 @@ def clearance_hits(scene: BeliefScene, pen: str, touch_m: float) -> list[str]:
     return found
 
 
+def arm_table_hits(scene: BeliefScene) -> list[str]:
+    """The arm's links (its base aside) within :data:`ARM_TABLE_CLEARANCE_M` of the table where
+    the belief's arm is now, as reasons "panda_hand within 3 mm of the table"."""
+    c, robot = scene.world.client, scene.panda.body
+    near = {cp[3] for cp in p.getClosestPoints(robot, scene.table, ARM_TABLE_CLEARANCE_M, physicsClientId=c)
+            if cp[3] >= 0}
+    return [f"{scene.link_name(robot, link)} within {ARM_TABLE_CLEARANCE_M * 1e3:.0f} mm of the table"
+            for link in sorted(near)]
+
+
+def arm_keeps_off_table(scene: BeliefScene) -> bool:
+    """Whether the belief's arm, where it is now, keeps :data:`ARM_TABLE_CLEARANCE_M` from the
+    table (its base aside): :func:`arm_table_hits` without the names."""
+    c = scene.world.client
+    return not any(cp[3] >= 0 for cp in p.getClosestPoints(scene.panda.body, scene.table, ARM_TABLE_CLEARANCE_M,
+                                                            physicsClientId=c))
+
+
 class BeliefCollisions:
     """Collisions of the belief as it stands (its fingers, its held pen), at any ``q``.
 
@@ -83,9 +112,11 @@ class BeliefCollisions:
         """Names of colliding pairs at ``q`` (7,) [rad]: self-collision, arm vs scene, held pen vs
         scene, and the held pen's clearances (sorted).
 
-        Contacts deeper than ``penetration_m`` count (more than 0: the pen is drawing, and may
-        touch the target); pens in ``ignore_pens`` are skipped (the pen about to be grasped,
-        whose neighbourhood the open fingers enter; the held pen: the arm alone is checked).
+        The held pen's contacts with the target count deeper than ``penetration_m`` (more than
+        0: the pen is drawing, and may touch it), every other contact at once, and the arm's
+        clearance from the table always; pens in ``ignore_pens`` are skipped (the pen about to
+        be grasped, whose neighbourhood the open fingers enter; the held pen: the arm alone is
+        checked).
         """
         b = self.scene
         c = b.world.client
@@ -94,17 +125,19 @@ class BeliefCollisions:
         ignored = {b.pens[n] for n in ignore_pens}
         found: list[str] = []
         robot = b.panda.body
+        target = b.target.body_id
         for cp in p.getContactPoints(bodyA=robot, physicsClientId=c):
-            if cp[8] > -penetration_m:
+            if cp[8] > 0.0:
                 continue
             other = cp[2]
             if other in ignored:
                 continue
             found.append(f"{b.link_name(robot, cp[3])} vs {b.body_name(other, cp[4])}")
+        found += arm_table_hits(b)
         if b.attachment is not None and b.attachment.pen not in ignore_pens:
             held = b.pens[b.attachment.pen]
             for cp in p.getContactPoints(bodyA=held, physicsClientId=c):
-                if cp[8] > -penetration_m or cp[2] in ignored:
+                if cp[8] > (-penetration_m if cp[2] == target else 0.0) or cp[2] in ignored:
                     continue
                 if cp[2] == robot and cp[4] in GRIPPER_LINKS:
                     continue
@@ -166,5 +199,6 @@ class BeliefCollisions:
             if att.pen not in ignore_pens:
                 held = (b.pen_specs[att.pen], att.T_tcp_pen)
         f = b.panda.finger_positions()
-        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_pen_clearances(0.0))
+        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_pen_clearances(0.0),
+                                arm_table_clearance_m=ARM_TABLE_CLEARANCE_M)
         return phase.clear(Q)

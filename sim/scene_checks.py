@@ -22,7 +22,14 @@ from drawbot.geometry.rotation import matrix_to_quat
 from drawbot.planning.broadphase import BroadPhase
 from sim.belief_scene import BeliefScene
 from sim.bodies import pen_inertial_frame
-from sim.collision import MIN_BATCH, clearance_hits, held_pen_clearances
+from sim.collision import (
+    ARM_TABLE_CLEARANCE_M,
+    MIN_BATCH,
+    arm_keeps_off_table,
+    arm_table_hits,
+    clearance_hits,
+    held_pen_clearances,
+)
 from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK, panda_chain
 from sim.sphere_model import BroadPhaseCache, pen_spheres
 
@@ -124,7 +131,7 @@ class BeliefChecks:
         for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
             if cp[2] != self.pen_body and cp[8] < 0.0:
                 return False
-        return True
+        return arm_keeps_off_table(self.belief)
 
     def holding_ok(self, q: npt.ArrayLike, T_tcp_pen: Pose, T_world_tcp: np.ndarray | None = None,
                    touch_m: float = 0.0) -> bool:
@@ -148,6 +155,8 @@ class BeliefChecks:
         for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
             if cp[8] < 0.0:
                 return False
+        if not arm_keeps_off_table(self.belief):
+            return False
         for cp in p.getContactPoints(bodyA=self.pen_body, physicsClientId=self.client):
             if cp[8] < 0.0 and not (cp[2] == self.robot and cp[4] in GRIPPER_LINKS):
                 if cp[2] == self.target and cp[8] > -touch_m:
@@ -195,9 +204,11 @@ class BeliefChecks:
         if self._broad is None:
             self._broad = BroadPhaseCache(self.belief, panda_chain(self.belief.panda))
         if T_tcp_pen is None:
-            return self._broad.get({self.pen_body}, (self.open_m, self.open_m))
+            return self._broad.get({self.pen_body}, (self.open_m, self.open_m),
+                                   arm_table_clearance_m=ARM_TABLE_CLEARANCE_M)
         return self._broad.get({self.pen_body}, (self.closed_m, self.closed_m),
-                               (self.belief.pen_specs[self.pen], T_tcp_pen), held_pen_clearances(touch_m))
+                               (self.belief.pen_specs[self.pen], T_tcp_pen), held_pen_clearances(touch_m),
+                               arm_table_clearance_m=ARM_TABLE_CLEARANCE_M)
 
     def _tcp_com(self, T_tcp_pen: Pose) -> tuple[np.ndarray, tuple[list[float], list[float]]]:
         """T_tcp_com of the held pen as a matrix and as (position, quaternion), cached."""
@@ -228,12 +239,12 @@ class BeliefChecks:
         self._reset(np.asarray(q, dtype=float))
         p.performCollisionDetection(physicsClientId=self.client)
         self.checks += 1
-        hits = self._robot_hits({self.pen_body})
+        hits = self._robot_hits({self.pen_body}) + arm_table_hits(self.belief)
         return sorted(set(hits))[0] if hits else None  # sorted: contact order varies
 
     def _reason(self, q: npt.ArrayLike, ignore: tuple[str, ...], touch_m: float = 0.0) -> str:
         b = self.belief
-        hits = self._robot_hits({b.pens[n] for n in ignore})
+        hits = self._robot_hits({b.pens[n] for n in ignore}) + arm_table_hits(b)
         if self._mode == "hold":
             for cp in p.getContactPoints(bodyA=self.pen_body, physicsClientId=self.client):
                 if cp[2] == self.target and cp[8] > -touch_m:

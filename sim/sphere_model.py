@@ -353,11 +353,12 @@ def _pack(floor_z: float | None, acc: dict[str, list]) -> Obstacles:
 
 
 def broad_phase(chain: SerialChain, model: PandaSpheres, obstacles: Obstacles, fingers_m: tuple[float, float],
-                held: SphereSet | None = None, held_clearances: HeldClearances | None = None) -> BroadPhase:
+                held: SphereSet | None = None, held_clearances: HeldClearances | None = None,
+                arm_table_clearance_m: float = 0.0) -> BroadPhase:
     """The broad phase of one checking mode.
 
-    Every link is tested against every obstacle, the base link only where PyBullet tests
-    the pair; link pairs as PyBullet tests them (:attr:`PandaSpheres.pairs`); the held pen
+    Every link is tested against every obstacle (the table with ``arm_table_clearance_m`` to
+    spare), the base link only where PyBullet tests the pair; link pairs as PyBullet tests them (:attr:`PandaSpheres.pairs`); the held pen
     against every obstacle (with ``held_clearances`` to spare from the target, the table, the
     rack and the other pens) and every link but the gripper's, which hold it."""
     links = {link_group(j): j for j in model.links}
@@ -376,6 +377,8 @@ def broad_phase(chain: SerialChain, model: PandaSpheres, obstacles: Obstacles, f
                 return gap.table
             if tag == "rack" or tag.startswith("pen "):
                 return gap.rack
+        if tag == "table" and group != HELD:
+            return arm_table_clearance_m
         return 0.0
 
     tabled = {frozenset(t.links) for t in model.tables}
@@ -416,10 +419,11 @@ class BroadPhaseCache:
         return tuple(out)
 
     def get(self, skip_bodies: Collection[int], fingers_m: tuple[float, float],
-            held: tuple[PenSpec, Pose] | None = None, held_clearances: HeldClearances | None = None
-            ) -> BroadPhase:
+            held: tuple[PenSpec, Pose] | None = None, held_clearances: HeldClearances | None = None,
+            arm_table_clearance_m: float = 0.0) -> BroadPhase:
         """The broad phase ignoring ``skip_bodies``, fingers open ``fingers_m`` (each, [m]), holding
-        ``held`` = (pen, T_tcp_pen) or nothing, which keeps ``held_clearances``."""
+        ``held`` = (pen, T_tcp_pen) or nothing, which keeps ``held_clearances``, the arm keeping
+        ``arm_table_clearance_m`` from the table."""
         skip = frozenset(skip_bodies)
         okey = (skip, self._signature(skip))
         obstacles = self._obstacles.get(okey)
@@ -429,12 +433,13 @@ class BroadPhaseCache:
                 self._phases.clear()
             obstacles = self._obstacles[okey] = scene_obstacles(self.belief, skip, self.model)
         hkey = None if held is None else (held[0], held[1].matrix().round(12).tobytes())
-        key = (id(obstacles), tuple(round(float(f), 9) for f in fingers_m), hkey, held_clearances)
+        key = (id(obstacles), tuple(round(float(f), 9) for f in fingers_m), hkey, held_clearances,
+               arm_table_clearance_m)
         phase = self._phases.get(key)
         if phase is None:
             if len(self._phases) > 64:
                 self._phases.clear()
             spheres = None if held is None else pen_spheres(held[0]).transformed(held[1].matrix())
             phase = self._phases[key] = broad_phase(self.chain, self.model, obstacles, fingers_m, spheres,
-                                                    held_clearances)
+                                                    held_clearances, arm_table_clearance_m)
         return phase

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
+import pybullet as p
 import pytest
 
 from drawbot.config.scene import SceneConfig
@@ -19,7 +20,13 @@ from drawbot.planning.task_motion import ModeChecker
 from drawbot.planning.transfer import plan_transfer
 from drawbot.trajectory.limits import panda_limits
 from sim.belief import Belief
-from sim.collision import RACK_CLEARANCE_M, TABLE_CLEARANCE_M, TARGET_CLEARANCE_M, held_pen_clearances
+from sim.collision import (
+    ARM_TABLE_CLEARANCE_M,
+    RACK_CLEARANCE_M,
+    TABLE_CLEARANCE_M,
+    TARGET_CLEARANCE_M,
+    held_pen_clearances,
+)
 from sim.panda import HOME_Q
 from sim.scene_checks import BeliefChecks
 
@@ -132,3 +139,53 @@ def test_a_transfer_planned_with_the_held_checks_is_accepted_by_the_executor(wor
         assert b.first_collision_on_segment(a, c) is None, m.method
     for t in np.linspace(0.0, m.trajectory.duration, max(2, int(m.trajectory.duration * 100))):
         assert b.collisions(m.trajectory.sample(float(t))[0]) == [], (m.method, t)
+
+
+def _arm_gap(b: Belief, q: np.ndarray) -> float:
+    """The least distance [m] from the belief's arm at ``q`` (its base aside) to the table."""
+    b.set_q(q)
+    c = b.world.client
+    return min((cp[8] for cp in p.getClosestPoints(b.panda.body, b.table, 0.1, physicsClientId=c) if cp[3] >= 0),
+               default=0.1)
+
+
+def _hand_low(b: Belief, gap_m: float) -> np.ndarray:
+    """q holding the pen level 0.1 m or more up, apex away from the robot (off the target), the
+    hand's width upright below it, lowered until the arm is ``gap_m`` [m] from the table: down
+    from 0.2 m in 2 mm steps tracked from the step above (one arm posture), then a bisection."""
+    T_pen = np.eye(4)
+    T_pen[:3, :3] = [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]  # columns: x +y, y down, axis -x
+
+    def solve(z: float, seed: np.ndarray) -> np.ndarray:
+        T_pen[:3, 3] = (0.45, 0.15, z)
+        return b.ik_local(Pose.from_matrix(T_pen) @ T_TCP_PEN.inverse(), seed)
+
+    T_pen[:3, 3] = (0.45, 0.15, 0.2)
+    z, q = 0.2, b.ik(Pose.from_matrix(T_pen) @ T_TCP_PEN.inverse(), np.array(HOME_Q))
+    while _arm_gap(b, q_next := solve(z - 0.002, q)) > gap_m:
+        z, q = z - 0.002, q_next
+    lo, hi = z - 0.002, z
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if _arm_gap(b, solve(mid, q)) > gap_m else (mid, hi)
+    return solve(hi, q)
+
+
+@pytest.mark.parametrize("gap_m", [0.001, -0.001])
+def test_the_arm_keeps_its_clearance_from_the_table(world: dict[str, Any], gap_m: float) -> None:
+    """The hand 1 mm above the table, or 1 mm into it with the held pen drawing (allowed to touch
+    the target 2 mm deep): refused by every check, the planner's (exact and batched, free hand
+    or holding) and the executor's; 1 mm past the clearance, accepted."""
+    b, checks = world["belief"], world["checks"]
+    q = _hand_low(b, gap_m)
+    assert abs(_arm_gap(b, q) - gap_m) < 2e-4
+    executor = b.collisions(q, penetration_m=0.002)
+    assert any("within 3 mm of the table" in h for h in executor), executor
+    assert not checks.holding_ok(q, T_TCP_PEN, touch_m=0.002)
+    assert not checks.holding_ok_batch(np.array([q] * 20), T_TCP_PEN).any()
+    assert checks.holding(q, T_TCP_PEN) in b.collisions(q)
+    with checks.restored():
+        assert not checks.free_hand_ok(q)
+    q_ok = _hand_low(b, ARM_TABLE_CLEARANCE_M + 0.001)
+    assert b.collisions(q_ok) == [] and checks.holding_ok(q_ok, T_TCP_PEN)
+    assert checks.holding_ok_batch(np.array([q_ok] * 20), T_TCP_PEN).all()
