@@ -15,6 +15,7 @@ from sim.panda import HOME_Q
 from skills.base import Skill, SkillRun
 from skills.execution import follow, wait_gripper
 from skills.planning import ik_checked, joint_motion, line_motion
+from skills.progress import back_off
 
 
 @dataclass(frozen=True)
@@ -26,12 +27,13 @@ class MoveToJointsParams:
 @register_skill("MoveToJoints", params=MoveToJointsParams)
 class MoveToJoints(Skill):
     """Move the arm to joint configuration ``q`` (collision-checked in the belief; straight
-    or RRT-Connect; ruckig/toppra-timed). RUNNING while moving; FAILURE with the planner's
+    or RRT-Connect; ruckig/toppra-timed). A held pen that starts in contact (a drawing error
+    left it pressed on the target, or the hand on the table) is backed off it first
+    (:func:`skills.progress.back_off`). RUNNING while moving; FAILURE with the planner's
     reason when no collision-free motion exists; SUCCESS at the goal. Blackboard: none."""
 
     def run(self) -> SkillRun:
         ctx = self.ctx
-        q0 = ctx.robot.joint_positions()
         q1 = np.array(self.params.q)
         panda = ctx.belief.panda
         outside = [i + 1 for i in range(7) if not panda.lower[i] <= q1[i] <= panda.upper[i]]
@@ -39,6 +41,8 @@ class MoveToJoints(Skill):
             i = outside[0] - 1
             raise PlanningFailed(f"goal outside the joint limits: joint {i + 1} = {q1[i]:.3f} rad, "
                                  f"range [{panda.lower[i]:.3f}, {panda.upper[i]:.3f}]")
+        yield from back_off(ctx)
+        q0 = ctx.robot.joint_positions()
         plan = joint_motion(ctx, q0, q1, limits=ctx.limits.scaled(self.params.speed / 0.3,
                                                                     self.params.speed / 0.3, 1.0))
         self.feedback_message = f"{plan.method} move, {plan.trajectory.duration:.2f} s"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -50,15 +51,58 @@ def joint_motion(ctx: SkillContext, q_start: np.ndarray, q_goal: np.ndarray,
 
 
 def line_motion(ctx: SkillContext, q_start: np.ndarray, T_goal: Pose,
-                ignore_pens: tuple[str, ...] = (), limits: JointLimits | None = None) -> PlannedMotion:
-    """A straight TCP line to ``T_goal``, IK-tracked and collision-checked in the belief."""
+                ignore_pens: tuple[str, ...] = (), limits: JointLimits | None = None,
+                escape: bool = False) -> PlannedMotion:
+    """A straight TCP line to ``T_goal``, IK-tracked and collision-checked in the belief.
+
+    With ``escape``, a line that starts in collision may keep the contacts it starts with (and
+    gain none) until it is free of them, and must be free at its end: a pen backing off a
+    contact (:func:`escaping_check`)."""
     belief = ctx.belief
 
     def first_collision(a: np.ndarray, b: np.ndarray) -> str | None:
         return belief.first_collision_on_segment(a, b, ignore_pens=ignore_pens)
 
-    return plan_cartesian_motion(q_start, T_goal, limits or ctx.limits.scaled(0.5, 0.5, 0.5),
-                                 lambda T, seed: _track(belief, T, seed), belief.fk, first_collision)
+    check = escaping_check(belief, q_start, ignore_pens, first_collision) if escape else first_collision
+    motion = plan_cartesian_motion(q_start, T_goal, limits or ctx.limits.scaled(0.5, 0.5, 0.5),
+                                   lambda T, seed: _track(belief, T, seed), belief.fk, check)
+    if escape:
+        left = belief.collisions(motion.waypoints[-1], ignore_pens=ignore_pens)
+        if left:
+            raise PlanningFailed(f"Cartesian move: still in collision at its end ({left[0]})")
+    return motion
+
+
+SegmentCheck = Callable[[np.ndarray, np.ndarray], "str | None"]
+
+
+def escaping_check(belief: Belief, q_start: np.ndarray, ignore_pens: tuple[str, ...], check: SegmentCheck,
+                   step_rad: float = 0.006) -> SegmentCheck:
+    """``check`` (a joint segment's first collision, or None) for a motion from ``q_start`` that
+    may start in collision: until the first configuration free of collisions, the segments'
+    samples (every ``step_rad`` of the largest joint's travel) may touch what ``q_start``
+    touches, nothing else; from there on ``check`` decides."""
+    start = set(belief.collisions(q_start, ignore_pens=ignore_pens))
+    if not start:
+        return check
+    free = [False]
+
+    def first_collision(a: np.ndarray, b: np.ndarray) -> str | None:
+        if free[0]:
+            return check(a, b)
+        n = max(2, int(np.ceil(np.max(np.abs(b - a)) / step_rad)) + 1)
+        for s in np.linspace(0.0, 1.0, n):
+            q = a + s * (b - a)
+            hits = set(belief.collisions(q, ignore_pens=ignore_pens))
+            if not hits:
+                free[0] = True
+                return check(q, b)
+            new = sorted(hits - start)
+            if new:
+                return f"at s={s:.2f}, backing off {sorted(start)[0]}: {new[0]}"
+        return None
+
+    return first_collision
 
 
 def _track(belief: Belief, T: Pose, seed: np.ndarray) -> np.ndarray:

@@ -7,12 +7,16 @@ from typing import Any
 
 import numpy as np
 
+from drawbot.errors import PlanningFailed
 from drawbot.geometry import Pose
 from skills import keys
 from skills.base import SkillRun, read_table, set_entry
 from skills.context import SkillContext
 from skills.execution import follow
 from skills.planning import line_motion
+
+UP = np.array([0.0, 0.0, 1.0])  # world up
+BACK_OFF_M = 0.015  # how far a pen in contact is lifted before a motion away from it [m]
 
 #: ``/draw_progress`` ``kind`` of a drawing that cannot be planned (no roll, IK or collision-free
 #: pose along a stroke, no transfer): not a contact error, so nothing to recover by lifting
@@ -61,9 +65,32 @@ def store_progress(bb: Any, pen: str, progress: dict[str, Any]) -> None:
 
 
 def lift_along_axis(ctx: SkillContext, pen: str, distance: float) -> SkillRun:
-    """The held pen straight up along its own axis by ``distance`` [m]."""
+    """The held pen straight up along its own axis by ``distance`` [m] (its own contacts aside).
+
+    Where the arm starts in collision (it was driven into something while drawing), the lift
+    backs off it: it may keep the contacts it starts with until it is free of them, and must end
+    free; along the pen's axis, else straight up (a hand pressed on the table) (PlanningFailed
+    with both reasons when neither frees it)."""
     q0 = ctx.robot.joint_positions()
     T_tcp = ctx.belief.fk(q0)
     axis = (T_tcp @ ctx.belief.attachment.T_tcp_pen).R[:, 2]  # type: ignore[union-attr]
-    T_up = Pose(T_tcp.position + distance * axis, T_tcp.quaternion)
-    yield from follow(ctx, line_motion(ctx, q0, T_up, ignore_pens=(pen,)).trajectory, "lift off")
+    escape = bool(ctx.belief.collisions(q0, ignore_pens=(pen,)))
+    reasons = []
+    for direction in (axis, UP) if escape else (axis,):
+        T_up = Pose(T_tcp.position + distance * direction, T_tcp.quaternion)
+        try:
+            motion = line_motion(ctx, q0, T_up, ignore_pens=(pen,), escape=escape)
+        except PlanningFailed as exc:
+            reasons.append(exc.reason)
+            continue
+        yield from follow(ctx, motion.trajectory, "lift off")
+        return
+    raise PlanningFailed("lift off: " + "; straight up: ".join(reasons))
+
+
+def back_off(ctx: SkillContext, distance: float = BACK_OFF_M) -> SkillRun:
+    """Lift the held pen off what the arm or the pen touches now (:func:`lift_along_axis`, its
+    contacts with the target included), when it touches anything; nothing otherwise."""
+    att = ctx.belief.attachment
+    if att is not None and ctx.belief.collisions(ctx.robot.joint_positions()):
+        yield from lift_along_axis(ctx, att.pen, distance)
