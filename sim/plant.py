@@ -30,7 +30,7 @@ from drawbot.geometry import Pose
 from drawbot.surfaces.targets import turns_into_itself
 from sim import bodies
 from sim.camera import DepthCamera, load_egl_renderer
-from sim.contact_surface import set_contact_breaking
+from sim.contact_surface import contact_spring, set_contact_breaking
 from sim.culling import TargetCulling, point_speed, time_to_travel, travel, turn_angle
 from sim.ink import InkRecorder
 from sim.panda import (
@@ -194,9 +194,9 @@ class Plant:
     def _setup_target_contact(self) -> None:
         f = self.faults.contact
         kwargs: dict[str, float] = {"lateralFriction": f.tip_friction}
-        if f.target_stiffness > 0:
-            kwargs.update(contactStiffness=f.target_stiffness,
-                          contactDamping=f.target_damping or 2.0 * np.sqrt(f.target_stiffness) * 0.1)
+        spring = contact_spring(self.target.triangle_mesh, f.target_stiffness, f.target_damping)
+        if spring is not None:
+            kwargs.update(contactStiffness=spring[0], contactDamping=spring[1])
         p.changeDynamics(self.target.body_id, -1, physicsClientId=self.client, **kwargs)
 
     def _displace_target(self) -> None:
