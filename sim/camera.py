@@ -85,24 +85,46 @@ def egl_loaded(client: int) -> bool:
     return p.getUserDataId(marker, _EGL_MARKER_KEY, physicsClientId=client) >= 0
 
 
-def gl_projection(k: Intrinsics, near: float, far: float) -> np.ndarray:
-    """The OpenGL projection (4, 4) that maps pixel centres as the intrinsics ``k`` do;
-    ``near`` and ``far`` are the clip distances [m]."""
+#: The largest image [px] pybullet's EGL renderer draws at its own size: a larger request is drawn
+#: at this size and resampled to the requested one by nearest neighbour (a 1032 x 772 image repeats
+#: columns 387, 516, 645 and rows 191, 384), which moves depth on a slanted face by up to a pixel.
+EGL_MAX_IMAGE = (1024, 768)
+
+
+def gl_projection(k: Intrinsics, near: float, far: float, renderer: str = "tiny") -> np.ndarray:
+    """The OpenGL projection (4, 4) that maps pixel centres as the intrinsics ``k`` do on
+    ``renderer`` ("tiny", "egl" or "gui_opengl"); ``near`` and ``far`` are the clip distances [m].
+
+    EGL samples pixel (u, v) at NDC ((2u + 1) / W - 1, 1 - (2v + 1) / H), as OpenGL does.
+    TinyRenderer (and so the GUI, never measured) samples it half a pixel toward -u/+v of that,
+    and its terms shift the image back by as much. Measured on boxes at a slant, as rendered depth
+    against exact ray-box intersections through the pixel centres: TinyRenderer 0.0001 mm p50 with
+    its terms; EGL at 1024 x 768 or smaller 0.007 mm with the OpenGL terms, 0.40-0.45 mm (half a
+    pixel, +u/-v) with TinyRenderer's.
+    """
     W, H = k.width, k.height
     P = np.zeros((4, 4))
     P[0, 0] = 2 * k.fx / W
-    # PyBullet's rasteriser puts NDC x = -1 at the left edge of pixel column 0 and
-    # NDC y = +1 at the top edge of row 0 but reads pixel centres half a pixel
-    # toward +u/-v from the OpenGL convention (measured: +0.5 px, -0.5 px with both
-    # EGL and TinyRenderer); these terms cancel that, so pixel (u, v) is exactly where
-    # the intrinsics project a point.
-    P[0, 2] = 1 - 2 * k.cx / W
     P[1, 1] = 2 * k.fy / H
-    P[1, 2] = (2 * k.cy + 2) / H - 1
+    if renderer == "egl":
+        P[0, 2] = 1 - (2 * k.cx + 1) / W
+        P[1, 2] = (2 * k.cy + 1) / H - 1
+    else:
+        P[0, 2] = 1 - 2 * k.cx / W
+        P[1, 2] = (2 * k.cy + 2) / H - 1
     P[2, 2] = -(far + near) / (far - near)
     P[2, 3] = -2 * far * near / (far - near)
     P[3, 2] = -1.0
     return P
+
+
+def image_tiles(width: int, height: int, max_size: tuple[int, int]) -> list[tuple[int, int, int, int]]:
+    """Pixel windows (u0, v0, w, h) of at most ``max_size`` (w, h) that cover a ``width`` x
+    ``height`` image, as few and as equal as can be, row by row."""
+    us = np.linspace(0, width, -(-width // max_size[0]) + 1).round().astype(int)
+    vs = np.linspace(0, height, -(-height // max_size[1]) + 1).round().astype(int)
+    return [(int(u0), int(v0), int(u1 - u0), int(v1 - v0))
+            for v0, v1 in zip(vs[:-1], vs[1:], strict=True) for u0, u1 in zip(us[:-1], us[1:], strict=True)]
 
 
 def camera_pose(spec: CameraSpec) -> Pose:
@@ -138,10 +160,16 @@ class DepthCamera:
         gl_from_cv = np.diag([1.0, -1.0, -1.0, 1.0])
         view = gl_from_cv @ self._T_world_true.inverse().matrix()
         self._view = view.T.reshape(-1).tolist()  # pybullet takes column-major matrices
-        proj = gl_projection(self.intrinsics, spec.near, spec.far)
-        self._proj = proj.T.reshape(-1).tolist()
-        u, v = np.meshgrid(np.arange(spec.width), np.arange(spec.height))
         k = self.intrinsics
+        # Each tile is rendered on its own with the projection of its pixel window (the same
+        # pixel centres as the whole image's), so no renderer draws beyond its own image size.
+        windows = (image_tiles(spec.width, spec.height, EGL_MAX_IMAGE) if self.renderer_name == "egl"
+                   else [(0, 0, spec.width, spec.height)])
+        self._tiles = [(window, gl_projection(Intrinsics(k.fx, k.fy, k.cx - window[0], k.cy - window[1],
+                                                          window[2], window[3]),
+                                               spec.near, spec.far, self.renderer_name).T.reshape(-1).tolist())
+                       for window in windows]
+        u, v = np.meshgrid(np.arange(spec.width), np.arange(spec.height))
         self._rays_cam = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones(u.shape)], -1).reshape(-1, 3)
         # Per pixel: the world-frame ray scaled to unit camera z, and 1 / its length.
         self._rays_world = self._rays_cam @ self.T_world_camera.R.T
@@ -190,20 +218,27 @@ class DepthCamera:
     def _images(self, segmentation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """pybullet's raw images, flat: RGBA (H*W, 4) uint8, the depth buffer (H*W,) in [0, 1]
         as float64, and the body ids (H, W) when ``segmentation`` (None otherwise: the
-        renderer then skips the segmentation pass, which cost about a fifth of the render)."""
+        renderer then skips the segmentation pass, which cost about a fifth of the render).
+        Drawn tile by tile (see :func:`image_tiles`)."""
         W, H = self.spec.width, self.spec.height
         tiny = self.renderer_name == "tiny"
         renderer = p.ER_TINY_RENDERER if tiny else p.ER_BULLET_HARDWARE_OPENGL
         flags = 0 if segmentation else p.ER_NO_SEGMENTATION_MASK
+        rgba = np.empty((H, W, 4), dtype=np.uint8)
+        d = np.empty((H, W))
+        seg_img = np.empty((H, W), dtype=np.int32) if segmentation else None
         from sim.world import quiet_native_output
 
-        with quiet_native_output():
-            _, _, rgba, depth, seg = p.getCameraImage(
-                W, H, self._view, self._proj, renderer=renderer, shadow=0, flags=flags,
-                physicsClientId=self.client)
-        rgba_flat = np.asarray(rgba, dtype=np.uint8).reshape(H * W, 4)
-        d = np.asarray(depth, dtype=np.float64).reshape(H * W)
-        return rgba_flat, d, np.asarray(seg).reshape(H, W) if segmentation else None
+        for (u0, v0, w, h), proj in self._tiles:
+            with quiet_native_output():
+                _, _, rgba_t, depth_t, seg_t = p.getCameraImage(
+                    w, h, self._view, proj, renderer=renderer, shadow=0, flags=flags,
+                    physicsClientId=self.client)
+            rgba[v0:v0 + h, u0:u0 + w] = np.asarray(rgba_t, dtype=np.uint8).reshape(h, w, 4)
+            d[v0:v0 + h, u0:u0 + w] = np.asarray(depth_t, dtype=np.float64).reshape(h, w)
+            if seg_img is not None:
+                seg_img[v0:v0 + h, u0:u0 + w] = np.asarray(seg_t).reshape(h, w)
+        return rgba.reshape(H * W, 4), d.reshape(H * W), seg_img
 
     def _metric_z(self, d: np.ndarray) -> np.ndarray:
         """Metric depth z [m] of depth-buffer values ``d`` (any shape, float64)."""
