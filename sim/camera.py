@@ -6,7 +6,9 @@ Renderers. pybullet's EGL plugin (Mesa llvmpipe, no display needed) is about
 * it only draws bodies created *after* it was loaded on that client, so call
   :func:`load_egl_renderer` right after connecting, before spawning anything;
 * once loaded on a client it serves every ``getCameraImage`` call there, so a
-  client has one renderer: EGL or TinyRenderer, never both.
+  client has one renderer: EGL or TinyRenderer, never both;
+* it draws at most :data:`EGL_MAX_IMAGE` and resamples a larger request, so a larger
+  image is rendered as tiles (:func:`image_tiles`), each through its own pixel window.
 
 The plugin is per client: loading it on the plant client leaves a second
 (belief) client in the same process untouched, and loading it again on a new

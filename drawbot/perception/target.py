@@ -54,8 +54,9 @@ TARGET_REGISTRATION = RegistrationConfig(
 )
 
 #: What a perfect depth camera's cloud of a mesh differs from the mesh by [m]: the simulated
-#: camera's noise-free cloud lies 0.12-0.16 mm (median, point-to-plane) off the mesh it renders,
-#: more on the sides it sees at a slant.
+#: camera's noise-free cloud lay 0.12-0.16 mm (median, point-to-plane) off the mesh it renders,
+#: more on the sides it sees at a slant, while its EGL images were resampled from 1024 x 768;
+#: rendered in tiles (sim/camera.py), depth on a box at a slant is within 0.014 mm (p95).
 YAW_MODEL_ERROR_M = 1e-4
 #: Largest sideways slide [m] of the surface (RMS over the seen points) that the yaw bound
 #: (YAW_MODEL_ERROR_M / yaw sensitivity) may cause for the yaw to count as observable.
