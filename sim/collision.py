@@ -21,10 +21,15 @@ executed as planned), so the planner keeps them too (:func:`held_pen_clearances`
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import numpy as np
 import numpy.typing as npt
 import pybullet as p
 
+from drawbot.config.scene import PenSpec
+from drawbot.geometry import Pose
+from drawbot.planning.broadphase import BroadPhase
 from drawbot.planning.collision_model import HeldClearances
 from sim.belief_scene import BeliefScene
 from sim.panda import GRIPPER_LINKS, panda_chain
@@ -78,22 +83,32 @@ def clearance_hits(scene: BeliefScene, pen: str, touch_m: float) -> list[str]:
     return found
 
 
-def arm_table_hits(scene: BeliefScene) -> list[str]:
+def _arm_links_near_table(scene: BeliefScene) -> set[int]:
     """The arm's links (its base aside) within :data:`ARM_TABLE_CLEARANCE_M` of the table where
-    the belief's arm is now, as reasons "panda_hand within 3 mm of the table"."""
-    c, robot = scene.world.client, scene.panda.body
-    near = {cp[3] for cp in p.getClosestPoints(robot, scene.table, ARM_TABLE_CLEARANCE_M, physicsClientId=c)
-            if cp[3] >= 0}
-    return [f"{scene.link_name(robot, link)} within {ARM_TABLE_CLEARANCE_M * 1e3:.0f} mm of the table"
-            for link in sorted(near)]
+    the belief's arm is now."""
+    return {cp[3] for cp in p.getClosestPoints(scene.panda.body, scene.table, ARM_TABLE_CLEARANCE_M,
+                                               physicsClientId=scene.world.client) if cp[3] >= 0}
+
+
+def arm_table_hits(scene: BeliefScene) -> list[str]:
+    """:func:`_arm_links_near_table` as reasons "panda_hand within 3 mm of the table"."""
+    return [f"{scene.link_name(scene.panda.body, link)} within {ARM_TABLE_CLEARANCE_M * 1e3:.0f} mm of the table"
+            for link in sorted(_arm_links_near_table(scene))]
 
 
 def arm_keeps_off_table(scene: BeliefScene) -> bool:
     """Whether the belief's arm, where it is now, keeps :data:`ARM_TABLE_CLEARANCE_M` from the
-    table (its base aside): :func:`arm_table_hits` without the names."""
-    c = scene.world.client
-    return not any(cp[3] >= 0 for cp in p.getClosestPoints(scene.panda.body, scene.table, ARM_TABLE_CLEARANCE_M,
-                                                            physicsClientId=c))
+    table (its base aside)."""
+    return not _arm_links_near_table(scene)
+
+
+def rule_broad_phase(cache: BroadPhaseCache, skip_bodies: Collection[int], fingers_m: tuple[float, float],
+                     held: tuple[PenSpec, Pose] | None = None, touch_m: float = 0.0) -> BroadPhase:
+    """The sphere broad phase of this module's rule (``cache.get``): the held pen, if any, with
+    its clearances for a touch of ``touch_m`` (:func:`held_pen_clearances`), the arm with
+    :data:`ARM_TABLE_CLEARANCE_M` from the table."""
+    return cache.get(skip_bodies, fingers_m, held, None if held is None else held_pen_clearances(touch_m),
+                     ARM_TABLE_CLEARANCE_M)
 
 
 class BeliefCollisions:
@@ -199,6 +214,4 @@ class BeliefCollisions:
             if att.pen not in ignore_pens:
                 held = (b.pen_specs[att.pen], att.T_tcp_pen)
         f = b.panda.finger_positions()
-        phase = self._broad.get(skip, (float(f[0]), float(f[1])), held, held_pen_clearances(0.0),
-                                arm_table_clearance_m=ARM_TABLE_CLEARANCE_M)
-        return phase.clear(Q)
+        return rule_broad_phase(self._broad, skip, (float(f[0]), float(f[1])), held).clear(Q)

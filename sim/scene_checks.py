@@ -23,12 +23,11 @@ from drawbot.planning.broadphase import BroadPhase
 from sim.belief_scene import BeliefScene
 from sim.bodies import pen_inertial_frame
 from sim.collision import (
-    ARM_TABLE_CLEARANCE_M,
     MIN_BATCH,
     arm_keeps_off_table,
     arm_table_hits,
     clearance_hits,
-    held_pen_clearances,
+    rule_broad_phase,
 )
 from sim.panda import ARM_JOINTS, GRIPPER_LINKS, TCP_LINK, panda_chain
 from sim.sphere_model import BroadPhaseCache, pen_spheres
@@ -204,11 +203,9 @@ class BeliefChecks:
         if self._broad is None:
             self._broad = BroadPhaseCache(self.belief, panda_chain(self.belief.panda))
         if T_tcp_pen is None:
-            return self._broad.get({self.pen_body}, (self.open_m, self.open_m),
-                                   arm_table_clearance_m=ARM_TABLE_CLEARANCE_M)
-        return self._broad.get({self.pen_body}, (self.closed_m, self.closed_m),
-                               (self.belief.pen_specs[self.pen], T_tcp_pen), held_pen_clearances(touch_m),
-                               arm_table_clearance_m=ARM_TABLE_CLEARANCE_M)
+            return rule_broad_phase(self._broad, {self.pen_body}, (self.open_m, self.open_m))
+        return rule_broad_phase(self._broad, {self.pen_body}, (self.closed_m, self.closed_m),
+                                (self.belief.pen_specs[self.pen], T_tcp_pen), touch_m)
 
     def _tcp_com(self, T_tcp_pen: Pose) -> tuple[np.ndarray, tuple[list[float], list[float]]]:
         """T_tcp_com of the held pen as a matrix and as (position, quaternion), cached."""

@@ -358,8 +358,8 @@ def broad_phase(chain: SerialChain, model: PandaSpheres, obstacles: Obstacles, f
     """The broad phase of one checking mode.
 
     Every link is tested against every obstacle (the table with ``arm_table_clearance_m`` to
-    spare), the base link only where PyBullet tests the pair; link pairs as PyBullet tests them (:attr:`PandaSpheres.pairs`); the held pen
-    against every obstacle (with ``held_clearances`` to spare from the target, the table, the
+    spare), the base link only where PyBullet tests the pair; link pairs as PyBullet tests them
+    (:attr:`PandaSpheres.pairs`); the held pen against every obstacle (with ``held_clearances`` to spare from the target, the table, the
     rack and the other pens) and every link but the gripper's, which hold it."""
     links = {link_group(j): j for j in model.links}
     gap = held_clearances
