@@ -171,7 +171,7 @@ def register_model(
         key=lambda f: f[0].cost,
     )
     fit, T_best, source = fine[0]
-    if config.polish_best:
+    if config.polish_best and search.polishes:
         fit, T_best, source = search.polish(T_best, source)
     profile = roll_profile(search.roll_scene, model, T_best, config.inlier_m)
     observable = profile.spread_rad <= ROLL_OBSERVABLE_RAD
@@ -331,22 +331,25 @@ class _Search:
         cfg = self.config
         tpl = self.template(T_coarse)
         T = self._fine_icp(self.fine_scene, tpl, T_coarse, cfg.fine_schedule_m, cfg.fine_iterations)
-        if polish and self._polishes:
+        if polish and self.polishes:
             T = self._fine_icp(self.scene, tpl, T, cfg.fine_schedule_m[-1:], cfg.polish_iterations)
-        return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
+        return self._scored(T, source)
 
     @property
-    def _polishes(self) -> bool:
+    def polishes(self) -> bool:
+        """Whether a fine pose is polished on every point (the fine ICP ran on a subsample)."""
         return self.fine_scene is not self.scene and self.config.polish_iterations > 0
 
     def polish(self, T_fine: Pose, source: str) -> tuple[Fit, Pose, str]:
-        """The polish of :meth:`fine` alone, from ``T_fine`` (its own template), scored."""
+        """The polish of :meth:`fine` alone, from ``T_fine`` (with its own template), scored;
+        only where :attr:`polishes`."""
         cfg = self.config
-        if not self._polishes:
-            return evaluate_fit(self.scene, self.model, self.template(T_fine), T_fine, cfg.inlier_m), T_fine, source
         T = self._fine_icp(self.scene, self.template(T_fine), T_fine, cfg.fine_schedule_m[-1:],
                            cfg.polish_iterations)
-        return evaluate_fit(self.scene, self.model, self.template(T), T, cfg.inlier_m), T, source
+        return self._scored(T, source)
+
+    def _scored(self, T: Pose, source: str) -> tuple[Fit, Pose, str]:
+        return evaluate_fit(self.scene, self.model, self.template(T), T, self.config.inlier_m), T, source
 
     def _fine_icp(
         self, scene: SceneCloud, tpl: Template, T0: Pose, schedule_m: tuple[float, ...], n: int
