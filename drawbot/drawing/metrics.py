@@ -100,20 +100,18 @@ def spurious_length(pts: np.ndarray, stray: np.ndarray) -> float:
     flickers (a probe's dot on a triangle mesh: 115 samples 0.62 mm apart step to step, 28.7 mm
     when each step was summed); a line counts its length once."""
     total, last = 0.0, None
-    kept: list[np.ndarray] = []
-    for i in range(len(pts)):
-        if not stray[i]:
-            last = None
-            continue
+    kept = np.empty((len(pts), 3))  # the counted points of the current piece: kept[:n]
+    n = 0
+    for i in np.flatnonzero(stray):
         x = pts[i]
-        if last is None or float(np.linalg.norm(x - last)) >= SPURIOUS_M:
-            kept = [x]
+        if last is None or i != last + 1 or float(np.linalg.norm(x - pts[last])) >= SPURIOUS_M:
+            kept[0], n = x, 1
         else:
-            gap = float(np.min(np.linalg.norm(np.asarray(kept) - x, axis=1)))
+            gap = float(np.sqrt(np.min(np.sum((kept[:n] - x) ** 2, axis=1))))
             if gap >= SPURIOUS_STEP_M:
                 total += gap
-                kept.append(x)
-        last = x
+                kept[n], n = x, n + 1
+        last = i
     return total
 
 
